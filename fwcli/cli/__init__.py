@@ -1,0 +1,1 @@
+"""The fwcli command line: a thin typer layer over the fwcli library."""
