@@ -1,1 +1,63 @@
-"""The fwcli command line: a thin typer layer over the fwcli library."""
+"""The fwcli command line: a thin typer layer over the fwcli library.
+
+Errors the user can cause (a bad option, a malformed file) end as one line on stderr and exit
+code 2; ``main`` is where that happens, so every command gets it.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+import typer
+
+from fwcli.errors import UserError
+
+app = typer.Typer(
+    name="fwcli",
+    help="A bench for obstacle avoidance of a fixed-wing UAV (Skywalker X8, JSBSim): fly, "
+    "build scenes, evaluate methods, report.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+@app.callback()
+def _root() -> None:
+    """A bench for obstacle avoidance of a fixed-wing UAV (Skywalker X8 in JSBSim)."""
+
+
+def _register() -> None:
+    from fwcli.cli import fly
+
+    app.command("fly")(fly.fly)
+
+
+_register()
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Run the CLI on ``argv`` and return the exit code (the console script's body)."""
+    command = typer.main.get_command(app)
+    try:
+        result = command.main(args=argv, prog_name="fwcli", standalone_mode=False)
+    except click.UsageError as exc:
+        hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx else ""
+        print(f"fwcli: error: {exc.format_message()}{hint}", file=sys.stderr)
+        return 2
+    except click.ClickException as exc:
+        print(f"fwcli: error: {exc.format_message()}", file=sys.stderr)
+        return 2
+    except UserError as exc:
+        print(f"fwcli: error: {exc}", file=sys.stderr)
+        return 2
+    except click.exceptions.Abort:
+        print("fwcli: interrupted", file=sys.stderr)
+        return 130
+    return result if isinstance(result, int) else 0
+
+
+def main() -> None:
+    sys.exit(run(sys.argv[1:]))

@@ -181,6 +181,8 @@ class X8:
             raise ValueError(f"airspeed_mps must be within 12..32 m/s for the X8, got {airspeed_mps}")
         self.geo = geo
         self.rates = rates
+        # JSBSim prints a banner on stdout unless JSBSIM_DEBUG says otherwise; stdout is ours.
+        os.environ.setdefault("JSBSIM_DEBUG", "0")
         self._fdm = fdm = jsbsim.FGFDMExec(root_dir=aircraft_root())
         fdm.set_debug_level(0)
         if not fdm.load_model("x8"):
@@ -212,22 +214,17 @@ class X8:
         self._lat = pm.get_node("position/lat-geod-deg")
         self._lon = pm.get_node("position/long-gc-deg")
         self._h = pm.get_node("position/h-sl-meters")
-        self._time = pm.get_node("simulation/sim-time-sec")
         self._state_nodes = [pm.get_node(p) for p in _STATE_PROPS]
         m_lat, m_lon = geo._m_per_rad
         self._k_lat = math.radians(1.0) * m_lat
         self._k_lon = math.radians(1.0) * m_lon
-        self._t0 = self._time.get_double_value()
+        self._run = fdm.run
         self.steps = 0
 
-    def step(self) -> tuple[float, float, float]:
-        """Advance one physics step; return the new position. Raises SimError on NaN."""
-        self._fdm.run()
+    def step(self) -> None:
+        """Advance one physics step. NaN and divergence are caught by ``state()``."""
+        self._run()
         self.steps += 1
-        x, y, z = self.position()
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-            raise SimError(f"non-finite position after {self.steps} steps")
-        return x, y, z
 
     def position(self) -> tuple[float, float, float]:
         """Scene position, metres (three property reads, no allocation of a full state)."""
@@ -240,12 +237,11 @@ class X8:
     def state(self) -> FlightState:
         """The full state; raises SimError when the flight has diverged."""
         x, y, z = self.position()
-        ve, vn, vd, phi, theta, psi, p, q, r, vt, psi_gt, alpha, thr = (
-            n.get_double_value() for n in self._state_nodes
-        )
+        values = [n.get_double_value() for n in self._state_nodes]
+        ve, vn, vd, phi, theta, psi, p, q, r, vt, psi_gt, alpha, thr = values
         airspeed = vt * FT
-        values = (x, y, z, ve, vn, vd, phi, theta, psi, p, q, r, airspeed, alpha)
-        if not all(math.isfinite(v) for v in values):
+        # One finite sum stands for all: NaN and inf propagate through addition.
+        if not math.isfinite(x + y + z + sum(values)):
             raise SimError(f"non-finite state after {self.steps} steps")
         if not _MIN_AIRSPEED_MPS <= airspeed <= _MAX_AIRSPEED_MPS or abs(alpha) > _MAX_ALPHA_RAD:
             raise SimError(

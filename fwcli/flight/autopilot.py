@@ -22,6 +22,8 @@ class AutopilotGains:
     """Largest bank the course loop commands."""
     pitch_limit_deg: float = 15.0
     """Largest pitch the altitude loop commands."""
+    bank_rate_limit_deg_s: float = 30.0
+    """Rate limit on the bank command: a stepped bank excites the X8's strong roll-yaw coupling."""
     course_kp: float = 1.5
     """Bank command (rad) per rad of course error."""
     roll_kp: float = 0.3
@@ -47,8 +49,10 @@ class AutopilotGains:
         if not 0.0 < self.pitch_limit_deg < 45.0:
             raise ValueError(f"pitch_limit_deg must be in (0, 45), got {self.pitch_limit_deg}")
         for f in fields(self):
-            if f.name not in ("bank_limit_deg", "pitch_limit_deg") and getattr(self, f.name) < 0:
+            if getattr(self, f.name) < 0:
                 raise ValueError(f"{f.name} must be >= 0")
+        if self.bank_rate_limit_deg_s <= 0:
+            raise ValueError("bank_rate_limit_deg_s must be positive")
 
 
 # Gain field -> JSBSim property, for the fields that map one to one.
@@ -95,6 +99,7 @@ class Autopilot:
             fdm[prop] = getattr(gains, name)
         fdm["ap/bank-limit-rad"] = math.radians(gains.bank_limit_deg)
         fdm["ap/pitch-limit-rad"] = math.radians(gains.pitch_limit_deg)
+        fdm["ap/bank-rate-limit-rad_sec"] = math.radians(gains.bank_rate_limit_deg_s)
 
     def engage(self, heading_rad: float, altitude_m: float, airspeed_mps: float) -> None:
         """Start holding the given course, altitude and airspeed from the trimmed state."""
@@ -110,6 +115,8 @@ class Autopilot:
         airspeed_mps: float | None = None,
     ) -> None:
         """Set any of the three hold targets; altitude is above the scene's ground reference."""
+        if not all(math.isfinite(v) for v in (heading_rad, altitude_m, airspeed_mps) if v is not None):
+            raise ValueError("autopilot commands must be finite")
         if heading_rad is not None:
             self._course.set_double_value(heading_to_psi(heading_rad))
         if altitude_m is not None:

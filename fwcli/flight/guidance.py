@@ -23,7 +23,7 @@ class WaypointFollower:
         self,
         start_xy: tuple[float, float],
         waypoints: Sequence[tuple[float, float]],
-        lookahead_m: float = 60.0,
+        lookahead_m: float = 100.0,
         capture_radius_m: float = 30.0,
     ):
         if not waypoints:

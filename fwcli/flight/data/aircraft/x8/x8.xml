@@ -58,8 +58,6 @@
 
   <propulsion>
     <engine file="x8_motor">
-      <location unit="M"><x>0</x><y>0</y><z>0</z></location>
-      <orient unit="DEG"><roll>0</roll><pitch>0</pitch><yaw>0</yaw></orient>
       <thruster file="direct">
         <location unit="M"><x>0</x><y>0</y><z>0</z></location>
         <orient unit="DEG"><roll>0</roll><pitch>0</pitch><yaw>0</yaw></orient>

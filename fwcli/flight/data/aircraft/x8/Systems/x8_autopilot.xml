@@ -19,7 +19,7 @@
   <property value="0.785398">ap/bank-limit-rad</property>
   <property value="0.261799">ap/pitch-limit-rad</property>
   <property value="0">ap/pitch-bias-rad</property>
-  <property value="0.5">ap/bank-rate-limit-rad_sec</property>
+  <property value="0.523599">ap/bank-rate-limit-rad_sec</property>
   <property value="1.5">ap/course-kp</property>
   <property value="0.3">ap/roll-kp</property>
   <property value="0.25">ap/roll-kd</property>
@@ -40,15 +40,19 @@
         </atan2>
       </function>
     </fcs_function>
+    <!-- Zero while disengaged, so the rate limiter below starts from wings level. -->
     <fcs_function name="ap/bank-cmd-rad">
       <function>
-        <max>
-          <product><value>-1</value><property>ap/bank-limit-rad</property></product>
-          <min>
-            <property>ap/bank-limit-rad</property>
-            <product><property>ap/course-kp</property><property>ap/course-error-rad</property></product>
-          </min>
-        </max>
+        <product>
+          <property>ap/engaged</property>
+          <max>
+            <product><value>-1</value><property>ap/bank-limit-rad</property></product>
+            <min>
+              <property>ap/bank-limit-rad</property>
+              <product><property>ap/course-kp</property><property>ap/course-error-rad</property></product>
+            </min>
+          </max>
+        </product>
       </function>
     </fcs_function>
     <!-- The X8's large Ixz couples roll into yaw (Gryte's tensor); a bank command that steps
