@@ -1,0 +1,1 @@
+"""The world: scene meshes, their generators, the depth camera and collision checks."""

@@ -1,0 +1,86 @@
+"""Generate a scene and write its mesh, scene TOML and mission TOML (``fwcli scene build``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from pathlib import Path
+
+import numpy as np
+
+from fwcli import __version__
+from fwcli.errors import UserError
+from fwcli.flight.aircraft import GeoReference
+from fwcli.world.generators import GENERATORS, GeneratedScene
+from fwcli.world.mission import Mission, MissionPath, mission_toml
+from fwcli.world.scene import geometry_sha256, scene_toml, shipped_scene_dir
+
+# Where on earth each kind of scene is anchored (only JSBSim's atmosphere and gravity see it).
+GEO = {
+    "city": GeoReference(lat_deg=31.23, lon_deg=121.47, ground_elevation_m=5.0),
+    "line-cruising": GeoReference(lat_deg=46.60, lon_deg=8.05, ground_elevation_m=700.0),
+    "valley": GeoReference(lat_deg=36.10, lon_deg=-112.10, ground_elevation_m=800.0),
+}
+SHIPPED_SEED = 0
+
+
+@dataclass(frozen=True)
+class BuiltScene:
+    name: str
+    scene_toml: Path
+    mesh: Path
+    mission_toml: Path
+    sha256: str
+
+
+def scene_name(kind: str, seed: int) -> str:
+    """Shipped scenes keep the bare name; other seeds (training worlds) carry theirs."""
+    return kind if seed == SHIPPED_SEED else f"{kind}-s{seed}"
+
+
+def generate(kind: str, seed: int) -> GeneratedScene:
+    if kind not in GENERATORS:
+        raise UserError(f"unknown scene kind '{kind}' (choose from {', '.join(GENERATORS)})")
+    if seed < 0:
+        raise UserError(f"seed must be >= 0, got {seed}")
+    return GENERATORS[kind](seed)
+
+
+def mission_from(gen: GeneratedScene, name: str, scene_ref: str) -> Mission:
+    paths = tuple(
+        MissionPath(
+            name=p.name,
+            start_xy=p.start_xy,
+            heading_deg=p.heading_deg,
+            target_xy=p.target_xy,
+            expected=tuple((float(x), float(y)) for x, y in np.round(p.expected, 1)),
+        )
+        for p in gen.paths
+    )
+    return Mission(name=name, scene_ref=scene_ref, altitude_m=gen.altitude_m, airspeed_mps=30.0,
+                   goal_radius_m=30.0, episodes=100, seed=0, paths=paths)
+
+
+def build(kind: str, seed: int, scene_dir: Path, mission_dir: Path) -> BuiltScene:
+    gen = generate(kind, seed)
+    name = scene_name(kind, seed)
+    scene_dir.mkdir(parents=True, exist_ok=True)
+    mission_dir.mkdir(parents=True, exist_ok=True)
+    mesh_path = scene_dir / f"{name}.glb"
+    gen.mesh.export(mesh_path)
+    sha = geometry_sha256(gen.mesh)
+    meta = {
+        "generator": gen.generator,
+        "seed": seed,
+        "description": gen.description,
+        "provenance": f"fwcli {__version__}: fwcli scene build {kind} --seed {seed}",
+        "geometry_sha256": sha,
+    }
+    toml_path = scene_dir / f"{name}.toml"
+    toml_path.write_text(scene_toml(name, mesh_path.name, gen.bounds_min, gen.bounds_max, GEO[kind], meta))
+    mission_path = mission_dir / f"{name}.toml"
+    # Shipped scenes are found by name; any other is referred to by its path from the mission.
+    shipped = scene_dir.resolve() == shipped_scene_dir().resolve()
+    ref = name if shipped else os.path.relpath(toml_path.resolve(), mission_dir.resolve())
+    mission_path.write_text(mission_toml(mission_from(gen, name, ref)))
+    return BuiltScene(name, toml_path, mesh_path, mission_path, sha)

@@ -1,0 +1,306 @@
+"""Seeded generators of the paper's three kinds of scene: city, line-cruising, valley.
+
+Each generator returns the mesh and three flight paths. A flight path is a lane: a centreline
+with obstacles placed across it, and an expected path that sidesteps each obstacle with a
+raised-cosine offset whose width is sized from the X8's turn radius at 30 m/s and 45 deg bank
+(R = 92 m), so every path is flyable by construction; the tests sweep the UAV body along each
+expected path to prove it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+from fwcli.world import geometry as geo
+
+AIRSPEED_MPS = 30.0
+BANK_LIMIT_DEG = 45.0
+TURN_RADIUS_M = geo.turn_radius_m(AIRSPEED_MPS, BANK_LIMIT_DEG)  # 91.7 m
+
+
+@dataclass(frozen=True)
+class FlightPath:
+    """One predefined flight: start, heading, target and the expected path between them."""
+
+    name: str
+    start_xy: tuple[float, float]
+    heading_deg: float
+    target_xy: tuple[float, float]
+    expected: np.ndarray = field(repr=False)
+    """(N, 2) polyline, metres."""
+
+
+@dataclass(frozen=True)
+class GeneratedScene:
+    name: str
+    generator: str
+    seed: int
+    mesh: trimesh.Trimesh
+    bounds_min: tuple[float, float, float]
+    bounds_max: tuple[float, float, float]
+    altitude_m: float
+    paths: tuple[FlightPath, ...]
+    description: str
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    s_m: float
+    """Arc length along the lane's centreline."""
+    side: int
+    """+1: the obstacle sits left of the centreline (the path steps right), -1: the reverse."""
+    offset_m: float
+    """How far left (side +1) of the centreline the obstacle's centre is."""
+    path_offset_m: float
+    """How far the expected path steps away from it."""
+
+
+def _expected_path(centreline: np.ndarray, obstacles: list[Obstacle], radius_m: float = TURN_RADIUS_M) -> np.ndarray:
+    s = geo.arc_length(centreline)
+    normals = geo.left_normals(centreline)
+    offset = np.zeros(len(centreline))
+    for ob in obstacles:
+        w = geo.sidestep_half_width_m(ob.path_offset_m, radius_m)
+        offset -= ob.side * ob.path_offset_m * geo.bump((s - ob.s_m) / w)
+    return centreline + offset[:, None] * normals
+
+
+def _obstacle_xy(centreline: np.ndarray, ob: Obstacle) -> np.ndarray:
+    s = geo.arc_length(centreline)
+    i = int(np.searchsorted(s, ob.s_m))
+    return centreline[i] + ob.side * ob.offset_m * geo.left_normals(centreline)[i]
+
+
+def _spread(rng: np.random.Generator, n: int, length_m: float, path_offset_m: float,
+            radius_m: float = TURN_RADIUS_M) -> list[float]:
+    """Arc lengths of n obstacles, one per equal cell of the lane, jittered within the cell so
+    that each sidestep (2 w long) stays inside it: sidesteps never overlap, none leaves the lane."""
+    w = geo.sidestep_half_width_m(path_offset_m, radius_m)
+    margin = 40.0
+    cell = (length_m - 2 * margin) / n
+    if cell < 2 * w:
+        raise ValueError(f"{n} obstacles do not fit in {length_m:.0f} m with sidesteps {2 * w:.0f} m long")
+    slack = 0.5 * cell - w
+    return [float(margin + (i + 0.5) * cell + rng.uniform(-slack, slack)) for i in range(n)]
+
+
+def _path(name: str, expected: np.ndarray) -> FlightPath:
+    expected = geo.resample(expected, 10.0)
+    d = expected[1] - expected[0]
+    return FlightPath(
+        name=name,
+        start_xy=(float(expected[0, 0]), float(expected[0, 1])),
+        heading_deg=math.degrees(math.atan2(d[1], d[0])),
+        target_xy=(float(expected[-1, 0]), float(expected[-1, 1])),
+        expected=expected,
+    )
+
+
+def _ground(x0: float, x1: float, y0: float, y1: float) -> trimesh.Trimesh:
+    v = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
+    return trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False)
+
+
+def _finish(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    mesh = trimesh.util.concatenate(parts)
+    # Round to the millimetre so a regenerated scene hashes identically across platforms.
+    return trimesh.Trimesh(np.round(mesh.vertices, 3), mesh.faces, process=False)
+
+
+# --- City -------------------------------------------------------------------------------
+
+
+def city(seed: int = 0) -> GeneratedScene:
+    """1000 m x 600 m of streets and buildings 15-150 m tall; three avenues, one per path.
+
+    Avenues are 100 m between building faces: room for a 28 m sidestep around a tower standing
+    across the centreline with 20 m clearance each side. Towers along an avenue are spaced by
+    at least two sidestep half-widths (2 x 126 m), so each is passed without turning twice at once.
+    """
+    rng = np.random.default_rng(seed)
+    altitude = 40.0
+    avenues = {"sparse": (100.0, 1), "medium": (300.0, 2), "dense": (500.0, 3)}
+    half_width = 50.0
+    parts = [_ground(-100, 1100, -100, 700)]
+    # Building blocks between and beside the avenues, cut by north-south side streets.
+    rows = [(0.0, 50.0), (150.0, 250.0), (350.0, 450.0), (550.0, 600.0)]
+    for y0, y1 in rows:
+        x = rng.uniform(0, 15)
+        while x < 1000:
+            width = rng.uniform(40, 80)
+            x1 = min(x + width, 1000.0)
+            # Most roofs above the 40 m flight altitude; some low buildings to see over.
+            height = rng.uniform(50, 150) if rng.random() < 0.8 else rng.uniform(15, 35)
+            depth_split = rng.random() < 0.4 and (y1 - y0) > 60
+            if depth_split:
+                ym = 0.5 * (y0 + y1)
+                for a, b in ((y0, ym - 5), (ym + 5, y1)):
+                    h = rng.uniform(15, 150)
+                    parts.append(geo.box(((x + x1) / 2, (a + b) / 2, h / 2), (x1 - x, b - a, h)))
+            else:
+                parts.append(geo.box(((x + x1) / 2, (y0 + y1) / 2, height / 2), (x1 - x, y1 - y0, height)))
+            x = x1 + rng.uniform(15, 25)
+    paths = []
+    for name, (yc, n_towers) in avenues.items():
+        centreline = np.column_stack([np.linspace(40, 960, 461), np.full(461, yc)])
+        length = 920.0
+        obstacles = [
+            Obstacle(s, int(rng.choice([-1, 1])), 10.0, 28.0)
+            for s in _spread(rng, n_towers, length, 28.0)
+        ]
+        for ob in obstacles:
+            cx, cy = _obstacle_xy(centreline, ob)
+            h = rng.uniform(60, 120)
+            parts.append(geo.box((cx, cy, h / 2), (30.0, 30.0, h)))
+        paths.append(_path(name, _expected_path(centreline, obstacles)))
+    assert half_width - 28.0 >= 20.0  # the sidestep keeps 20 m from the avenue's faces
+    return GeneratedScene(
+        name="city", generator="city", seed=seed, mesh=_finish(parts),
+        bounds_min=(0.0, 0.0, 0.0), bounds_max=(1000.0, 600.0, 300.0), altitude_m=altitude,
+        paths=tuple(paths),
+        description="Urban block: three east-west avenues with 1, 2 and 3 towers across them; "
+        "flight at 40 m, below most roofs.",
+    )
+
+
+# --- Line-cruising ------------------------------------------------------------------------
+
+
+def line_cruising(seed: int = 0) -> GeneratedScene:
+    """Mountainous terrain with a power line: pylons every 150-300 m, sagging cables between
+    them, spur ridges and poles. The three paths follow the line at an offset."""
+    rng = np.random.default_rng(seed)
+    altitude = 40.0
+    length, width = 1500.0, 600.0
+    phase = rng.uniform(0, 2 * np.pi)
+
+    def line_y(x):
+        return 300.0 + 25.0 * np.sin(2 * np.pi * x / length + phase)
+
+    lanes = {"near-left": (-55.0, 1), "near-right": (55.0, 2), "far-left": (-110.0, 3)}
+    xs = np.arange(-50.0, length + 51.0, 10.0)
+    ys = np.arange(-50.0, width + 51.0, 10.0)
+    gx, gy = np.meshgrid(xs, ys)
+    lateral = gy - line_y(gx)
+    z = 4.0 + 3.0 * np.sin(gx / 130.0 + phase) * np.cos(gy / 170.0)
+    z += 140.0 * geo.smoothstep((np.abs(lateral) - 150.0) / 90.0) * (1.0 + 0.2 * np.sin(gx / 97.0))
+    parts = []
+    paths = []
+    poles = []
+    for name, (lane_offset, n_obstacles) in lanes.items():
+        cx = np.linspace(20.0, length - 20.0, 731)
+        centreline = np.column_stack([cx, line_y(cx) + lane_offset])
+        lane_len = float(geo.arc_length(centreline)[-1])
+        outward = -1 if lane_offset < 0 else 1  # towards the hills, in the lane's left-normal sense
+        kinds = ["pole", "ridge", "pole"][:n_obstacles] if name != "far-left" else ["ridge", "pole", "ridge"]
+        obstacles = []
+        for s, kind in zip(_spread(rng, n_obstacles, lane_len, 24.0), kinds):
+            if kind == "ridge":
+                # A spur ridge from the nearer hills: its flank crosses the lane at flight level.
+                ob = Obstacle(s, outward, 45.0, 24.0)
+                rx, ry = _obstacle_xy(centreline, ob)
+                z += 100.0 * np.exp(-(((gx - rx) / 30.0) ** 2) - ((gy - ry) / 40.0) ** 2)
+            else:
+                ob = Obstacle(s, -outward, 5.0, 24.0)
+                poles.append(_obstacle_xy(centreline, ob))
+            obstacles.append(ob)
+        paths.append(_path(name, _expected_path(centreline, obstacles)))
+    terrain = geo.heightfield(xs, ys, z)
+    parts.append(terrain)
+
+    def ground(x, y):
+        return float(np.interp(y, ys, [np.interp(x, xs, row) for row in z]))
+
+    for px, py in poles:
+        h0 = ground(px, py)
+        parts.append(trimesh.creation.cylinder(radius=1.5, segment=[(px, py, h0 - 2), (px, py, h0 + 60)], sections=8))
+    # Pylons and cables.
+    pylon_x = [60.0]
+    while pylon_x[-1] < length - 60.0:
+        pylon_x.append(pylon_x[-1] + rng.uniform(150.0, 300.0))
+    tops = []
+    for x in pylon_x:
+        y = float(line_y(x))
+        h0 = ground(x, y)
+        parts.append(geo.box((x, y, h0 + 22.5 - 2), (3.0, 3.0, 49.0)))
+        parts.append(geo.box((x, y, h0 + 42.0), (1.0, 12.0, 1.0)))
+        tops.append((x, y, h0 + 41.5))
+    for (x0, y0, z0), (x1, y1, z1) in zip(tops, tops[1:]):
+        sag = rng.uniform(6.0, 10.0)
+        for dy in (-5.0, 5.0):
+            pts = geo.catenary(np.array([x0, y0 + dy, z0]), np.array([x1, y1 + dy, z1]), sag)
+            parts.extend(geo.tube(pts, 0.15))
+    return GeneratedScene(
+        name="line-cruising", generator="line_cruising", seed=seed, mesh=_finish(parts),
+        bounds_min=(0.0, 0.0, -10.0), bounds_max=(length, width, 300.0), altitude_m=altitude,
+        paths=tuple(paths),
+        description="Mountain valley with a power line (pylons, catenary cables at flight level); "
+        "paths follow the line at 55 and 110 m with poles and spur ridges on the way.",
+    )
+
+
+# --- Valley -------------------------------------------------------------------------------
+
+
+def valley(seed: int = 0) -> GeneratedScene:
+    """A winding desert canyon, 120 m wide at the floor, 120-135 m deep, with rock pillars.
+
+    The centreline's bends (curvature A (2 pi / lambda)^2, radius ~250 m) leave room for the
+    pillars' sidesteps on top; the UAV flies at 50 m, below the rim.
+    """
+    rng = np.random.default_rng(seed)
+    altitude = 50.0
+    length, width = 1300.0, 700.0
+    phase = rng.uniform(-0.5, 0.5)
+    amplitude, wavelength = 100.0 + rng.uniform(-5, 5), 1000.0
+    bend_curvature = amplitude * (2 * np.pi / wavelength) ** 2
+    # Sidesteps may fall on a bend: size them so bend plus sidestep stays within 1 / (1.15 R).
+    sidestep_radius = 1.0 / (1.0 / (1.15 * TURN_RADIUS_M) - bend_curvature)
+
+    def centre_y(x):
+        return 350.0 + amplitude * np.sin(2 * np.pi * x / wavelength + phase)
+
+    dense_x = np.linspace(-200.0, length + 200.0, 4001)
+    tree = cKDTree(np.column_stack([dense_x, centre_y(dense_x)]))
+    xs = np.arange(-20.0, length + 21.0, 5.0)
+    ys = np.arange(-20.0, width + 21.0, 5.0)
+    gx, gy = np.meshgrid(xs, ys)
+    lateral, _ = tree.query(np.column_stack([gx.ravel(), gy.ravel()]))
+    lateral = lateral.reshape(gx.shape)
+    rim = 120.0 + 15.0 * np.sin(gx / 83.0 + 2 * phase) * np.cos(gy / 61.0)
+    z = rim * geo.smoothstep((lateral - 60.0) / 22.0) + 1.5 * np.sin(gx / 37.0) * np.cos(gy / 29.0)
+    parts = [geo.heightfield(xs, ys, z)]
+    cx = np.linspace(10.0, length - 10.0, 1291)
+    centreline = np.column_stack([cx, centre_y(cx)])
+    lane_len = float(geo.arc_length(centreline)[-1])
+    obstacles = [
+        Obstacle(s, int(rng.choice([-1, 1])), 22.0, 16.0)
+        for s in _spread(rng, 4, lane_len, 16.0, sidestep_radius)
+    ]
+    for ob in obstacles:
+        rx, ry = _obstacle_xy(centreline, ob)
+        parts.append(geo.rock(rng, (rx, ry), rng.uniform(10.0, 12.0), rng.uniform(90.0, 110.0)))
+    full = _expected_path(centreline, obstacles, sidestep_radius)
+    s = geo.arc_length(full)
+    middle = full[(s > 0.2 * s[-1]) & (s < 0.8 * s[-1])]
+    paths = (_path("west-east", full), _path("east-west", full[::-1]), _path("middle", middle))
+    return GeneratedScene(
+        name="valley", generator="valley", seed=seed, mesh=_finish(parts),
+        bounds_min=(0.0, 0.0, -10.0), bounds_max=(length, width, 300.0), altitude_m=altitude,
+        paths=paths,
+        description="Winding canyon with steep walls and four rock pillars; flight at 50 m, "
+        "below the rim, turning with the canyon.",
+    )
+
+
+GENERATORS: dict[str, Callable[[int], GeneratedScene]] = {
+    "city": city,
+    "line-cruising": line_cruising,
+    "valley": valley,
+}
