@@ -30,9 +30,10 @@ def _root() -> None:
 
 
 def _register() -> None:
-    from fwcli.cli import fly
+    from fwcli.cli import fly, scene
 
     app.command("fly")(fly.fly)
+    app.add_typer(scene.app, name="scene")
 
 
 _register()

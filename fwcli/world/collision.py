@@ -54,7 +54,11 @@ class CollisionWorld:
         return fcl.collide(self._uav, self._scene, self._collision_request, fcl.CollisionResult()) > 0
 
     def clearance(self, position, rotation: np.ndarray | None = None) -> float:
-        """Distance from the body to the nearest scene surface, metres (0 when touching)."""
+        """Distance from the body to the nearest scene surface, metres (0 when touching).
+
+        The scene is a triangle soup to FCL: a body wholly inside a closed obstacle reads the
+        distance to its walls. Flights never get there unnoticed: entering means crossing a face.
+        """
         self._place(position, rotation)
         d = fcl.distance(self._uav, self._scene, self._distance_request, fcl.DistanceResult())
         return max(float(d), 0.0)

@@ -146,7 +146,10 @@ def scene_for(mission: Mission) -> Scene:
 
 def check_geometry(mission: Mission, scene: Scene, world: CollisionWorld | None = None) -> None:
     """Refuse starts and targets outside the scene or inside/against an obstacle."""
+    from fwcli.world.raycast import RayCaster
+
     world = world or CollisionWorld(scene.mesh)
+    caster = RayCaster(scene.mesh)
     where = mission.source or mission.name
     z = mission.altitude_m
     for p in mission.paths:
@@ -157,8 +160,9 @@ def check_geometry(mission: Mission, scene: Scene, world: CollisionWorld | None 
                     f"bounds {scene.bounds_min}..{scene.bounds_max}; move it inside"
                 )
             clearance = world.clearance((x, y, z), np.eye(3))
-            if clearance < MIN_CLEARANCE_M:
-                state = "inside an obstacle" if clearance == 0.0 else f"only {clearance:.1f} m from a surface"
+            inside = bool(caster.inside([(x, y, z)])[0])
+            if inside or clearance < MIN_CLEARANCE_M:
+                state = "inside an obstacle" if inside or clearance == 0.0 else f"only {clearance:.1f} m from a surface"
                 raise UserError(
                     f"{where}: path '{p.name}' {label} ({x:g}, {y:g}) at {z:g} m is {state}; "
                     f"move it to where the clearance is at least {MIN_CLEARANCE_M:g} m"

@@ -1,0 +1,82 @@
+"""``fwcli scene``: list, show and build scenes."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from fwcli.cli.common import err_console, out_console
+
+app = typer.Typer(help="List, show and (re)build scenes.", no_args_is_help=True)
+
+
+@app.command("list")
+def list_scenes() -> None:
+    """List the shipped scenes with their size and flight paths."""
+    from rich.table import Table
+
+    from fwcli.world.mission import load_mission
+    from fwcli.world.scene import load_scene, shipped_scene_names
+
+    table = Table("scene", "triangles", "size (m)", "altitude (m)", "flight paths")
+    for name in shipped_scene_names():
+        scene = load_scene(name)
+        mission, _ = load_mission(name, scene)
+        size = " x ".join(f"{hi - lo:.0f}" for lo, hi in zip(scene.bounds_min[:2], scene.bounds_max[:2]))
+        table.add_row(name, f"{len(scene.mesh.faces):,}", size, f"{mission.altitude_m:g}",
+                      ", ".join(p.name for p in mission.paths))
+    out_console.print(table)
+
+
+@app.command("show")
+def show(
+    scene: Annotated[str, typer.Argument(help="A shipped scene's name, or a scene .toml / mesh path.")],
+    mission: Annotated[str | None, typer.Option(help="Mission file (default: the scene's own).")] = None,
+    path: Annotated[str | None, typer.Option(help="Flight path for the depth preview (default: the first).")] = None,
+    out: Annotated[Path, typer.Option(help="Directory for the PNGs.")] = Path("runs/scene"),
+) -> None:
+    """Write a top-down map with the flight paths and a depth preview from a path's start."""
+    from fwcli.errors import UserError
+    from fwcli.report.scene_plot import plot_depth, plot_scene_map
+    from fwcli.world.camera import CameraConfig, DepthCamera
+    from fwcli.world.raycast import heightmap
+    from fwcli.world.mission import load_mission
+    from fwcli.world.scene import load_scene
+
+    the_scene = load_scene(scene)
+    the_mission, _ = load_mission(mission or the_scene.name, the_scene)
+    names = [p.name for p in the_mission.paths]
+    if path is not None and path not in names:
+        raise UserError(f"no flight path '{path}' in {the_scene.name} (paths: {', '.join(names)})")
+    fp = the_mission.path(path or names[0])
+    out.mkdir(parents=True, exist_ok=True)
+    with err_console.status("casting the map"):
+        z, extent = heightmap(the_scene)
+    map_png = plot_scene_map(z, extent, the_mission, out / f"{the_scene.name}_map.png", the_scene.name)
+    config = CameraConfig()
+    depth = DepthCamera(the_scene.mesh, config).render(
+        (*fp.start_xy, the_mission.altitude_m), heading_rad=math.radians(fp.heading_deg))
+    depth_png = plot_depth(depth, config.max_range_m, out / f"{the_scene.name}_{fp.name}_depth.png",
+                           f"{the_scene.name} / {fp.name}: from the start, {the_mission.altitude_m:g} m")
+    out_console.print(f"wrote {map_png} and {depth_png}")
+
+
+@app.command("build")
+def build(
+    kind: Annotated[str, typer.Argument(help="Scene kind: city, line-cruising or valley.")],
+    seed: Annotated[int, typer.Option(help="Generator seed; 0 makes the shipped scene.", min=0)] = 0,
+    out: Annotated[Path | None, typer.Option(
+        help="Root for scenes/ and missions/ (default: this checkout, i.e. regenerate in place).")] = None,
+) -> None:
+    """(Re)generate a scene and its mission from the seeded generator."""
+    from fwcli.world.build import build as build_scene
+    from fwcli.world.scene import project_root
+
+    root = out or project_root()
+    with err_console.status(f"generating {kind} (seed {seed})"):
+        built = build_scene(kind, seed, root / "scenes", root / "missions")
+    out_console.print(f"{built.name}: wrote {built.mesh}, {built.scene_toml}, {built.mission_toml}")
+    out_console.print(f"geometry sha256 {built.sha256}")

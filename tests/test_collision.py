@@ -1,0 +1,74 @@
+"""Collision and clearance against known geometry, including a thin cable at 30 m/s."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fwcli.world.collision import BodyBox, CollisionWorld
+from fwcli.world.frames import body_to_scene
+
+
+@pytest.fixture(scope="module")
+def wall_world():
+    slab = trimesh.creation.box(extents=(10.0, 100.0, 100.0))
+    slab.apply_translation((55.0, 0.0, 0.0))  # near face at x = 50
+    return CollisionWorld(slab)
+
+
+def test_touching_and_separated(wall_world):
+    level = body_to_scene(0, 0, 0)
+    half = BodyBox().length_m / 2
+    assert not wall_world.collides((50.0 - half - 0.01, 0, 0), level)
+    assert wall_world.collides((50.0 - half + 0.01, 0, 0), level)
+    assert wall_world.clearance((30.0, 0, 0), level) == pytest.approx(50.0 - 30.0 - half, abs=1e-6)
+    assert wall_world.clearance((50.0 - half + 0.01, 0, 0), level) == 0.0  # overlapping the face
+
+
+def test_orientation_matters_for_the_wingspan(wall_world):
+    # 1.0 m from the wall: the 2.1 m span reaches it when the wings point at it, the 0.8 m
+    # length does not.
+    assert wall_world.collides((49.0, 0, 0), body_to_scene(0, 0, math.pi / 2))
+    assert not wall_world.collides((49.0, 0, 0), body_to_scene(0, 0, 0))
+
+
+CABLE_RADIUS_M = 0.15
+cable = trimesh.creation.cylinder(radius=CABLE_RADIUS_M, segment=[(0, -200, 40), (0, 200, 40)], sections=6)
+cable_world = CollisionWorld(cable)
+
+
+@settings(max_examples=60, deadline=None)
+@given(phase=st.floats(0.0, 1.0), dz=st.floats(-0.1, 0.1), heading_deg=st.floats(-40.0, 40.0))
+def test_thin_cable_crossed_at_30_mps_is_always_caught(phase, dz, heading_deg):
+    speed, dt = 30.0, 1.0 / 120.0
+    h = math.radians(heading_deg)
+    rotation = body_to_scene(0.0, 0.0, h)
+    hits = 0
+    for k in range(-40, 40):
+        s = (k + phase) * speed * dt
+        hits += cable_world.collides((s * math.cos(h), s * math.sin(h), 40.0 + dz), rotation)
+    assert hits >= 1
+
+
+def test_flying_past_the_cable_is_clear():
+    rotation = body_to_scene(0.0, 0.0, 0.0)
+    for k in range(-40, 40):
+        assert not cable_world.collides((k * 0.25, 0.0, 41.0), rotation)
+    # The cable is a hexagonal prism: its top is a vertex (r) or a face (r cos 30 deg) away.
+    d = cable_world.clearance((0.0, 0.0, 41.0), rotation)
+    top = 1.0 - BodyBox().height_m / 2
+    assert top - CABLE_RADIUS_M - 1e-6 <= d <= top - CABLE_RADIUS_M * math.cos(math.pi / 6) + 1e-6
+
+
+def test_clearance_is_distance_to_nearest_surface_when_rotated():
+    box = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
+    world = CollisionWorld(box)
+    # Wings level, heading 90 deg: the span lies along x, so the tip is 1.05 m from the centre.
+    d = world.clearance((10.0, 0.0, 0.0), body_to_scene(0, 0, math.pi / 2))
+    assert d == pytest.approx(10.0 - 1.0 - BodyBox().span_m / 2, abs=1e-6)
+    assert np.isfinite(d)

@@ -1,0 +1,195 @@
+"""Shipped scenes and missions: reproducible, clear at start and target, flyable; bad input refused."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from fwcli.world import geometry
+from fwcli.world.build import generate
+from fwcli.world.collision import CollisionWorld
+from fwcli.world.frames import body_to_scene
+from fwcli.world.mission import MIN_CLEARANCE_M, load_mission
+from fwcli.world.scene import geometry_sha256, load_scene, shipped_scene_names
+
+SCENES = ["city", "line-cruising", "valley"]
+R_45_DEG = 30.0**2 / (9.81 * math.tan(math.radians(45.0)))  # 91.7 m
+# What the sweep demands beyond the body: room for the autopilot's tracking error.
+SWEEP_CLEARANCE_M = 8.0
+
+
+def test_shipped_scenes_are_the_three():
+    assert shipped_scene_names() == SCENES
+
+
+@pytest.fixture(scope="module", params=SCENES)
+def shipped(request):
+    scene = load_scene(request.param)
+    mission, _ = load_mission(request.param, scene)
+    return scene, mission, CollisionWorld(scene.mesh)
+
+
+def test_regenerating_with_the_seed_gives_the_same_mesh(shipped):
+    scene, _, _ = shipped
+    regenerated = generate(scene.meta["generator"].replace("_", "-"), scene.meta["seed"])
+    assert geometry_sha256(regenerated.mesh) == scene.meta["geometry_sha256"] == scene.sha256
+    assert len(scene.mesh.faces) < 200_000  # a few MB at most
+
+
+def test_starts_and_targets_are_clear_and_inside(shipped):
+    scene, mission, world = shipped
+    for p in mission.paths:
+        for x, y in (p.start_xy, p.target_xy):
+            assert scene.contains(x, y, mission.altitude_m)
+            assert world.clearance((x, y, mission.altitude_m), np.eye(3)) >= MIN_CLEARANCE_M
+
+
+def test_every_flight_path_is_flyable(shipped):
+    """Sweep the X8's body along each expected path at the mission altitude, heading along
+    the path: it must keep clear of every surface, and no bend may be tighter than a 45 deg
+    bank turn at 30 m/s allows."""
+    _, mission, world = shipped
+    for p in mission.paths:
+        pts = geometry.resample(p.expected_array, 2.0)
+        heading = np.arctan2(np.gradient(pts[:, 1]), np.gradient(pts[:, 0]))
+        clearances = [
+            world.clearance((x, y, mission.altitude_m), body_to_scene(0.0, 0.0, h))
+            for (x, y), h in zip(pts, heading)
+        ]
+        assert min(clearances) >= SWEEP_CLEARANCE_M, (p.name, min(clearances))
+        assert geometry.min_turn_radius_m(p.expected_array) >= R_45_DEG, p.name
+        assert math.dist(p.expected[0], p.start_xy) < 1.0 and math.dist(p.expected[-1], p.target_xy) < 1.0
+
+
+def test_a_straight_line_would_hit_something_in_each_scene(shipped):
+    """The obstacles are on the way: flying straight from start to target is not enough."""
+    _, mission, world = shipped
+    blocked = 0
+    for p in mission.paths:
+        a, b = np.array(p.start_xy), np.array(p.target_xy)
+        h = math.atan2(*(b - a)[::-1])
+        for t in np.linspace(0, 1, 400):
+            x, y = a + t * (b - a)
+            if world.collides((x, y, mission.altitude_m), body_to_scene(0, 0, h)):
+                blocked += 1
+                break
+    assert blocked >= 1
+
+
+def test_catenary_sags_by_the_given_amount():
+    p, q = np.array([0.0, 0.0, 40.0]), np.array([200.0, 0.0, 40.0])
+    pts = geometry.catenary(p, q, 8.0, n=101)
+    assert pts[0, 2] == pytest.approx(40.0) and pts[-1, 2] == pytest.approx(40.0)
+    assert pts[:, 2].min() == pytest.approx(32.0, abs=1e-3)
+    assert pts[50, 2] == pytest.approx(32.0, abs=1e-3)
+
+
+def test_min_turn_radius_of_a_circle():
+    t = np.linspace(0, np.pi, 400)
+    circle = np.column_stack([150.0 * np.cos(t), 150.0 * np.sin(t)])
+    assert geometry.min_turn_radius_m(circle) == pytest.approx(150.0, rel=1e-3)
+
+
+# --- a user's own mesh and mission -------------------------------------------------------------
+
+
+def user_scene(tmp_path):
+    ground = trimesh.creation.box(extents=(800.0, 400.0, 2.0))
+    ground.apply_translation((400.0, 200.0, -1.0))
+    tower = trimesh.creation.box(extents=(30.0, 30.0, 100.0))
+    tower.apply_translation((400.0, 200.0, 50.0))
+    mesh = trimesh.util.concatenate([ground, tower])
+    mesh.export(tmp_path / "mine.stl")
+    (tmp_path / "mine.toml").write_text(
+        'name = "mine"\nmesh = "mine.stl"\n[bounds]\nmin = [0, 0, 0]\nmax = [800, 400, 300]\n')
+    return tmp_path / "mine.toml"
+
+
+MISSION = """name = "mine"
+scene = "mine.toml"
+altitude_m = 40
+[[paths]]
+name = "a"
+start = [{sx}, 200]
+heading_deg = 0
+target = [760, 200]
+expected = [[{sx}, 200], [760, 200]]
+"""
+
+
+def test_user_mesh_and_mission_load(tmp_path, cli):
+    user_scene(tmp_path)
+    (tmp_path / "mission.toml").write_text(MISSION.format(sx=40))
+    r = cli("scene", "show", str(tmp_path / "mine.toml"), "--mission", str(tmp_path / "mission.toml"),
+            "--out", str(tmp_path / "show"))
+    assert r.code == 0, r.err
+    assert (tmp_path / "show" / "mine_map.png").is_file()
+    assert (tmp_path / "show" / "mine_a_depth.png").is_file()
+
+
+def _write(path, content):
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    elif isinstance(content, str):
+        path.write_text(content)
+    elif content is not None:
+        content.export(path)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "needle"),
+    [
+        ("missing.glb", None, "no such mesh file"),
+        ("junk.glb", b"not a mesh at all" * 10, "cannot read mesh"),
+        ("empty.obj", "# nothing\n", "no triangles"),
+        ("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "degenerate"),
+        ("tiny.stl", trimesh.creation.box(extents=(0.5, 0.3, 0.2)), "spans"),
+        ("mesh.xyz", "1 2 3", "unsupported mesh format"),
+    ],
+)
+def test_bad_meshes_give_one_line_and_exit_2(tmp_path, cli, name, content, needle):
+    path = _write(tmp_path / name, content)
+    r = cli("scene", "show", str(path), "--out", str(tmp_path / "out"))
+    assert r.code == 2
+    lines = r.err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.err
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        (MISSION.format(sx=40) + "colour = 'red'\n", "unknown key"),
+        (MISSION.format(sx=40).replace("altitude_m = 40", "altitude_m = 'high'"), "must be a number"),
+        (MISSION.format(sx=40).replace("altitude_m = 40", "altitude_m = -40"), "outside"),
+        (MISSION.format(sx=400), "inside an obstacle"),
+        (MISSION.format(sx=-50), "outside the scene bounds"),
+        (MISSION.format(sx=40).replace("[[paths]]", "[randomisation]\npath = 'sometimes'\n[[paths]]"), "'path' must be one of"),
+        (MISSION.format(sx=40).replace('expected = [[40, 200], [760, 200]]', 'expected = [[40, 200]]'), "at least 2"),
+    ],
+)
+def test_bad_missions_give_one_line_and_exit_2(tmp_path, cli, text, needle):
+    user_scene(tmp_path)
+    (tmp_path / "mission.toml").write_text(text)
+    r = cli("scene", "show", str(tmp_path / "mine.toml"), "--mission", str(tmp_path / "mission.toml"),
+            "--out", str(tmp_path / "out"))
+    assert r.code == 2
+    lines = r.err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.err
+
+
+def test_scene_list_and_build(cli, tmp_path):
+    r = cli("scene", "list")
+    assert r.code == 0 and all(name in r.out for name in SCENES)
+    r = cli("scene", "build", "city", "--seed", "7", "--out", str(tmp_path))
+    assert r.code == 0, r.err
+    scene = load_scene(tmp_path / "scenes" / "city-s7.toml")
+    mission, _ = load_mission(tmp_path / "missions" / "city-s7.toml")
+    assert scene.sha256 == geometry_sha256(generate("city", 7).mesh)
+    assert scene.sha256 != load_scene("city").sha256
+    assert len(mission.paths) == 3
+    r = cli("scene", "build", "forest")
+    assert r.code == 2 and "unknown scene kind" in r.err
