@@ -37,7 +37,7 @@ def test_every_autopilot_property_is_defined_by_the_model():
     assert fdm.load_model("x8")
     names = [*_GAIN_PROPERTIES.values(), "ap/bank-limit-rad", "ap/pitch-limit-rad",
              "ap/bank-rate-limit-rad_sec", "ap/course-cmd-rad", "ap/altitude-cmd-m",
-             "ap/airspeed-cmd-mps", "ap/engaged", "ap/integrator-trigger", "ap/pitch-bias-rad",
+             "ap/airspeed-cmd-mps", "ap/engaged", "ap/bank-mode", "ap/bank-direct-rad", "ap/integrator-trigger", "ap/pitch-bias-rad",
              "fcs/throttle-total-norm", "fcs/elevator-pos-rad", "fcs/aileron-pos-rad"]
     for name in names:
         fdm[name]  # raises KeyError when the XML does not define it
@@ -189,3 +189,20 @@ def test_start_position_maps_into_jsbsim():
     assert (s.x_m, s.y_m, s.z_m) == pytest.approx((500.0, -300.0, 80.0), abs=0.05)
     assert aircraft._fdm["position/h-sl-meters"] == pytest.approx(330.0, abs=0.05)
     assert math.degrees(s.heading_rad) == pytest.approx(30.0, abs=0.5)
+
+
+def test_direct_bank_command_flies_the_closed_form_turn_rate():
+    aircraft = X8(0, 0, 100, 0.0, 30.0)
+    aircraft.autopilot.command_bank(math.radians(-30.0))  # left bank: heading grows (CCW)
+    fly_for(aircraft, 8.0)
+    track = fly_for(aircraft, 10.0, every=1)
+    rate = np.diff(np.unwrap(track.course)) * aircraft.rates.physics_hz
+    bank = track.bank.to_numpy()[1:]
+    speed = track.v.to_numpy()[1:]
+    expected = -G * np.tan(bank) / speed  # heading rate of a coordinated turn, CCW positive
+    assert np.mean(rate) > 0.0
+    assert np.mean(rate) == pytest.approx(np.mean(expected), rel=0.08)
+    assert math.degrees(abs(np.mean(bank))) == pytest.approx(30.0, abs=3.0)
+    aircraft.autopilot.command(heading_rad=0.0)  # hands the bank back to the course loop
+    fly_for(aircraft, 30.0)
+    assert abs(math.degrees(aircraft.state().course_rad)) < 2.0

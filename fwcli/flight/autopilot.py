@@ -22,11 +22,11 @@ class AutopilotGains:
     """Largest bank the course loop commands."""
     pitch_limit_deg: float = 15.0
     """Largest pitch the altitude loop commands."""
-    bank_rate_limit_deg_s: float = 30.0
+    bank_rate_limit_deg_s: float = 60.0
     """Rate limit on the bank command: a stepped bank excites the X8's strong roll-yaw coupling."""
     course_kp: float = 1.5
     """Bank command (rad) per rad of course error."""
-    roll_kp: float = 0.3
+    roll_kp: float = 0.5
     """Aileron (normalised) per rad of bank error."""
     roll_kd: float = 0.25
     """Aileron per rad/s of roll rate (damping)."""
@@ -95,6 +95,8 @@ class Autopilot:
         self._course = pm.get_node("ap/course-cmd-rad")
         self._altitude = pm.get_node("ap/altitude-cmd-m")
         self._airspeed = pm.get_node("ap/airspeed-cmd-mps")
+        self._bank_mode = pm.get_node("ap/bank-mode")
+        self._bank_direct = pm.get_node("ap/bank-direct-rad")
         for name, prop in _GAIN_PROPERTIES.items():
             fdm[prop] = getattr(gains, name)
         fdm["ap/bank-limit-rad"] = math.radians(gains.bank_limit_deg)
@@ -119,10 +121,22 @@ class Autopilot:
             raise ValueError("autopilot commands must be finite")
         if heading_rad is not None:
             self._course.set_double_value(heading_to_psi(heading_rad))
+            self._bank_mode.set_double_value(0.0)
         if altitude_m is not None:
             self._altitude.set_double_value(altitude_m + self._ground_m)
         if airspeed_mps is not None:
             self._airspeed.set_double_value(airspeed_mps)
+
+    def command_bank(self, bank_rad: float | None) -> None:
+        """Fly a given bank (positive right wing down) instead of holding a course; ``None``
+        hands the bank back to the course loop. The bank limit still applies."""
+        if bank_rad is None:
+            self._bank_mode.set_double_value(0.0)
+            return
+        if not math.isfinite(bank_rad):
+            raise ValueError("bank command must be finite")
+        self._bank_direct.set_double_value(bank_rad)
+        self._bank_mode.set_double_value(1.0)
 
     @property
     def bank_command_rad(self) -> float:

@@ -77,17 +77,21 @@ def _obstacle_xy(centreline: np.ndarray, ob: Obstacle) -> np.ndarray:
     return centreline[i] + ob.side * ob.offset_m * geo.left_normals(centreline)[i]
 
 
+# No sidestep starts in the first RUN_UP_M of a lane: an obstacle first seen at the start has
+# the design's V t_d + L + margin (~150 m) of room, and more.
+RUN_UP_M, RUN_OUT_M = 100.0, 30.0
+
+
 def _spread(rng: np.random.Generator, n: int, length_m: float, path_offset_m: float,
             radius_m: float = TURN_RADIUS_M) -> list[float]:
     """Arc lengths of n obstacles, one per equal cell of the lane, jittered within the cell so
     that each sidestep (2 w long) stays inside it: sidesteps never overlap, none leaves the lane."""
     w = geo.sidestep_half_width_m(path_offset_m, radius_m)
-    margin = 40.0
-    cell = (length_m - 2 * margin) / n
+    cell = (length_m - RUN_UP_M - RUN_OUT_M) / n
     if cell < 2 * w:
         raise ValueError(f"{n} obstacles do not fit in {length_m:.0f} m with sidesteps {2 * w:.0f} m long")
     slack = 0.5 * cell - w
-    return [float(margin + (i + 0.5) * cell + rng.uniform(-slack, slack)) for i in range(n)]
+    return [float(RUN_UP_M + (i + 0.5) * cell + rng.uniform(-slack, slack)) for i in range(n)]
 
 
 def _path(name: str, expected: np.ndarray) -> FlightPath:
@@ -119,17 +123,18 @@ def _finish(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
 def city(seed: int = 0) -> GeneratedScene:
     """1000 m x 600 m of streets and buildings 15-150 m tall; three avenues, one per path.
 
-    Avenues are 100 m between building faces: room for a 28 m sidestep around a tower standing
-    across the centreline with 20 m clearance each side. Towers along an avenue are spaced by
-    at least two sidestep half-widths (2 x 126 m), so each is passed without turning twice at once.
+    Avenues are 140 m between building faces: room for a 33 m sidestep around a tower standing
+    across the centreline with 28 m clearance to the tower and 37 m to the facades. Towers
+    along an avenue are spaced by at least two sidestep half-widths (2 x 137 m).
     """
     rng = np.random.default_rng(seed)
     altitude = 40.0
     avenues = {"sparse": (100.0, 1), "medium": (300.0, 2), "dense": (500.0, 3)}
-    half_width = 50.0
+    half_width = 70.0
+    sidestep = 33.0
     parts = [_ground(-100, 1100, -100, 700)]
     # Building blocks between and beside the avenues, cut by north-south side streets.
-    rows = [(0.0, 50.0), (150.0, 250.0), (350.0, 450.0), (550.0, 600.0)]
+    rows = [(0.0, 30.0), (170.0, 230.0), (370.0, 430.0), (570.0, 600.0)]
     for y0, y1 in rows:
         x = rng.uniform(0, 15)
         while x < 1000:
@@ -137,7 +142,7 @@ def city(seed: int = 0) -> GeneratedScene:
             x1 = min(x + width, 1000.0)
             # Most roofs above the 40 m flight altitude; some low buildings to see over.
             height = rng.uniform(50, 150) if rng.random() < 0.8 else rng.uniform(15, 35)
-            depth_split = rng.random() < 0.4 and (y1 - y0) > 60
+            depth_split = rng.random() < 0.4 and (y1 - y0) >= 60
             if depth_split:
                 ym = 0.5 * (y0 + y1)
                 for a, b in ((y0, ym - 5), (ym + 5, y1)):
@@ -148,18 +153,18 @@ def city(seed: int = 0) -> GeneratedScene:
             x = x1 + rng.uniform(15, 25)
     paths = []
     for name, (yc, n_towers) in avenues.items():
-        centreline = np.column_stack([np.linspace(40, 960, 461), np.full(461, yc)])
-        length = 920.0
+        centreline = np.column_stack([np.linspace(20, 980, 481), np.full(481, yc)])
+        length = 960.0
         obstacles = [
-            Obstacle(s, int(rng.choice([-1, 1])), 10.0, 28.0)
-            for s in _spread(rng, n_towers, length, 28.0)
+            Obstacle(s, int(rng.choice([-1, 1])), 10.0, sidestep)
+            for s in _spread(rng, n_towers, length, sidestep)
         ]
         for ob in obstacles:
             cx, cy = _obstacle_xy(centreline, ob)
             h = rng.uniform(60, 120)
             parts.append(geo.box((cx, cy, h / 2), (30.0, 30.0, h)))
         paths.append(_path(name, _expected_path(centreline, obstacles)))
-    assert half_width - 28.0 >= 20.0  # the sidestep keeps 20 m from the avenue's faces
+    assert half_width - sidestep >= 30.0  # the sidestep keeps 30 m from the avenue's faces
     return GeneratedScene(
         name="city", generator="city", seed=seed, mesh=_finish(parts),
         bounds_min=(0.0, 0.0, 0.0), bounds_max=(1000.0, 600.0, 300.0), altitude_m=altitude,

@@ -14,14 +14,16 @@
   <property value="0">ap/engaged</property>
   <property value="-1">ap/integrator-trigger</property>  <!-- FGPID: 0 integrates, <0 resets -->
   <property value="0">ap/course-cmd-rad</property>
+  <property value="0">ap/bank-mode</property>
+  <property value="0">ap/bank-direct-rad</property>
   <property value="0">ap/altitude-cmd-m</property>
   <property value="30">ap/airspeed-cmd-mps</property>
   <property value="0.785398">ap/bank-limit-rad</property>
   <property value="0.261799">ap/pitch-limit-rad</property>
   <property value="0">ap/pitch-bias-rad</property>
-  <property value="0.523599">ap/bank-rate-limit-rad_sec</property>
+  <property value="1.047198">ap/bank-rate-limit-rad_sec</property>
   <property value="1.5">ap/course-kp</property>
-  <property value="0.3">ap/roll-kp</property>
+  <property value="0.5">ap/roll-kp</property>
   <property value="0.25">ap/roll-kd</property>
   <property value="1.5">ap/pitch-kp</property>
   <property value="0.2">ap/pitch-kd</property>
@@ -40,7 +42,9 @@
         </atan2>
       </function>
     </fcs_function>
-    <!-- Zero while disengaged, so the rate limiter below starts from wings level. -->
+    <!-- The bank to fly: from the course loop (ap/bank-mode 0) or given directly (1, for
+         planners whose primitives are constant-bank arcs); clipped to the bank limit, and zero
+         while disengaged so the rate limiter below starts from wings level. -->
     <fcs_function name="ap/bank-cmd-rad">
       <function>
         <product>
@@ -49,7 +53,13 @@
             <product><value>-1</value><property>ap/bank-limit-rad</property></product>
             <min>
               <property>ap/bank-limit-rad</property>
-              <product><property>ap/course-kp</property><property>ap/course-error-rad</property></product>
+              <sum>
+                <product>
+                  <difference><value>1</value><property>ap/bank-mode</property></difference>
+                  <property>ap/course-kp</property><property>ap/course-error-rad</property>
+                </product>
+                <product><property>ap/bank-mode</property><property>ap/bank-direct-rad</property></product>
+              </sum>
             </min>
           </max>
         </product>

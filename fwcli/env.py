@@ -1,0 +1,193 @@
+"""The paper's MDP as a Gymnasium environment, ``fwcli/FixedWingAvoid-v0``.
+
+State: the depth map (or its encoder latent) and the target features [d / d_max, bearing / pi].
+Actions (8): a waypoint ``waypoint_distance_m`` ahead at a yaw change of 0, +-pi/6, +-pi/4 or
++-pi/3 from the current course, or keep flying to the previous waypoint. Reward (paper, with
+the distance in metres; DESIGN.md explains why): r = r_target + r_collision + r_dis + r_track.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from fwcli.simulation import EpisodeSpec, Observation, Simulation, Waypoint, episode_spec
+from fwcli.world.camera import CameraConfig
+from fwcli.world.mission import Mission, load_mission
+from fwcli.world.scene import Scene, load_scene
+
+ENV_ID = "fwcli/FixedWingAvoid-v0"
+# Yaw changes of actions 0..6; action 7 keeps the previous waypoint.
+YAW_CHANGES_RAD = (0.0, math.pi / 6, -math.pi / 6, math.pi / 4, -math.pi / 4, math.pi / 3, -math.pi / 3)
+KEEP_WAYPOINT = 7
+N_ACTIONS = 8
+MAX_DISTANCE_FEATURE = 4.0
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """The paper's reward weights C1..C4 and how the distance in r_dis is measured."""
+
+    target: float = 30.0
+    """C1: paid once when the target is reached."""
+    collision: float = -30.0
+    """C2: paid once on collision (and on leaving the scene)."""
+    distance: float = 0.5
+    """C3: per metre (or per unit of d / d_max) of progress towards the target."""
+    track: float = 1.0
+    """C4: times the cosine between target and UAV bearings from the take-off point."""
+    distance_units: str = "metres"
+    """'metres' (default) or 'normalised' (d / d_max, the paper's other reading)."""
+    d_max_m: float = 1300.0
+
+    def __post_init__(self) -> None:
+        if self.distance_units not in ("metres", "normalised"):
+            raise ValueError("distance_units must be 'metres' or 'normalised'")
+
+
+# -- reward terms: pure functions ---------------------------------------------------------
+
+
+def r_target(reached: bool, c1: float) -> float:
+    return c1 if reached else 0.0
+
+
+def r_collision(collided: bool, c2: float) -> float:
+    return c2 if collided else 0.0
+
+
+def r_dis(d_prev: float, d_now: float, c3: float) -> float:
+    """Progress towards the target this step, weighted."""
+    return c3 * (d_prev - d_now)
+
+
+def r_track(target_rel: tuple[float, float], ego_rel: tuple[float, float], c4: float) -> float:
+    """C4 cos(angle between the target and the UAV, both seen from the take-off point);
+    1 while the UAV is still at the take-off point."""
+    nt, ne = math.hypot(*target_rel), math.hypot(*ego_rel)
+    if ne < 1e-6 or nt < 1e-6:
+        return c4
+    return c4 * (target_rel[0] * ego_rel[0] + target_rel[1] * ego_rel[1]) / (nt * ne)
+
+
+def action_to_waypoint(action: int, obs: Observation, previous: Waypoint | None, distance_m: float) -> Waypoint:
+    """The waypoint an action asks for, from the current position and course."""
+    if action == KEEP_WAYPOINT and previous is not None:
+        return previous
+    yaw = YAW_CHANGES_RAD[action] if action != KEEP_WAYPOINT else 0.0
+    h = obs.course_rad + yaw
+    x, y, _ = obs.position
+    return Waypoint(x + distance_m * math.cos(h), y + distance_m * math.sin(h))
+
+
+def target_features(obs: Observation, d_max_m: float) -> np.ndarray:
+    """[d / d_max, bearing / pi] as float32."""
+    return np.array([min(obs.distance_m / d_max_m, MAX_DISTANCE_FEATURE), obs.bearing_rad / math.pi],
+                    dtype=np.float32)
+
+
+class FixedWingAvoidEnv(gym.Env):
+    """Obstacle avoidance for the X8 in one scene and mission.
+
+    Parameters
+    ----------
+    scene : a shipped scene's name, a scene TOML or mesh path, or a loaded ``Scene``
+    mission : a mission name or path, or a loaded ``Mission`` (default: the scene's own)
+    encoder : optional callable (H, W) depth -> (K,) latent; the observation then carries
+        ``latent`` instead of ``depth``
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        scene: str | Path | Scene = "city",
+        mission: str | Path | Mission | None = None,
+        reward: RewardConfig = RewardConfig(),
+        camera: CameraConfig = CameraConfig(),
+        encoder=None,
+        depth_model=None,
+    ):
+        super().__init__()
+        the_scene = scene if isinstance(scene, Scene) else load_scene(scene)
+        if isinstance(mission, Mission):
+            the_mission = mission
+        else:
+            the_mission, _ = load_mission(mission or the_scene.name, the_scene)
+        self.mission = the_mission
+        self.reward_config = reward
+        self.encoder = encoder
+        self.sim = Simulation(the_scene, the_mission, camera, depth_model=depth_model)
+        target_space = spaces.Box(low=np.array([0.0, -1.0], dtype=np.float32),
+                                  high=np.array([MAX_DISTANCE_FEATURE, 1.0], dtype=np.float32))
+        if encoder is None:
+            image = spaces.Box(0.0, camera.max_range_m, (1, camera.height_px, camera.width_px), np.float32)
+            self.observation_space = spaces.Dict({"depth": image, "target": target_space})
+        else:
+            latent = spaces.Box(-np.inf, np.inf, (encoder.latent_dim,), np.float32)
+            self.observation_space = spaces.Dict({"latent": latent, "target": target_space})
+        self.action_space = spaces.Discrete(N_ACTIONS)
+        self._obs: Observation | None = None
+        self._waypoint: Waypoint | None = None
+        self._decisions = 0
+        self._origin = (0.0, 0.0)
+
+    def _observation(self, obs: Observation) -> dict[str, np.ndarray]:
+        target = target_features(obs, self.reward_config.d_max_m)
+        if self.encoder is None:
+            return {"depth": obs.depth[None, :, :], "target": target}
+        return {"latent": self.encoder(obs.depth), "target": target}
+
+    def _distance(self, obs: Observation) -> float:
+        d = obs.distance_m
+        return d / self.reward_config.d_max_m if self.reward_config.distance_units == "normalised" else d
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        spec = options.get("spec")
+        if spec is None:
+            # A training episode: the mission's randomisation, drawn from this env's generator.
+            index = int(options.get("episode", self.np_random.integers(2**31)))
+            spec = episode_spec(self.mission, index, int(options.get("mission_seed", self.mission.seed)))
+        if not isinstance(spec, EpisodeSpec):
+            raise TypeError("options['spec'] must be an EpisodeSpec")
+        self._obs = self.sim.reset(spec)
+        self._waypoint = None
+        self._decisions = 0
+        self._origin = spec.start_xy
+        return self._observation(self._obs), {"spec": spec, "outcome": None}
+
+    def step(self, action):
+        action = int(action)
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be in 0..{N_ACTIONS - 1}, got {action}")
+        c = self.reward_config
+        before = self._obs
+        self._waypoint = action_to_waypoint(action, before, self._waypoint, self.mission.waypoint_distance_m)
+        outcome = self.sim.advance(self.mission.decision_period_s, self._waypoint)
+        self._decisions += 1
+        obs = self._obs = self.sim.observe() if outcome != "sim_error" else before
+        ox, oy = self._origin
+        tx, ty = before.target_xy
+        x, y, _ = obs.position
+        terms = {
+            "target": r_target(outcome == "success", c.target),
+            "collision": r_collision(outcome in ("collision", "out_of_bounds"), c.collision),
+            "distance": r_dis(self._distance(before), self._distance(obs), c.distance),
+            "track": r_track((tx - ox, ty - oy), (x - ox, y - oy), c.track),
+        }
+        terminated = outcome is not None
+        truncated = not terminated and self._decisions >= self.mission.max_decisions
+        if truncated:
+            outcome = "timeout"
+        info = {"outcome": outcome, "reward_terms": terms, "decisions": self._decisions}
+        return self._observation(obs), float(sum(terms.values())), terminated, truncated, info
+
+
+gym.register(id=ENV_ID, entry_point="fwcli.env:FixedWingAvoidEnv")

@@ -1,0 +1,1 @@
+"""Methods: everything that flies. One protocol, so one runner evaluates them all."""

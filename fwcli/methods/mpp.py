@@ -1,0 +1,315 @@
+"""The sampling-based motion-primitive planner (MPP) after Paranjape et al. (IJRR 2015).
+
+Candidates are constant-bank arcs entered after a delay on the bank already commanded, checked
+against the current depth image only (the paper's baseline "samples only within the visible
+area"). See shared/design/motion_primitive_planner.md; the memory of past frames and the
+terminal escape check are options, off by default.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import cv2
+import numpy as np
+
+from fwcli.simulation import Bank, Command, EpisodeSpec, Observation
+from fwcli.world.camera import CameraConfig
+from fwcli.world.frames import body_to_scene
+from fwcli.world.mission import Mission
+
+G = 9.81
+FREE, OCCUPIED, UNKNOWN = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class MPPConfig:
+    """Planner parameters (defaults: the design note's suggested values at 30 m/s)."""
+
+    t_delay_s: float = 1.0
+    """t_d: the previous bank is held this long before a primitive's own bank. Measured on
+    our X8: the autopilot takes 1.9 s from wings level to 90% of a 40 deg bank, about 1 s
+    to half of it (docs/planner.md)."""
+    horizon_s: float = 4.5
+    """T_h: duration of the arc after the delay; V (t_d + T_h) <= D_max - r_safe."""
+    n_banks: int = 13
+    """Number of banks on the even grid over [-bank_limit, bank_limit]."""
+    bank_limit_deg: float = 45.0
+    wings_level_variants: bool = True
+    """Add 'arc for T_h / 2, then wings level' variants (doubles the set)."""
+    r_safe_m: float = 10.0
+    k_range: float = 0.05
+    """The safety radius grows with depth: r = r_safe + k z, absorbing depth-scale error."""
+    sample_step_m: float = 5.0
+    """Spacing of the checked points along a primitive (<= r_safe / 2)."""
+    plan_hz: float = 10.0
+    c_des_m: float = 50.0
+    """Desired clearance: less is penalised."""
+    w_goal: float = 1.0
+    w_heading: float = 0.5
+    w_clearance: float = 1.0
+    w_bank: float = 0.1
+    w_change: float = 0.2
+    hysteresis: float = 0.05
+    """Keep the current primitive unless the best beats it by this much."""
+    memory_frames: int = 0
+    """Past depth frames also consulted for points unknown in the newest (0: off)."""
+    escape_check: bool = False
+    """Require a max-bank turn-around from the committed segment's end to be known-free."""
+
+    def __post_init__(self) -> None:
+        if self.n_banks < 2 or self.plan_hz <= 0 or self.horizon_s <= 0 or self.t_delay_s < 0:
+            raise ValueError("n_banks >= 2, plan_hz > 0, horizon_s > 0, t_delay_s >= 0")
+        if not 0 < self.bank_limit_deg < 80:
+            raise ValueError("bank_limit_deg must be in (0, 80)")
+        if not 0 < self.sample_step_m <= self.r_safe_m / 2:
+            raise ValueError("sample_step_m must be in (0, r_safe_m / 2]")
+
+    @classmethod
+    def from_dict(cls, values: dict) -> MPPConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown planner parameter(s): {', '.join(unknown)}")
+        return cls(**values)
+
+
+# -- primitives: pure geometry ---------------------------------------------------------------
+
+
+def heading_rate(bank_rad: float, speed_mps: float) -> float:
+    """Coordinated turn: heading rate (CCW positive) for a bank (right wing down positive)."""
+    return -G * math.tan(bank_rad) / speed_mps
+
+
+def arc(x: float, y: float, heading: float, speed: float, omega: float, t: np.ndarray):
+    """Closed-form positions and headings after time(s) ``t`` at constant heading rate."""
+    h = heading + omega * t
+    if abs(omega) < 1e-9:
+        return x + speed * t * math.cos(heading), y + speed * t * math.sin(heading), h
+    r = speed / omega
+    return x + r * (np.sin(h) - math.sin(heading)), y - r * (np.cos(h) - math.cos(heading)), h
+
+
+def rollout(x0: float, y0: float, heading0: float, speed: float, segments: list[tuple[float, float]],
+            step_s: float) -> np.ndarray:
+    """Positions along consecutive constant-bank segments [(bank, duration), ...].
+
+    Returns (N, 4): x, y, heading, time since the start, sampled every ``step_s``.
+    """
+    out = []
+    x, y, h, t0 = x0, y0, heading0, 0.0
+    for bank, duration in segments:
+        omega = heading_rate(bank, speed)
+        n = max(int(math.ceil(duration / step_s)), 1)
+        t = np.linspace(duration / n, duration, n)
+        xs, ys, hs = arc(x, y, h, speed, omega, t)
+        out.append(np.column_stack([np.broadcast_to(xs, t.shape), np.broadcast_to(ys, t.shape),
+                                    hs, t0 + t]))
+        x, y, h, t0 = float(out[-1][-1, 0]), float(out[-1][-1, 1]), float(out[-1][-1, 2]), t0 + duration
+    return np.concatenate(out)
+
+
+# -- checking points against a depth image ------------------------------------------------------
+
+
+class DepthFrame:
+    """One depth image with its pose and min-filtered copies for window queries."""
+
+    # Window half-sizes (pixels) of the min-filtered copies, at most 25% apart so the window
+    # used (the next size up) is never much larger than the point's safety sphere.
+    HALF_SIZES = (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 19, 24, 30, 38, 48, 60, 75, 94, 118, 148)
+
+    def __init__(self, depth: np.ndarray, position, roll: float, pitch: float, heading: float,
+                 camera: CameraConfig):
+        self.position = np.asarray(position, dtype=np.float64)
+        self.rotation = body_to_scene(roll, pitch, heading)
+        self.camera = camera
+        d = np.nan_to_num(depth.astype(np.float32), nan=-1.0)  # NaN: unknown, reads as blocked
+        # Min filters compose (a box of half-size a then b is one of a + b), so each level is
+        # the previous one eroded by the difference: far cheaper than each from scratch.
+        levels = [d]
+        for prev, h in zip(self.HALF_SIZES, self.HALF_SIZES[1:]):
+            k = 2 * (h - prev) + 1
+            levels.append(cv2.erode(levels[-1], np.ones((k, k), np.uint8), borderType=cv2.BORDER_REPLICATE))
+        self.levels = np.stack(levels)
+
+    def check(self, points: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Status (FREE / OCCUPIED / UNKNOWN) and clearance of scene points (M, 3)."""
+        cam = self.camera
+        rel = (points - self.position) @ self.rotation  # scene -> body (x fwd, y left, z up)
+        xc, yc, zc = -rel[:, 1], -rel[:, 2], rel[:, 0]
+        status = np.full(len(points), UNKNOWN, dtype=np.int8)
+        clearance = np.full(len(points), np.nan)
+        dist = np.linalg.norm(rel, axis=1)
+        ok = (zc > 1e-3) & (dist + radius <= cam.max_range_m)
+        f = cam.focal_px
+        cx, cy = cam.centre_px
+        zs = np.where(ok, zc, 1.0)
+        u = f * xc / zs + cx
+        v = f * yc / zs + cy
+        half = f * radius / zs
+        ok &= (u - half >= 0) & (u + half < cam.width_px) & (v - half >= 0) & (v + half < cam.height_px)
+        level = np.searchsorted(np.array(self.HALF_SIZES), np.ceil(half))
+        ok &= level < len(self.HALF_SIZES)
+        idx = np.flatnonzero(ok)
+        if len(idx):
+            window_min = self.levels[level[idx], v[idx].astype(int), u[idx].astype(int)]
+            clearance[idx] = window_min - zc[idx]
+            free = window_min > zc[idx] + radius[idx]
+            status[idx] = np.where(free, FREE, OCCUPIED)
+            status[idx[window_min < 0]] = UNKNOWN  # NaN pixels in the window
+        return status, clearance
+
+
+class MotionPrimitivePlanner:
+    """Plans a constant-bank primitive at ``plan_hz`` from the newest depth frame."""
+
+    name = "mpp"
+
+    def __init__(self, config: MPPConfig = MPPConfig(), camera: CameraConfig = CameraConfig()):
+        self.config = config
+        self.camera = camera
+        self.decision_period_s = 1.0 / config.plan_hz
+        c = config
+        limit = math.radians(c.bank_limit_deg)
+        self.banks = np.linspace(-limit, limit, c.n_banks)
+        self._frames: list[DepthFrame] = []
+
+    # -- Method protocol --------------------------------------------------------------------
+
+    def reset(self, mission: Mission, spec: EpisodeSpec) -> None:
+        self._goal = np.asarray(spec.target_xy, dtype=np.float64)
+        self._bank_prev = 0.0
+        self._current: tuple[float, np.ndarray, float] | None = None  # (bank, absolute points, t0)
+        self._frames = []
+        self.fallbacks = 0
+        self.emergencies = 0
+        self.plans = 0
+        self._emergency: float | None = None  # the latched emergency bank, while one lasts
+
+    def episode_stats(self) -> dict[str, float]:
+        return {"mpp_fallbacks": float(self.fallbacks), "mpp_emergency_turns": float(self.emergencies)}
+
+    def act(self, obs: Observation) -> Command:
+        c = self.config
+        frame = DepthFrame(obs.depth, obs.position, obs.bank_rad, obs.pitch_rad, obs.heading_rad, self.camera)
+        self._frames = [frame] + self._frames[: c.memory_frames]
+        self.plans += 1
+        best = self._plan(obs)
+        if best is not None:
+            bank, points = best
+            self._emergency = None
+            self._current = (bank, points, obs.t_s)
+            self._bank_prev = bank
+            return Bank(bank)
+        self.fallbacks += 1
+        if self._current is not None:
+            bank, points, t0 = self._current
+            rest = points[points[:, 3] + t0 > obs.t_s]
+            if len(rest) and self._all_free(rest, obs):
+                return Bank(bank)
+        self.emergencies += 1
+        if self._emergency is None:
+            # Chosen once and held until a candidate is free: flipping sides mid-turn, at a
+            # roll rate of 60 deg/s, would leave the aircraft wings level in front of the wall.
+            self._emergency = self._emergency_bank(obs)
+        self._bank_prev = self._emergency
+        return Bank(self._emergency)
+
+    # -- planning -----------------------------------------------------------------------------
+
+    def _candidates(self, obs: Observation) -> list[tuple[float, list[tuple[float, float]]]]:
+        c = self.config
+        delay = (self._bank_prev, c.t_delay_s)
+        out = [(b, [delay, (b, c.horizon_s)]) for b in self.banks]
+        if c.wings_level_variants:
+            out += [(b, [delay, (b, c.horizon_s / 2), (0.0, c.horizon_s / 2)]) for b in self.banks if b != 0.0]
+        return out
+
+    def _status(self, points: np.ndarray, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
+        """Status and clearance of primitive points, newest frame first, then memory."""
+        c = self.config
+        xyz = np.column_stack([points[:, 0], points[:, 1], np.full(len(points), obs.position[2])])
+        dist = np.linalg.norm(xyz - np.asarray(obs.position), axis=1)
+        radius = c.r_safe_m + c.k_range * dist
+        status, clearance = self._frames[0].check(xyz, radius)
+        for frame in self._frames[1:]:
+            unknown = status == UNKNOWN
+            if not unknown.any():
+                break
+            s, cl = frame.check(xyz[unknown], radius[unknown])
+            status[unknown], clearance[unknown] = s, cl
+        # Points the last plans already checked (within the committed distance) are skipped.
+        commit = obs.airspeed_mps * (c.t_delay_s + 1.0 / c.plan_hz)
+        near = dist < commit
+        status[near] = FREE
+        return status, clearance
+
+    def _all_free(self, points: np.ndarray, obs: Observation) -> bool:
+        status, _ = self._status(points, obs)
+        return bool(np.all(status == FREE))
+
+    def _plan(self, obs: Observation) -> tuple[float, np.ndarray] | None:
+        c = self.config
+        x, y, _ = obs.position
+        speed = max(obs.airspeed_mps, 1.0)
+        step = c.sample_step_m / speed
+        limit = math.radians(c.bank_limit_deg)
+        d0 = float(np.linalg.norm(self._goal - (x, y)))
+        candidates = [(bank, rollout(x, y, obs.course_rad, speed, segments, step))
+                      for bank, segments in self._candidates(obs)]
+        # One vectorised check of every candidate's points, then split back.
+        all_status, all_clearance = self._status(np.concatenate([p for _, p in candidates]), obs)
+        splits = np.cumsum([len(p) for _, p in candidates])[:-1]
+        scored = []
+        for (bank, pts), status, clearance in zip(candidates, np.split(all_status, splits),
+                                                  np.split(all_clearance, splits)):
+            if not np.all(status == FREE):
+                continue
+            if c.escape_check and not self._escape_free(pts, obs, speed, step):
+                continue
+            end = pts[-1]
+            length = speed * pts[-1, 3]
+            to_goal = self._goal - end[:2]
+            psi_goal = math.atan2(to_goal[1], to_goal[0])
+            dpsi = abs(math.atan2(math.sin(psi_goal - end[2]), math.cos(psi_goal - end[2])))
+            c_min = np.nanmin(clearance) if np.isfinite(clearance).any() else c.c_des_m
+            cost = (c.w_goal * (float(np.linalg.norm(to_goal)) - d0) / length
+                    + c.w_heading * dpsi / math.pi
+                    + c.w_clearance * max(0.0, c.c_des_m - c_min) / c.c_des_m
+                    + c.w_bank * abs(bank) / limit
+                    + c.w_change * abs(bank - self._bank_prev) / limit)
+            scored.append((cost, bank, pts))
+        if not scored:
+            return None
+        scored.sort(key=lambda s: s[0])
+        best_cost, bank, pts = scored[0]
+        # Hysteresis: stay on the current primitive's bank unless the best is clearly better.
+        for cost, b, p in scored:
+            if b == self._bank_prev and cost <= best_cost + c.hysteresis:
+                return b, p
+        return bank, pts
+
+    def _escape_free(self, pts: np.ndarray, obs: Observation, speed: float, step: float) -> bool:
+        """A max-bank 180 deg turn from the end of the committed segment, either way, is free."""
+        c = self.config
+        commit_t = c.t_delay_s + 1.0 / c.plan_hz
+        i = min(int(np.searchsorted(pts[:, 3], commit_t)), len(pts) - 1)
+        x, y, h = pts[i, 0], pts[i, 1], pts[i, 2]
+        limit = math.radians(c.bank_limit_deg)
+        turn_s = math.pi / abs(heading_rate(limit, speed))
+        for bank in (limit, -limit):
+            turn = rollout(x, y, h, speed, [(bank, turn_s)], step)
+            if self._all_free(turn, obs):
+                return True
+        return False
+
+    def _emergency_bank(self, obs: Observation) -> float:
+        """Maximum bank towards the image half with more free depth (the ATA's stand-in)."""
+        depth = np.nan_to_num(obs.depth, nan=0.0)
+        w = depth.shape[1] // 2
+        limit = math.radians(self.config.bank_limit_deg)
+        # Right half freer: bank right (positive).
+        return limit if depth[:, w:].mean() > depth[:, :w].mean() else -limit

@@ -1,0 +1,225 @@
+"""One UAV in one scene: flight, camera and collision joined, for the env and the evaluator.
+
+Every method flies through this class, so every method gets the same dynamics, the same
+checks and the same records. Methods command either a waypoint (the paper's actions) or a bank
+(constant-bank primitives of the planner); the autopilot holds altitude and airspeed.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from fwcli.errors import SimError
+from fwcli.flight import X8, AutopilotGains, FlightState, Rates
+from fwcli.flight.guidance import course_to
+from fwcli.world.camera import CameraConfig, DepthCamera
+from fwcli.world.collision import CollisionWorld
+from fwcli.world.frames import body_to_scene
+from fwcli.world.mission import Mission
+from fwcli.world.scene import Scene
+
+OUTCOMES = ("success", "collision", "out_of_bounds", "timeout", "sim_error")
+
+TRAJECTORY_COLUMNS = ["t_s", "x_m", "y_m", "z_m", "airspeed_mps", "bank_deg", "course_deg", "clearance_m"]
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """Everything random about one episode, fixed before it starts."""
+
+    index: int
+    path: str
+    start_xy: tuple[float, float]
+    heading_rad: float
+    target_xy: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """Fly towards a point (pure pursuit on course)."""
+
+    x_m: float
+    y_m: float
+
+
+@dataclass(frozen=True)
+class Bank:
+    """Fly a constant bank, positive right wing down."""
+
+    bank_rad: float
+
+
+Command = Waypoint | Bank
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a method may see: the depth image, its own state and the goal. Never the scene."""
+
+    depth: np.ndarray = field(repr=False)
+    """(H, W) float32 z-depth, metres."""
+    t_s: float
+    position: tuple[float, float, float]
+    course_rad: float
+    heading_rad: float
+    bank_rad: float
+    pitch_rad: float
+    airspeed_mps: float
+    target_xy: tuple[float, float]
+    goal_radius_m: float
+
+    @property
+    def distance_m(self) -> float:
+        return math.dist(self.position[:2], self.target_xy)
+
+    @property
+    def bearing_rad(self) -> float:
+        """Bearing of the target relative to the course, (-pi, pi], CCW positive."""
+        b = course_to(self.position[0], self.position[1], *self.target_xy) - self.course_rad
+        return math.atan2(math.sin(b), math.cos(b))
+
+
+def episode_spec(mission: Mission, index: int, seed: int) -> EpisodeSpec:
+    """The randomisation of episode ``index``: a function of (scene, path, index, seed) only,
+    so every method and every worker count flies the same episodes."""
+    scene_key = zlib.crc32(mission.scene_ref.encode())
+    paths = mission.paths
+    if mission.randomisation.path == "cycle":
+        k = index % len(paths)
+    else:
+        k = int(np.random.default_rng([seed, scene_key, index]).integers(len(paths)))
+    path = paths[k]
+    rng = np.random.default_rng([seed, scene_key, index, k + 1])
+    r = mission.randomisation.start_offset_m * math.sqrt(rng.random())
+    theta = 2.0 * math.pi * rng.random()
+    jitter = math.radians(mission.randomisation.heading_jitter_deg) * rng.uniform(-1.0, 1.0)
+    return EpisodeSpec(
+        index=index,
+        path=path.name,
+        start_xy=(path.start_xy[0] + r * math.cos(theta), path.start_xy[1] + r * math.sin(theta)),
+        heading_rad=math.radians(path.heading_deg) + jitter,
+        target_xy=path.target_xy,
+    )
+
+
+class Simulation:
+    """Joins the X8, the depth camera and collision checks over one scene and mission."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        mission: Mission,
+        camera: CameraConfig = CameraConfig(),
+        rates: Rates | None = None,
+        gains: AutopilotGains = AutopilotGains(),
+        depth_model=None,
+    ):
+        self.scene = scene
+        self.mission = mission
+        self.rates = rates or Rates(decision_period_s=mission.decision_period_s)
+        self.gains = gains
+        self.camera = DepthCamera(scene.mesh, camera)
+        self.collision = CollisionWorld(scene.mesh)
+        self.depth_model = depth_model
+        """Optional: turns the ray-cast depth into an estimate (noise model, learned depth)."""
+        self.aircraft: X8 | None = None
+        self.spec: EpisodeSpec | None = None
+        self._rows: list[list[float]] = []
+        self._state: FlightState | None = None
+        self._command: Command | None = None
+        self.min_clearance_m = math.inf
+
+    # -- episode ---------------------------------------------------------------------------
+
+    def reset(self, spec: EpisodeSpec) -> Observation:
+        self.spec = spec
+        x, y = spec.start_xy
+        self.aircraft = X8(x, y, self.mission.altitude_m, spec.heading_rad, self.mission.airspeed_mps,
+                           self.scene.geo, self.rates, self.gains)
+        self._rows = []
+        self._command = None
+        self.min_clearance_m = math.inf
+        self._state = self.aircraft.state()
+        self._record(self._state)
+        return self.observe()
+
+    @property
+    def t_s(self) -> float:
+        return self._state.t_s
+
+    @property
+    def state(self) -> FlightState:
+        return self._state
+
+    def observe(self) -> Observation:
+        s = self._state
+        depth = self.camera.render(s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
+        if self.depth_model is not None:
+            depth = self.depth_model(depth, self)
+        return Observation(
+            depth=depth, t_s=s.t_s, position=s.position, course_rad=s.course_rad,
+            heading_rad=s.heading_rad, bank_rad=s.roll_rad,
+            pitch_rad=s.pitch_rad, airspeed_mps=s.airspeed_mps, target_xy=self.spec.target_xy,
+            goal_radius_m=self.mission.goal_radius_m,
+        )
+
+    def advance(self, duration_s: float, command: Command) -> str | None:
+        """Fly ``command`` for ``duration_s`` (whole guidance periods). Returns the outcome if
+        the episode ended on the way (success, collision, out_of_bounds, sim_error), else None."""
+        aircraft = self.aircraft
+        autopilot = aircraft.autopilot
+        self._command = command
+        if isinstance(command, Bank):
+            autopilot.command_bank(command.bank_rad)
+        n_guidance = max(1, round(duration_s * self.rates.guidance_hz))
+        tx, ty = self.spec.target_xy
+        r_goal = self.mission.goal_radius_m
+        lo, hi = self.scene.bounds_min, self.scene.bounds_max
+        s = self._state
+        rotation = body_to_scene(s.roll_rad, s.pitch_rad, s.heading_rad)
+        try:
+            for _ in range(n_guidance):
+                if isinstance(command, Waypoint):
+                    autopilot.command(heading_rad=course_to(s.x_m, s.y_m, command.x_m, command.y_m))
+                for _ in range(self.rates.steps_per_guidance):
+                    aircraft.step()
+                    x, y, z = aircraft.position()
+                    if self.collision.collides((x, y, z), rotation):
+                        self._finish()
+                        return "collision"
+                    if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and lo[2] <= z <= hi[2]):
+                        self._finish()
+                        return "out_of_bounds"
+                    if (x - tx) ** 2 + (y - ty) ** 2 <= r_goal * r_goal:
+                        self._finish()
+                        return "success"
+                s = self._state = aircraft.state()
+                rotation = body_to_scene(s.roll_rad, s.pitch_rad, s.heading_rad)
+                self._record(s, rotation)
+        except SimError:
+            return "sim_error"
+        return None
+
+    def _finish(self) -> None:
+        """Record the final state where the episode ended (mid guidance period)."""
+        try:
+            self._state = self.aircraft.state()
+        except SimError:
+            return
+        self._record(self._state)
+
+    def _record(self, s: FlightState, rotation: np.ndarray | None = None) -> None:
+        if rotation is None:
+            rotation = body_to_scene(s.roll_rad, s.pitch_rad, s.heading_rad)
+        clearance = self.collision.clearance(s.position, rotation)
+        self.min_clearance_m = min(self.min_clearance_m, clearance)
+        self._rows.append([s.t_s, s.x_m, s.y_m, s.z_m, s.airspeed_mps, math.degrees(s.roll_rad),
+                           math.degrees(s.course_rad), clearance])
+
+    def trajectory(self) -> pd.DataFrame:
+        return pd.DataFrame(self._rows, columns=TRAJECTORY_COLUMNS)
