@@ -30,8 +30,10 @@ def _root() -> None:
 
 
 def _register() -> None:
-    from fwcli.cli import fly, scene
+    from fwcli.cli import evaluate, fly, report, scene
 
+    app.command("evaluate")(evaluate.evaluate)
+    app.command("report")(report.report)
     app.command("fly")(fly.fly)
     app.add_typer(scene.app, name="scene")
 

@@ -14,6 +14,8 @@ class Method(Protocol):
     name: str
     decision_period_s: float | None
     """How often ``act`` is called; None: the mission's decision period."""
+    stat_names: tuple[str, ...]
+    """Keys of ``episode_stats``."""
 
     def reset(self, mission: Mission, spec: EpisodeSpec) -> None: ...
 
@@ -29,6 +31,7 @@ class Direct:
 
     name = "direct"
     decision_period_s: float | None = None
+    stat_names: tuple[str, ...] = ()
 
     def reset(self, mission: Mission, spec: EpisodeSpec) -> None:
         self._target = spec.target_xy

@@ -78,37 +78,59 @@ class MPPConfig:
 # -- primitives: pure geometry ---------------------------------------------------------------
 
 
-def heading_rate(bank_rad: float, speed_mps: float) -> float:
+def heading_rate(bank_rad, speed_mps: float):
     """Coordinated turn: heading rate (CCW positive) for a bank (right wing down positive)."""
-    return -G * math.tan(bank_rad) / speed_mps
+    return -G * np.tan(bank_rad) / speed_mps
 
 
-def arc(x: float, y: float, heading: float, speed: float, omega: float, t: np.ndarray):
-    """Closed-form positions and headings after time(s) ``t`` at constant heading rate."""
-    h = heading + omega * t
-    if abs(omega) < 1e-9:
-        return x + speed * t * math.cos(heading), y + speed * t * math.sin(heading), h
-    r = speed / omega
-    return x + r * (np.sin(h) - math.sin(heading)), y - r * (np.cos(h) - math.cos(heading)), h
+def arc(x, y, heading, speed: float, omega, t):
+    """Closed-form position and heading after time ``t`` at constant heading rate ``omega``.
 
-
-def rollout(x0: float, y0: float, heading0: float, speed: float, segments: list[tuple[float, float]],
-            step_s: float) -> np.ndarray:
-    """Positions along consecutive constant-bank segments [(bank, duration), ...].
-
-    Returns (N, 4): x, y, heading, time since the start, sampled every ``step_s``.
+    All of x, y, heading, omega, t broadcast (numpy), so many arcs are one call.
     """
-    out = []
-    x, y, h, t0 = x0, y0, heading0, 0.0
-    for bank, duration in segments:
-        omega = heading_rate(bank, speed)
-        n = max(int(math.ceil(duration / step_s)), 1)
-        t = np.linspace(duration / n, duration, n)
-        xs, ys, hs = arc(x, y, h, speed, omega, t)
-        out.append(np.column_stack([np.broadcast_to(xs, t.shape), np.broadcast_to(ys, t.shape),
-                                    hs, t0 + t]))
-        x, y, h, t0 = float(out[-1][-1, 0]), float(out[-1][-1, 1]), float(out[-1][-1, 2]), t0 + duration
-    return np.concatenate(out)
+    h = heading + omega * t
+    straight = np.abs(omega) < 1e-9
+    safe = np.where(straight, 1.0, omega)
+    r = speed / safe
+    xa = np.where(straight, x + speed * t * np.cos(heading), x + r * (np.sin(h) - np.sin(heading)))
+    ya = np.where(straight, y + speed * t * np.sin(heading), y - r * (np.cos(h) - np.cos(heading)))
+    return xa, ya, h
+
+
+def rollout(x0: float, y0: float, heading0: float, speed: float, banks: np.ndarray,
+            durations: tuple[float, ...], step_s: float) -> np.ndarray:
+    """Sample K primitives of consecutive constant-bank segments.
+
+    Parameters
+    ----------
+    banks : (S, K) bank of each of S segments for each of K primitives (rad)
+    durations : (S,) duration of each segment, the same for every primitive (s)
+
+    Returns
+    -------
+    (K, N, 4) float64: x, y, heading and time since the start, every ``step_s``.
+    """
+    banks = np.atleast_2d(np.asarray(banks, dtype=np.float64))
+    total = float(sum(durations))
+    n = max(int(math.ceil(total / step_s - 1e-9)), 1)
+    t = np.minimum(step_s * np.arange(1, n + 1), total)[None, :]
+    k = banks.shape[1]
+    out = np.empty((k, n, 4))
+    out[:, :, 3] = t
+    xs, ys, hs = np.full((k, 1), x0), np.full((k, 1), y0), np.full((k, 1), heading0)
+    start = 0.0
+    for seg, duration in enumerate(durations):
+        omega = heading_rate(banks[seg], speed)[:, None]
+        tau = np.clip(t - start, 0.0, duration)
+        xa, ya, ha = arc(xs, ys, hs, speed, omega, tau)
+        inside = (t > start - 1e-12) & (t <= start + duration + 1e-12)
+        mask = np.broadcast_to(inside, (k, n))
+        out[:, :, 0] = np.where(mask, xa, out[:, :, 0])
+        out[:, :, 1] = np.where(mask, ya, out[:, :, 1])
+        out[:, :, 2] = np.where(mask, ha, out[:, :, 2])
+        xs, ys, hs = arc(xs, ys, hs, speed, omega, duration)
+        start += duration
+    return out
 
 
 # -- checking points against a depth image ------------------------------------------------------
@@ -167,6 +189,7 @@ class MotionPrimitivePlanner:
     """Plans a constant-bank primitive at ``plan_hz`` from the newest depth frame."""
 
     name = "mpp"
+    stat_names = ("mpp_fallbacks", "mpp_emergency_turns")
 
     def __init__(self, config: MPPConfig = MPPConfig(), camera: CameraConfig = CameraConfig()):
         self.config = config
@@ -220,13 +243,25 @@ class MotionPrimitivePlanner:
 
     # -- planning -----------------------------------------------------------------------------
 
-    def _candidates(self, obs: Observation) -> list[tuple[float, list[tuple[float, float]]]]:
+    def _candidates(self, obs: Observation, step_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Banks (K,) and sampled points (K, N, 4) of every candidate primitive."""
         c = self.config
-        delay = (self._bank_prev, c.t_delay_s)
-        out = [(b, [delay, (b, c.horizon_s)]) for b in self.banks]
+        x, y, _ = obs.position
+        speed = max(obs.airspeed_mps, 1.0)
+        k = len(self.banks)
+        prev = np.full(k, self._bank_prev)
+        # Every candidate: the delay on the bank already commanded, then its own bank ...
+        banks = [self.banks]
+        points = [rollout(x, y, obs.course_rad, speed, np.stack([prev, self.banks, self.banks]),
+                          (c.t_delay_s, c.horizon_s / 2, c.horizon_s / 2), step_s)]
         if c.wings_level_variants:
-            out += [(b, [delay, (b, c.horizon_s / 2), (0.0, c.horizon_s / 2)]) for b in self.banks if b != 0.0]
-        return out
+            # ... or that bank for half the horizon, then wings level.
+            turning = self.banks[self.banks != 0.0]
+            banks.append(turning)
+            points.append(rollout(x, y, obs.course_rad, speed,
+                                  np.stack([prev[: len(turning)], turning, np.zeros_like(turning)]),
+                                  (c.t_delay_s, c.horizon_s / 2, c.horizon_s / 2), step_s))
+        return np.concatenate(banks), np.concatenate(points)
 
     def _status(self, points: np.ndarray, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
         """Status and clearance of primitive points, newest frame first, then memory."""
@@ -258,14 +293,13 @@ class MotionPrimitivePlanner:
         step = c.sample_step_m / speed
         limit = math.radians(c.bank_limit_deg)
         d0 = float(np.linalg.norm(self._goal - (x, y)))
-        candidates = [(bank, rollout(x, y, obs.course_rad, speed, segments, step))
-                      for bank, segments in self._candidates(obs)]
-        # One vectorised check of every candidate's points, then split back.
-        all_status, all_clearance = self._status(np.concatenate([p for _, p in candidates]), obs)
-        splits = np.cumsum([len(p) for _, p in candidates])[:-1]
+        banks, points = self._candidates(obs, step)
+        k, n, _ = points.shape
+        # One vectorised check of every candidate's points.
+        all_status, all_clearance = self._status(points.reshape(k * n, 4), obs)
+        all_status, all_clearance = all_status.reshape(k, n), all_clearance.reshape(k, n)
         scored = []
-        for (bank, pts), status, clearance in zip(candidates, np.split(all_status, splits),
-                                                  np.split(all_clearance, splits)):
+        for bank, pts, status, clearance in zip(banks, points, all_status, all_clearance):
             if not np.all(status == FREE):
                 continue
             if c.escape_check and not self._escape_free(pts, obs, speed, step):
@@ -300,11 +334,8 @@ class MotionPrimitivePlanner:
         x, y, h = pts[i, 0], pts[i, 1], pts[i, 2]
         limit = math.radians(c.bank_limit_deg)
         turn_s = math.pi / abs(heading_rate(limit, speed))
-        for bank in (limit, -limit):
-            turn = rollout(x, y, h, speed, [(bank, turn_s)], step)
-            if self._all_free(turn, obs):
-                return True
-        return False
+        turns = rollout(x, y, h, speed, np.array([[limit, -limit]]), (turn_s,), step)
+        return any(self._all_free(turn, obs) for turn in turns)
 
     def _emergency_bank(self, obs: Observation) -> float:
         """Maximum bank towards the image half with more free depth (the ATA's stand-in)."""

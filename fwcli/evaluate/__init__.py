@@ -1,0 +1,1 @@
+"""Evaluation: the episode runner, the worker pool with resume, and the metrics."""

@@ -1,0 +1,81 @@
+"""One episode of one method: fly it, time its decisions, measure it."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import pandas as pd
+
+from fwcli.evaluate.metrics import METRIC_COLUMNS, episode_metrics, percentile
+from fwcli.simulation import Bank, EpisodeSpec, Simulation, Waypoint
+
+TIMING_PREFIX = "time_"
+BASE_COLUMNS = ("episode", "path", "seed", "outcome", "start_x_m", "start_y_m", "start_heading_deg", "decisions")
+TIMING_COLUMNS = (f"{TIMING_PREFIX}decision_p50_ms", f"{TIMING_PREFIX}decision_p95_ms", f"{TIMING_PREFIX}episode_s")
+
+
+def episode_columns(method) -> list[str]:
+    """The columns of episodes.csv for a method, in order."""
+    return [*BASE_COLUMNS, *METRIC_COLUMNS, *method.stat_names, *TIMING_COLUMNS]
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    row: dict
+    """One row of episodes.csv."""
+    trajectory: pd.DataFrame
+    decisions: pd.DataFrame
+
+
+def run_episode(sim: Simulation, method, spec: EpisodeSpec, seed: int) -> EpisodeRecord:
+    """Fly ``method`` through ``spec`` until success, failure or the mission's time limit."""
+    mission = sim.mission
+    t_start = time.perf_counter()
+    obs = sim.reset(spec)
+    method.reset(mission, spec)
+    period = method.decision_period_s or mission.decision_period_s
+    limit_s = mission.max_decisions * mission.decision_period_s
+    outcome = None
+    decisions, latencies = [], []
+    while outcome is None:
+        if sim.t_s >= limit_s - 1e-9:
+            outcome = "timeout"
+            break
+        t0 = time.perf_counter()
+        command = method.act(obs)
+        latencies.append(time.perf_counter() - t0)
+        decisions.append(_decision_row(obs, command, latencies[-1]))
+        outcome = sim.advance(min(period, limit_s - sim.t_s), command)
+        if outcome is None:
+            obs = sim.observe()
+    trajectory = sim.trajectory()
+    expected = mission.path(spec.path).expected_array
+    row = {
+        "episode": spec.index,
+        "path": spec.path,
+        "seed": seed,
+        "outcome": outcome,
+        "start_x_m": spec.start_xy[0],
+        "start_y_m": spec.start_xy[1],
+        "start_heading_deg": math.degrees(spec.heading_rad),
+        "decisions": len(decisions),
+        **episode_metrics(trajectory, expected),
+        **method.episode_stats(),
+        f"{TIMING_PREFIX}decision_p50_ms": percentile(latencies, 50) * 1e3,
+        f"{TIMING_PREFIX}decision_p95_ms": percentile(latencies, 95) * 1e3,
+        f"{TIMING_PREFIX}episode_s": time.perf_counter() - t_start,
+    }
+    return EpisodeRecord({c: row[c] for c in episode_columns(method)}, trajectory, pd.DataFrame(decisions))
+
+
+def _decision_row(obs, command, latency_s: float) -> dict:
+    if isinstance(command, Waypoint):
+        kind, a, b = "waypoint", command.x_m, command.y_m
+    elif isinstance(command, Bank):
+        kind, a, b = "bank", math.degrees(command.bank_rad), math.nan
+    else:
+        raise TypeError(f"a method returned {command!r}, not a Waypoint or Bank")
+    return {"t_s": obs.t_s, "x_m": obs.position[0], "y_m": obs.position[1], "command": kind,
+            "value_a": a, "value_b": b, f"{TIMING_PREFIX}latency_ms": latency_s * 1e3}

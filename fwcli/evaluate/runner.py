@@ -1,0 +1,256 @@
+"""Run a method over a mission's episodes, in parallel, resumably (``fwcli evaluate``)."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import hashlib
+import math
+import multiprocessing as mp
+import platform
+import subprocess
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from fwcli import __version__
+from fwcli.errors import UserError
+from fwcli.evaluate.episode import TIMING_PREFIX, EpisodeRecord, episode_columns, run_episode
+from fwcli.evaluate.rundir import RunDir
+from fwcli.methods.registry import make_method
+from fwcli.simulation import Simulation, episode_spec
+from fwcli.world.camera import CameraConfig
+from fwcli.world.mission import Mission, load_mission
+from fwcli.world.raycast import heightmap
+from fwcli.world.scene import Scene, load_scene, project_root
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that decides a run's episodes (written to the manifest, read back on resume)."""
+
+    scene: str
+    """A shipped scene's name or the path of a scene TOML or mesh."""
+    mission: str | None
+    """A mission TOML; None: the scene's own."""
+    method: str
+    episodes: int
+    seed: int
+    method_options: dict = field(default_factory=dict)
+    depth_source: str = "oracle"
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RunConfig:
+        return cls(**{f.name: d[f.name] for f in dataclasses.fields(cls) if f.name in d})
+
+
+def load_world(config: RunConfig) -> tuple[Scene, Mission]:
+    scene = load_scene(config.scene)
+    mission, _ = load_mission(config.mission or scene.name, scene)
+    return scene, mission
+
+
+# -- workers ---------------------------------------------------------------------------------
+
+_WORKER: dict = {}
+
+
+def _worker_init(config: RunConfig) -> None:
+    scene, mission = load_world(config)
+    _WORKER["sim"] = Simulation(scene, mission, CameraConfig())
+    _WORKER["method"] = make_method(config.method, CameraConfig(), config.method_options)
+    _WORKER["config"] = config
+
+
+def _worker_episode(index: int) -> EpisodeRecord:
+    sim, method, config = _WORKER["sim"], _WORKER["method"], _WORKER["config"]
+    return run_episode(sim, method, episode_spec(sim.mission, index, config.seed), config.seed)
+
+
+def _failed_record(index: int, config: RunConfig, mission: Mission, columns: list[str],
+                   reason: str) -> EpisodeRecord:
+    """The row of an episode whose worker crashed or raised: outcome sim_error, NaN metrics."""
+    import pandas as pd
+
+    from fwcli.simulation import TRAJECTORY_COLUMNS
+
+    spec = episode_spec(mission, index, config.seed)
+    known = {"episode": index, "path": spec.path, "seed": config.seed, "outcome": "sim_error",
+             "start_x_m": spec.start_xy[0], "start_y_m": spec.start_xy[1],
+             "start_heading_deg": math.degrees(spec.heading_rad), "decisions": 0}
+    row = {c: known.get(c, math.nan) for c in columns}
+    return EpisodeRecord(row, pd.DataFrame(columns=TRAJECTORY_COLUMNS), pd.DataFrame({"error": [reason]}))
+
+
+# -- the run ---------------------------------------------------------------------------------
+
+
+def git_revision() -> str:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=project_root(), capture_output=True,
+                             text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=project_root(),
+                               capture_output=True, text=True, check=True).stdout.strip()
+        return rev + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def file_sha256(path: Path | None) -> str | None:
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path and path.is_file() else None
+
+
+def manifest(config: RunConfig, scene: Scene, mission: Mission, method) -> dict:
+    import embreex  # noqa: F401  (version below)
+    import fcl
+    import gymnasium
+    import jsbsim
+    import trimesh
+
+    from fwcli.flight import AutopilotGains, Rates
+
+    versions = {"fwcli": __version__, "python": platform.python_version(), "jsbsim": jsbsim.__version__,
+                "numpy": np.__version__, "trimesh": trimesh.__version__, "gymnasium": gymnasium.__version__,
+                "python-fcl": getattr(fcl, "__version__", "unknown")}
+    method_config = dataclasses.asdict(method.config) if hasattr(method, "config") else {}
+    return {
+        "config": dataclasses.asdict(config),
+        "command": sys.argv,
+        "git_revision": git_revision(),
+        "versions": versions,
+        "scene": {"name": scene.name, "mesh": str(scene.mesh_path), "geometry_sha256": scene.sha256,
+                  "mesh_file_sha256": file_sha256(scene.mesh_path), "bounds_min": scene.bounds_min,
+                  "bounds_max": scene.bounds_max, "geo": dataclasses.asdict(scene.geo)},
+        "mission": {"file": str(mission.source), "file_sha256": file_sha256(mission.source),
+                    "resolved": {k: v for k, v in dataclasses.asdict(mission).items() if k != "paths"},
+                    "paths": [p.name for p in mission.paths]},
+        "method": {"name": config.method, "config": method_config,
+                   "decision_period_s": method.decision_period_s or mission.decision_period_s},
+        "camera": dataclasses.asdict(CameraConfig()),
+        "rates": dataclasses.asdict(Rates(decision_period_s=mission.decision_period_s)),
+        "autopilot": dataclasses.asdict(AutopilotGains()),
+        "started_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def save_scene_map(run: RunDir, scene: Scene, mission: Mission) -> None:
+    """What the report needs to draw trajectories over the scene without the mesh."""
+    z, extent = heightmap(scene, cell_m=2.0)
+    paths = {p.name: p.expected_array for p in mission.paths}
+    np.savez_compressed(run.path / "scene_map.npz", z=z, extent=np.array(extent),
+                        altitude_m=mission.altitude_m, goal_radius_m=mission.goal_radius_m,
+                        path_names=np.array(list(paths)), **{f"expected_{k}": v for k, v in paths.items()},
+                        **{f"target_{p.name}": np.array(p.target_xy) for p in mission.paths})
+
+
+def run_evaluation(
+    config: RunConfig,
+    out: Path,
+    workers: int = 1,
+    resume: bool = False,
+    on_episode: Callable[[dict], None] | None = None,
+) -> RunDir:
+    """Run (or finish) the episodes of ``config`` into ``out``; returns the run directory."""
+    run = RunDir(out)
+    if resume:
+        if not run.manifest_path.is_file():
+            raise UserError(f"{out}: not a run directory (no manifest.json) to resume")
+        config = RunConfig.from_dict(run.read_manifest()["config"])
+    elif run.episodes_csv.exists():
+        raise UserError(f"{out} already holds a run; use --resume {out} to finish it, or another --out")
+    if config.episodes < 1:
+        raise UserError("--episodes must be at least 1")
+    if workers < 1:
+        raise UserError("--workers must be at least 1")
+    scene, mission = load_world(config)
+    method = make_method(config.method, CameraConfig(), config.method_options)
+    run.create()
+    if not resume:
+        run.write_manifest(manifest(config, scene, mission, method))
+        save_scene_map(run, scene, mission)
+    pending = [i for i in range(config.episodes) if i not in run.done()]
+    columns = episode_columns(method)
+
+    def record(rec: EpisodeRecord) -> None:
+        run.append(rec)
+        if on_episode is not None:
+            on_episode(rec.row)
+
+    if workers == 1:
+        sim = Simulation(scene, mission, CameraConfig())
+        for i in pending:
+            try:
+                rec = run_episode(sim, method, episode_spec(mission, i, config.seed), config.seed)
+            except Exception:  # a bug in one episode must not cost the run: logged, marked
+                _log_error(run, i, traceback.format_exc())
+                rec = _failed_record(i, config, mission, columns, "exception (see errors.log)")
+            record(rec)
+    else:
+        _run_pool(config, mission, columns, pending, workers, run, record)
+    finished = run.finalize()
+    m = run.read_manifest()
+    m["finished_at"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    m["episodes_recorded"] = int(len(finished))
+    run.write_manifest(m)
+    return run
+
+
+def _log_error(run: RunDir, index: int, text: str) -> None:
+    with (run.path / "errors.log").open("a") as fh:
+        fh.write(f"--- episode {index} ({datetime.now(timezone.utc).isoformat(timespec='seconds')})\n{text}\n")
+    print(f"fwcli: episode {index} failed and is marked sim_error (see {run.path / 'errors.log'})",
+          file=sys.stderr)
+
+
+def _run_pool(config: RunConfig, mission: Mission, columns: list[str], pending: list[int], workers: int,
+              run: RunDir, record: Callable[[EpisodeRecord], None]) -> None:
+    """Episodes over a process pool, at most ``workers`` in flight. A worker that dies breaks
+    the pool: the episodes then in flight are re-run one at a time in a fresh pool, and the one
+    that kills its worker again is recorded as sim_error."""
+    context = mp.get_context("spawn")  # torch and Embree threads do not survive fork well
+    queue = list(pending)
+    suspects: list[int] = []
+    while queue or suspects:
+        solo = bool(suspects)
+        batch = [suspects.pop(0)] if solo else queue
+        with cf.ProcessPoolExecutor(1 if solo else workers, mp_context=context,
+                                    initializer=_worker_init, initargs=(config,)) as pool:
+            in_flight: dict[cf.Future, int] = {}
+            broken = False
+            while (batch or in_flight) and not broken:
+                while batch and len(in_flight) < (1 if solo else workers):
+                    i = batch.pop(0)
+                    in_flight[pool.submit(_worker_episode, i)] = i
+                done, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
+                for fut in done:
+                    i = in_flight.pop(fut)
+                    try:
+                        rec = fut.result()
+                    except cf.process.BrokenProcessPool:
+                        broken = True
+                        if solo:
+                            _log_error(run, i, "the worker process died running this episode, twice")
+                            record(_failed_record(i, config, mission, columns, "worker crashed"))
+                        else:
+                            suspects.append(i)
+                        continue
+                    except Exception:
+                        _log_error(run, i, traceback.format_exc())
+                        rec = _failed_record(i, config, mission, columns, "exception (see errors.log)")
+                    record(rec)
+            if broken:
+                suspects.extend(in_flight.values())
+                suspects.sort()
+            if not solo:
+                queue = batch
+
+
+def timing_columns(columns) -> list[str]:
+    return [c for c in columns if c.startswith(TIMING_PREFIX)]
+

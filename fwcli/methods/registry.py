@@ -1,0 +1,40 @@
+"""Method names for the CLI and the evaluator, and how each is built."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from fwcli.config import read_toml
+from fwcli.errors import UserError
+from fwcli.world.camera import CameraConfig
+
+METHODS = {
+    "mpp": "the sampling-based motion-primitive planner (Paranjape et al. 2015)",
+    "direct": "fly straight at the target, ignoring the camera (a floor to beat)",
+}
+
+
+def method_options(path: Path | None) -> dict[str, Any]:
+    """Parameters for a method from a TOML file (flat keys), or none."""
+    return {} if path is None else dict(read_toml(path))
+
+
+def make_method(name: str, camera: CameraConfig = CameraConfig(), options: dict[str, Any] | None = None):
+    """Build a method by name; ``options`` override its config's defaults."""
+    options = options or {}
+    if name == "mpp":
+        from fwcli.methods.mpp import MotionPrimitivePlanner, MPPConfig
+
+        try:
+            config = MPPConfig.from_dict(options)
+        except (TypeError, ValueError) as exc:
+            raise UserError(f"planner config: {exc}") from None
+        return MotionPrimitivePlanner(config, camera)
+    if name == "direct":
+        from fwcli.methods.base import Direct
+
+        if options:
+            raise UserError("method 'direct' takes no parameters")
+        return Direct()
+    raise UserError(f"unknown method '{name}' (choose from {', '.join(METHODS)})")

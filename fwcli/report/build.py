@@ -1,0 +1,44 @@
+"""Rebuild a run's summary and plots, and side-by-side tables of several runs."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from fwcli.errors import UserError
+from fwcli.report.run_plots import plot_trajectories, plot_xy_trend
+from fwcli.report.tables import comparison, comparison_markdown, summarize, summary_markdown
+
+
+def read_run(run_dir: Path) -> tuple[dict, pd.DataFrame]:
+    csv_path = run_dir / "episodes.csv"
+    manifest_path = run_dir / "manifest.json"
+    if not csv_path.is_file() or not manifest_path.is_file():
+        raise UserError(f"{run_dir}: not a run directory (needs episodes.csv and manifest.json)")
+    df = pd.read_csv(csv_path)
+    if df.empty:
+        raise UserError(f"{run_dir}: episodes.csv has no episodes yet")
+    return json.loads(manifest_path.read_text()), df.sort_values("episode", kind="stable")
+
+
+def build_run_report(run_dir: Path) -> list[Path]:
+    """summary.md, summary.csv, trajectories.png and xy_trend.png of one run."""
+    manifest, df = read_run(run_dir)
+    (run_dir / "summary.md").write_text(summary_markdown(df, manifest))
+    summarize(df).to_csv(run_dir / "summary.csv", index=False)
+    title = f"{manifest['config']['method']} on {manifest['scene']['name']}: {len(df)} episodes"
+    airspeed = manifest["mission"]["resolved"]["airspeed_mps"]
+    return [run_dir / "summary.md", run_dir / "summary.csv",
+            plot_trajectories(run_dir, df, title), plot_xy_trend(run_dir, df, airspeed)]
+
+
+def build_comparison(run_dirs: Sequence[Path], out: Path) -> list[Path]:
+    """comparison.md and comparison.csv: methods x scenes."""
+    table = comparison([read_run(d) for d in run_dirs])
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / "comparison.csv", index=False)
+    (out / "comparison.md").write_text(comparison_markdown(table))
+    return [out / "comparison.md", out / "comparison.csv"]

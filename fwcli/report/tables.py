@@ -1,0 +1,115 @@
+"""Success rates with Wilson intervals and metric summaries, from episodes.csv alone."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import pandas as pd
+
+from fwcli.evaluate.metrics import wilson_interval
+from fwcli.simulation import OUTCOMES
+
+# Metrics summarised over successful episodes (a crash's path length says little).
+SUCCESS_METRICS = ("flight_time_s", "path_length_ratio", "cross_track_rms_m", "mean_abs_course_rate_deg_s",
+                   "max_bank_deg", "curvature_integral_rad")
+
+
+def success_row(df: pd.DataFrame) -> dict:
+    n = len(df)
+    k = int((df["outcome"] == "success").sum())
+    lo, hi = wilson_interval(k, n)
+    row = {"episodes": n, "successes": k, "success_rate": k / n if n else math.nan, "ci95_low": lo, "ci95_high": hi}
+    for outcome in OUTCOMES[1:]:
+        row[outcome] = int((df["outcome"] == outcome).sum())
+    ok = df[df["outcome"] == "success"]
+    for m in SUCCESS_METRICS:
+        row[m] = float(ok[m].mean()) if len(ok) else math.nan
+    row["min_clearance_m"] = float(df["min_clearance_m"].min()) if n else math.nan
+    if "time_decision_p50_ms" in df:
+        row["decision_p50_ms"] = float(df["time_decision_p50_ms"].median())
+        row["decision_p95_ms"] = float(df["time_decision_p95_ms"].median())
+    return row
+
+
+def summarize(df: pd.DataFrame) -> pd.DataFrame:
+    """One row per flight path and one 'all' row."""
+    rows = [{"path": name, **success_row(group)} for name, group in df.groupby("path", sort=True)]
+    rows.append({"path": "all", **success_row(df)})
+    return pd.DataFrame(rows)
+
+
+def fmt_rate(k: int, n: int) -> str:
+    """'74.0 [64.6, 81.6]': success % with its Wilson 95% interval."""
+    lo, hi = wilson_interval(k, n)
+    return f"{100 * k / n:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    def cell(v):
+        if isinstance(v, float):
+            return "-" if math.isnan(v) else f"{v:.2f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(v) for v in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def summary_markdown(df: pd.DataFrame, manifest: dict) -> str:
+    s = summarize(df)
+    cfg = manifest.get("config", {})
+    scene = manifest.get("scene", {}).get("name", cfg.get("scene"))
+    lines = [
+        f"# {cfg.get('method')} on {scene}",
+        "",
+        f"{len(df)} episodes, seed {cfg.get('seed')}, depth {cfg.get('depth_source', 'oracle')}; "
+        f"git {manifest.get('git_revision', 'unknown')}. Success rates with Wilson 95% intervals.",
+        "",
+        "## Outcomes",
+        "",
+        markdown_table(
+            ["path", "episodes", "success % [95% CI]", *OUTCOMES[1:]],
+            [[r.path, r.episodes, fmt_rate(r.successes, r.episodes), *[getattr(r, o) for o in OUTCOMES[1:]]]
+             for r in s.itertuples()],
+        ),
+        "",
+        "## Metrics (means over successful episodes; clearance: minimum over all)",
+        "",
+        markdown_table(
+            ["path", "flight time (s)", "path length ratio", "cross-track RMS (m)", "mean abs course rate (deg/s)",
+             "max bank (deg)", "curvature integral (rad)", "min clearance (m)"],
+            [[r.path, r.flight_time_s, r.path_length_ratio, r.cross_track_rms_m, r.mean_abs_course_rate_deg_s,
+              r.max_bank_deg, r.curvature_integral_rad, r.min_clearance_m] for r in s.itertuples()],
+        ),
+    ]
+    if "decision_p50_ms" in s:
+        lines += ["", f"Decision latency: p50 {s['decision_p50_ms'].iloc[-1]:.2f} ms, "
+                      f"p95 {s['decision_p95_ms'].iloc[-1]:.2f} ms (median over episodes)."]
+    return "\n".join(lines) + "\n"
+
+
+def comparison(runs: Sequence[tuple[dict, pd.DataFrame]]) -> pd.DataFrame:
+    """Methods x scenes: success counts and Wilson intervals, one row per (method, scene)."""
+    rows = []
+    for manifest, df in runs:
+        cfg = manifest["config"]
+        r = success_row(df)
+        rows.append({"method": cfg["method"], "scene": manifest["scene"]["name"], "seed": cfg["seed"],
+                     "depth": cfg.get("depth_source", "oracle"), **{k: r[k] for k in
+                     ("episodes", "successes", "success_rate", "ci95_low", "ci95_high", "path_length_ratio",
+                      "mean_abs_course_rate_deg_s", "min_clearance_m")}})
+    return pd.DataFrame(rows)
+
+
+def comparison_markdown(table: pd.DataFrame) -> str:
+    scenes = list(dict.fromkeys(table["scene"]))
+    methods = list(dict.fromkeys(table["method"]))
+    rows = []
+    for m in methods:
+        row = [m]
+        for sc in scenes:
+            hit = table[(table.method == m) & (table.scene == sc)]
+            row.append(fmt_rate(int(hit.successes.iloc[0]), int(hit.episodes.iloc[0])) if len(hit) else "-")
+        rows.append(row)
+    return ("Success % with Wilson 95% intervals.\n\n" + markdown_table(["method", *scenes], rows) + "\n")

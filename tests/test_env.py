@@ -1,0 +1,122 @@
+"""The Gymnasium env of the paper's MDP: API checks and reward terms by hand."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fwcli.env as fenv
+from fwcli.env import FixedWingAvoidEnv, RewardConfig, action_to_waypoint
+from fwcli.simulation import EpisodeSpec, Waypoint
+from tests.worlds import write_world
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("envworld")
+    return write_world(folder, boxes=[((400.0, 150.0, 50.0), (40.0, 40.0, 100.0))], target=(400.0, 0.0))
+
+
+def test_gymnasium_and_sb3_checkers_pass(world):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    scene, mission = world
+    env = gym.make(fenv.ENV_ID, scene=str(scene), mission=str(mission))
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(FixedWingAvoidEnv(str(scene), str(mission)), warn=False)
+
+
+def test_reward_terms_match_a_hand_computation_on_a_scripted_flight(world):
+    scene, mission = world
+    env = FixedWingAvoidEnv(str(scene), str(mission))
+    spec = EpisodeSpec(index=0, path="a", start_xy=(40.0, 0.0), heading_rad=0.0, target_xy=(400.0, 0.0))
+    obs, info = env.reset(seed=0, options={"spec": spec})
+    assert obs["target"] == pytest.approx([360.0 / 1300.0, 0.0], abs=1e-3)
+    origin = np.array(spec.start_xy)
+    target = np.array(spec.target_xy)
+    total, steps = 0.0, 0
+    actions = [0, 1, 2, 7, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+    prev = np.array(env.sim.state.position[:2])
+    for a in actions:
+        _, reward, terminated, truncated, info = env.step(a)
+        now = np.array(env.sim.state.position[:2])
+        r_dis = 0.5 * (np.linalg.norm(target - prev) - np.linalg.norm(target - now))
+        t_rel, e_rel = target - origin, now - origin
+        r_track = float(t_rel @ e_rel / (np.linalg.norm(t_rel) * np.linalg.norm(e_rel)))
+        r_goal = 30.0 if info["outcome"] == "success" else 0.0
+        assert reward == pytest.approx(r_dis + r_track + r_goal, abs=1e-6)
+        total += reward
+        steps += 1
+        prev = now
+        if terminated or truncated:
+            break
+    assert info["outcome"] == "success" and terminated and not truncated
+    # Progress sums to the distance covered: 0.5 (360 - final distance) plus ~1 per step of tracking.
+    final = np.linalg.norm(target - prev)
+    assert total == pytest.approx(0.5 * (360.0 - final) + 30.0 + sum([1.0] * steps), abs=0.5)
+
+
+def test_collision_pays_c2_and_terminates(world):
+    scene, mission = world
+    env = FixedWingAvoidEnv(str(scene), str(mission))
+    spec = EpisodeSpec(index=0, path="a", start_xy=(400.0, 0.0), heading_rad=math.pi / 2, target_xy=(40.0, 0.0))
+    env.reset(options={"spec": spec})
+    for _ in range(20):
+        _, reward, terminated, truncated, info = env.step(0)  # straight into the box 130 m north
+        if terminated:
+            break
+    assert info["outcome"] == "collision"
+    assert info["reward_terms"]["collision"] == -30.0
+
+
+def test_timeout_is_a_truncation(world, tmp_path):
+    scene, mission = world
+    text = mission.read_text().replace("episodes = 4", "episodes = 4\nmax_decisions = 3")
+    short = tmp_path / "short.toml"
+    short.write_text(text.replace('scene = "test.toml"', f'scene = "{scene}"'))
+    env = FixedWingAvoidEnv(str(scene), str(short))
+    env.reset(seed=3)
+    out = [env.step(0) for _ in range(3)]
+    _, _, terminated, truncated, info = out[-1]
+    assert truncated and not terminated and info["outcome"] == "timeout"
+
+
+def test_normalised_distance_option_scales_r_dis(world):
+    scene, mission = world
+    env = FixedWingAvoidEnv(str(scene), str(mission), reward=RewardConfig(distance_units="normalised"))
+    spec = EpisodeSpec(index=0, path="a", start_xy=(40.0, 0.0), heading_rad=0.0, target_xy=(400.0, 0.0))
+    env.reset(options={"spec": spec})
+    _, _, _, _, info = env.step(0)
+    # ~30 m of progress in a second: 0.5 * 30 / 1300
+    assert info["reward_terms"]["distance"] == pytest.approx(0.5 * 30.0 / 1300.0, rel=0.05)
+
+
+def test_actions_turn_the_waypoint_by_the_paper_yaw_changes():
+    from fwcli.simulation import Observation
+
+    obs = Observation(np.zeros((2, 2), np.float32), 0.0, (100.0, 50.0, 40.0), math.radians(30), math.radians(30),
+                      0.0, 0.0, 30.0, (1000.0, 0.0), 30.0)
+    expected = {0: 0, 1: 30, 2: -30, 3: 45, 4: -45, 5: 60, 6: -60}
+    for action, yaw in expected.items():
+        w = action_to_waypoint(action, obs, None, 60.0)
+        heading = math.degrees(math.atan2(w.y_m - 50.0, w.x_m - 100.0))
+        assert heading == pytest.approx(30 + yaw)
+        assert math.hypot(w.x_m - 100.0, w.y_m - 50.0) == pytest.approx(60.0)
+    previous = Waypoint(5.0, 6.0)
+    assert action_to_waypoint(7, obs, previous, 60.0) is previous
+
+
+def test_same_seed_same_episode(world):
+    scene, mission = world
+    a, b = FixedWingAvoidEnv(str(scene), str(mission)), FixedWingAvoidEnv(str(scene), str(mission))
+    oa, ia = a.reset(seed=11)
+    ob, ib = b.reset(seed=11)
+    assert ia["spec"] == ib["spec"]
+    np.testing.assert_array_equal(oa["depth"], ob["depth"])
+    for act in (1, 2, 0):
+        ra, rb = a.step(act), b.step(act)
+        assert ra[1] == rb[1]

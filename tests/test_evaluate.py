@@ -1,0 +1,152 @@
+"""fwcli evaluate end to end: determinism across workers, resume after kill -9, failures, reports."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from fwcli.evaluate import runner
+from fwcli.evaluate.runner import RunConfig, run_evaluation
+from tests.worlds import write_world
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("evalworld")
+    boxes = [((350.0, 10.0, 50.0), (30.0, 30.0, 100.0))]
+    return write_world(folder, boxes, target=(700.0, 0.0), episodes=6)
+
+
+def deterministic_part(csv: Path) -> pd.DataFrame:
+    df = pd.read_csv(csv)
+    return df[[c for c in df.columns if not c.startswith("time_")]]
+
+
+def test_one_and_two_workers_give_identical_episodes(world, tmp_path):
+    scene, mission = world
+    config = RunConfig(scene=str(scene), mission=str(mission), method="mpp", episodes=4, seed=3)
+    a = run_evaluation(config, tmp_path / "w1", workers=1)
+    b = run_evaluation(config, tmp_path / "w2", workers=2)
+    pd.testing.assert_frame_equal(deterministic_part(a.episodes_csv), deterministic_part(b.episodes_csv),
+                                  check_exact=True)
+    assert (tmp_path / "w1" / "episodes.csv").read_text().count("\n") == 5
+
+
+def test_killed_run_resumes_to_the_uninterrupted_result(world, tmp_path):
+    scene, mission = world
+    config = RunConfig(scene=str(scene), mission=str(mission), method="mpp", episodes=6, seed=1)
+    full = run_evaluation(config, tmp_path / "full", workers=1)
+    out = tmp_path / "killed"
+    code = (
+        "from pathlib import Path\n"
+        "from fwcli.evaluate.runner import RunConfig, run_evaluation\n"
+        f"run_evaluation(RunConfig(scene={str(scene)!r}, mission={str(mission)!r}, method='mpp', episodes=6, seed=1),"
+        f" Path({str(out)!r}), workers=1)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT)
+    csv = out / "episodes.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if csv.exists() and csv.read_text().count("\n") >= 3:  # header + 2 episodes
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    kept = csv.read_text().count("\n") - 1
+    assert 2 <= kept < 6
+    resumed = run_evaluation(None, out, workers=2, resume=True)
+    pd.testing.assert_frame_equal(deterministic_part(resumed.episodes_csv), deterministic_part(full.episodes_csv),
+                                  check_exact=True)
+    episodes = pd.read_csv(resumed.episodes_csv)["episode"]
+    assert list(episodes) == list(range(6))  # none repeated, none lost
+
+
+def test_an_episode_that_raises_is_marked_sim_error_and_the_run_goes_on(world, tmp_path, monkeypatch, capsys):
+    scene, mission = world
+    real = runner.run_episode
+
+    def flaky(sim, method, spec, seed):
+        if spec.index == 1:
+            raise RuntimeError("injected failure")
+        return real(sim, method, spec, seed)
+
+    monkeypatch.setattr(runner, "run_episode", flaky)
+    config = RunConfig(scene=str(scene), mission=str(mission), method="direct", episodes=3, seed=0)
+    run = run_evaluation(config, tmp_path / "flaky", workers=1)
+    df = pd.read_csv(run.episodes_csv)
+    assert list(df.outcome)[1] == "sim_error"
+    assert len(df) == 3 and df.outcome.iloc[0] != "sim_error"
+    assert "injected failure" in (tmp_path / "flaky" / "errors.log").read_text()
+    assert "episode 1 failed" in capsys.readouterr().err
+
+
+def test_evaluate_cli_end_to_end_and_report_from_files(world, tmp_path, cli):
+    scene, mission = world
+    out = tmp_path / "run"
+    r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "mpp",
+            "--episodes", "3", "--out", str(out))
+    assert r.code == 0, r.err
+    for name in ("episodes.csv", "manifest.json", "summary.md", "summary.csv", "trajectories.png", "xy_trend.png",
+                 "scene_map.npz"):
+        assert (out / name).is_file(), name
+    assert len(list((out / "trajectories").glob("ep*.csv"))) == 3
+    summary = (out / "summary.md").read_text()
+    assert "success % [95% CI]" in summary and "all" in summary
+    df = pd.read_csv(out / "episodes.csv")
+    assert set(df.outcome) <= {"success", "collision", "out_of_bounds", "timeout", "sim_error"}
+    for col in ("episode", "path", "seed", "outcome", "path_length_ratio", "min_clearance_m", "time_decision_p50_ms"):
+        assert col in df
+    # report rebuilds everything from the files alone
+    (out / "summary.md").unlink()
+    (out / "trajectories.png").unlink()
+    r = cli("report", str(out))
+    assert r.code == 0, r.err
+    assert (out / "summary.md").read_text() == summary
+    assert (out / "trajectories.png").is_file()
+    # a second run on the same scene and a comparison table
+    other = tmp_path / "direct"
+    assert cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "direct",
+               "--episodes", "3", "--out", str(other)).code == 0
+    r = cli("report", str(out), str(other), "--out", str(tmp_path / "cmp"))
+    assert r.code == 0, r.err
+    table = pd.read_csv(tmp_path / "cmp" / "comparison.csv")
+    assert set(table.method) == {"mpp", "direct"} and set(table.episodes) == {3}
+    assert "mpp" in (tmp_path / "cmp" / "comparison.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--method", "teleport"], "unknown method"),
+        (["--scene", "atlantis"], "unknown scene"),
+        (["--episodes", "0"], "0"),
+        (["--workers", "0"], "0"),
+        (["--bogus"], "No such option"),
+    ],
+)
+def test_bad_input_one_line_exit_2(cli, tmp_path, args, needle):
+    r = cli("evaluate", *args, "--out", str(tmp_path / "x"))
+    assert r.code == 2
+    lines = r.err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.err
+
+
+def test_an_existing_run_is_not_overwritten(world, tmp_path, cli):
+    scene, mission = world
+    out = tmp_path / "run"
+    assert cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "direct",
+               "--episodes", "2", "--out", str(out)).code == 0
+    before = (out / "episodes.csv").read_text()
+    r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "direct",
+            "--episodes", "2", "--out", str(out))
+    assert r.code == 2 and "--resume" in r.err
+    assert (out / "episodes.csv").read_text() == before

@@ -1,0 +1,110 @@
+"""The motion-primitive planner: closed-form arcs, depth checks on synthetic images, real flights."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fwcli.evaluate.episode import run_episode
+from fwcli.methods.mpp import FREE, OCCUPIED, UNKNOWN, DepthFrame, MotionPrimitivePlanner, MPPConfig, heading_rate, rollout
+from fwcli.simulation import Simulation, episode_spec
+from fwcli.world.camera import CameraConfig
+from fwcli.world.mission import load_mission
+from tests.worlds import write_world
+
+G = 9.81
+CAM = CameraConfig()
+
+
+def test_arc_end_states_match_the_closed_form():
+    v, bank = 30.0, math.radians(45.0)
+    radius = v * v / (G * math.tan(bank))
+    quarter = (math.pi / 2) / abs(heading_rate(bank, v))
+    end = rollout(0.0, 0.0, 0.0, v, np.array([[bank]]), (quarter,), 0.05)[0, -1]
+    # A right (clockwise) quarter turn from heading east ends at (R, -R) heading south.
+    assert end[:3] == pytest.approx([radius, -radius, -math.pi / 2], abs=1e-6)
+    # Delay straight for 1 s, then a left half turn: (30 + 0, 2R), heading west.
+    half = math.pi / abs(heading_rate(bank, v))
+    end = rollout(0.0, 0.0, 0.0, v, np.array([[0.0], [-bank]]), (1.0, half), 0.05)[0, -1]
+    assert end[:3] == pytest.approx([30.0, 2 * radius, math.pi], abs=1e-6)
+    assert end[3] == pytest.approx(1.0 + half)
+
+
+def frame(depth_value: float) -> DepthFrame:
+    depth = np.full((CAM.height_px, CAM.width_px), depth_value, dtype=np.float32)
+    return DepthFrame(depth, (0.0, 0.0, 40.0), 0.0, 0.0, 0.0, CAM)
+
+
+def test_a_wall_at_100_m_rejects_samples_beyond_100_minus_r():
+    f = frame(100.0)
+    x = np.arange(15.0, 160.0, 1.0)  # nearer, the safety window would overflow the image
+    points = np.column_stack([x, np.zeros_like(x), np.full_like(x, 40.0)])
+    r_safe, k = 10.0, 0.05
+    radius = r_safe + k * x
+    status, _ = f.check(points, radius)
+    limit = (100.0 - r_safe) / (1.0 + k)  # x + r = 100
+    assert np.all(status[x < limit - 1e-6] == FREE)
+    assert np.all(status[(x > limit + 1e-6) & (x + radius <= 200.0)] == OCCUPIED)
+
+
+def test_points_outside_the_field_of_view_are_unknown():
+    f = frame(200.0)
+    points = np.array([[50.0, 60.0, 40.0], [50.0, -60.0, 40.0], [-20.0, 0.0, 40.0], [50.0, 0.0, 40.0]])
+    status, _ = f.check(points, np.full(4, 10.0))
+    assert list(status) == [UNKNOWN, UNKNOWN, UNKNOWN, FREE]
+
+
+def test_empty_sky_accepts_every_primitive_inside_the_field_of_view():
+    planner = MotionPrimitivePlanner(MPPConfig(), CAM)
+    from fwcli.simulation import EpisodeSpec, Observation
+
+    spec = EpisodeSpec(0, "a", (0.0, 0.0), 0.0, (2000.0, 0.0))
+    planner.reset(None, spec)
+    depth = np.full((CAM.height_px, CAM.width_px), CAM.max_range_m, dtype=np.float32)
+    obs = Observation(depth, 0.0, (0.0, 0.0, 40.0), 0.0, 0.0, 0.0, 0.0, 30.0, spec.target_xy, 30.0)
+    planner._frames = [DepthFrame(depth, obs.position, 0.0, 0.0, 0.0, CAM)]
+    banks, points = planner._candidates(obs, 5.0 / 30.0)
+    c = planner.config
+    n_checked = 0
+    for pts in points:
+        xyz = np.column_stack([pts[:, 0], pts[:, 1], np.full(len(pts), 40.0)])
+        dist = np.hypot(pts[:, 0], pts[:, 1])
+        r = c.r_safe_m + c.k_range * dist
+        # In view by hand: in front, the window inside the 45 deg half-FOV, and within range.
+        half_angle = np.degrees(np.arctan2(np.abs(pts[:, 1]) + r, pts[:, 0]))
+        in_view = (pts[:, 0] > 0) & (half_angle < 45.0) & (dist + r <= 200.0)
+        commit = dist < 30.0 * (c.t_delay_s + 1.0 / c.plan_hz)
+        if np.all(in_view | commit):
+            n_checked += 1
+            status, _ = planner._status(pts, obs)
+            assert np.all(status == FREE)
+    assert n_checked >= 10
+
+
+def fly(folder, boxes, target, episodes=3):
+    scene_toml, mission_toml = write_world(folder, boxes, target=target, bounds=((0, -400, -5), (1600, 400, 300)),
+                                           episodes=episodes)
+    mission, scene = load_mission(mission_toml)
+    sim = Simulation(scene, mission)
+    planner = MotionPrimitivePlanner()
+    return [run_episode(sim, planner, episode_spec(mission, i, 0), 0) for i in range(episodes)]
+
+
+def test_flies_a_straight_corridor(tmp_path):
+    walls = [((800.0, 60.0, 50.0), (1500.0, 4.0, 100.0)), ((800.0, -60.0, 50.0), (1500.0, 4.0, 100.0))]
+    records = fly(tmp_path, walls, target=(1400.0, 0.0), episodes=2)
+    for rec in records:
+        assert rec.row["outcome"] == "success"
+        assert rec.row["min_clearance_m"] > 20.0
+
+
+def test_avoids_a_single_wall_across_the_path(tmp_path):
+    wall = [((500.0, 0.0, 50.0), (6.0, 80.0, 100.0))]
+    records = fly(tmp_path, wall, target=(1000.0, 0.0), episodes=3)
+    for rec in records:
+        assert rec.row["outcome"] == "success", rec.row
+        assert rec.row["max_bank_deg"] <= 45.0 + 1e-9
+    # The direct path would have hit the wall: the planner really went round it.
+    assert all(rec.trajectory[(rec.trajectory.x_m - 500).abs() < 5].y_m.abs().min() > 40.0 for rec in records)
