@@ -111,9 +111,11 @@ class FixedWingAvoidEnv(gym.Env):
         reward: RewardConfig = RewardConfig(),
         camera: CameraConfig = CameraConfig(),
         encoder=None,
-        depth_model=None,
+        depth_source: str = "oracle",
     ):
         super().__init__()
+        from fwcli.perception.sources import make_depth_source, scene_kind
+
         the_scene = scene if isinstance(scene, Scene) else load_scene(scene)
         if isinstance(mission, Mission):
             the_mission = mission
@@ -122,7 +124,8 @@ class FixedWingAvoidEnv(gym.Env):
         self.mission = the_mission
         self.reward_config = reward
         self.encoder = encoder
-        self.sim = Simulation(the_scene, the_mission, camera, depth_model=depth_model)
+        self.sim = Simulation(the_scene, the_mission, camera,
+                              depth_model=make_depth_source(depth_source, scene_kind(the_scene)))
         target_space = spaces.Box(low=np.array([0.0, -1.0], dtype=np.float32),
                                   high=np.array([MAX_DISTANCE_FEATURE, 1.0], dtype=np.float32))
         if encoder is None:
@@ -140,7 +143,8 @@ class FixedWingAvoidEnv(gym.Env):
     def _observation(self, obs: Observation) -> dict[str, np.ndarray]:
         target = target_features(obs, self.reward_config.d_max_m)
         if self.encoder is None:
-            return {"depth": obs.depth[None, :, :], "target": target}
+            # Pixels without an estimate (NaN, from the noisy source) read 0.
+            return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target}
         return {"latent": self.encoder(obs.depth), "target": target}
 
     def _distance(self, obs: Observation) -> float:

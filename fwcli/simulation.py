@@ -37,6 +37,7 @@ class EpisodeSpec:
     start_xy: tuple[float, float]
     heading_rad: float
     target_xy: tuple[float, float]
+    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,7 @@ def episode_spec(mission: Mission, index: int, seed: int) -> EpisodeSpec:
         start_xy=(path.start_xy[0] + r * math.cos(theta), path.start_xy[1] + r * math.sin(theta)),
         heading_rad=math.radians(path.heading_deg) + jitter,
         target_xy=path.target_xy,
+        seed=seed,
     )
 
 
@@ -138,6 +140,9 @@ class Simulation:
 
     def reset(self, spec: EpisodeSpec) -> Observation:
         self.spec = spec
+        if hasattr(self.depth_model, "reseed"):
+            # Noise is a function of the episode too, so it is the same for any worker count.
+            self.depth_model.reseed([spec.seed, spec.index])
         x, y = spec.start_xy
         self.aircraft = X8(x, y, self.mission.altitude_m, spec.heading_rad, self.mission.airspeed_mps,
                            self.scene.geo, self.rates, self.gains)

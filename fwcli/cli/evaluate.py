@@ -21,6 +21,7 @@ def evaluate(
     out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/SCENE-METHOD-sSEED).")] = None,
     resume: Annotated[Path | None, typer.Option(help="Finish a killed run in this directory; its manifest decides the rest.", file_okay=False)] = None,
     method_config: Annotated[Path | None, typer.Option(help="TOML of method parameters (e.g. the planner's).", dir_okay=False)] = None,
+    depth_source: Annotated[str, typer.Option(help="Depth the method sees: oracle (ray cast), noisy (error model) or mono (our network on the RGB frame).")] = "oracle",
 ) -> None:
     """Fly a method through a mission's episodes; write episodes.csv, trajectories, summary.md and plots."""
     from fwcli.evaluate.runner import RunConfig, load_world, run_evaluation
@@ -34,12 +35,19 @@ def evaluate(
     else:
         options = method_options(method_config)
         make_method(method, options=options)  # refuse bad names and parameters before any work
+        from fwcli.errors import UserError
+        from fwcli.perception.sources import DEPTH_SOURCES
+
+        if depth_source not in DEPTH_SOURCES:
+            raise UserError(f"unknown depth source '{depth_source}' (choose from {', '.join(DEPTH_SOURCES)})")
         config = RunConfig(scene=scene, mission=str(mission) if mission else None, method=method,
-                           episodes=1, seed=seed, method_options=options)
+                           episodes=1, seed=seed, method_options=options, depth_source=depth_source)
         _, the_mission = load_world(config)
         config = RunConfig(scene=scene, mission=config.mission, method=method,
-                           episodes=episodes or the_mission.episodes, seed=seed, method_options=options)
-        run_dir = out or Path("runs") / f"{Path(scene).stem}-{method}-s{seed}"
+                           episodes=episodes or the_mission.episodes, seed=seed, method_options=options,
+                           depth_source=depth_source)
+        suffix = "" if depth_source == "oracle" else f"-{depth_source}"
+        run_dir = out or Path("runs") / f"{Path(scene).stem}-{method}{suffix}-s{seed}"
     counts = {"done": 0, "success": 0}
     t0 = time.perf_counter()
     with progress() as bar:

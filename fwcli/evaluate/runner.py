@@ -61,9 +61,15 @@ def load_world(config: RunConfig) -> tuple[Scene, Mission]:
 _WORKER: dict = {}
 
 
+def make_simulation(config: RunConfig, scene: Scene, mission: Mission) -> Simulation:
+    from fwcli.perception.sources import make_depth_source, scene_kind
+
+    return Simulation(scene, mission, CameraConfig(), depth_model=make_depth_source(config.depth_source, scene_kind(scene)))
+
+
 def _worker_init(config: RunConfig) -> None:
     scene, mission = load_world(config)
-    _WORKER["sim"] = Simulation(scene, mission, CameraConfig())
+    _WORKER["sim"] = make_simulation(config, scene, mission)
     _WORKER["method"] = make_method(config.method, CameraConfig(), config.method_options)
     _WORKER["config"] = config
 
@@ -170,6 +176,7 @@ def run_evaluation(
         raise UserError("--workers must be at least 1")
     scene, mission = load_world(config)
     method = make_method(config.method, CameraConfig(), config.method_options)
+    make_simulation(config, scene, mission)  # a missing model or bad depth source fails here, once
     run.create()
     if not resume:
         run.write_manifest(manifest(config, scene, mission, method))
@@ -183,7 +190,7 @@ def run_evaluation(
             on_episode(rec.row)
 
     if workers == 1:
-        sim = Simulation(scene, mission, CameraConfig())
+        sim = make_simulation(config, scene, mission)
         for i in pending:
             try:
                 rec = run_episode(sim, method, episode_spec(mission, i, config.seed), config.seed)

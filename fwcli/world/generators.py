@@ -254,19 +254,21 @@ def line_cruising(seed: int = 0) -> GeneratedScene:
 
 
 def valley(seed: int = 0) -> GeneratedScene:
-    """A winding desert canyon, 120 m wide at the floor, 120-135 m deep, with rock pillars.
+    """A winding desert canyon, 100 m wide at the floor (about 120 m at flight level) and
+    120-135 m deep, with rock pillars standing out from its walls.
 
-    The centreline's bends (curvature A (2 pi / lambda)^2, radius ~250 m) leave room for the
-    pillars' sidesteps on top; the UAV flies at 50 m, below the rim.
+    The bends are as tight as the X8 allows with a margin: the centreline's curvature peaks at
+    A (2 pi / lambda)^2, a radius of at least 1.15 R (R = 92 m at 45 deg bank), so the UAV must
+    bank ~40 deg through each bend, below the rim, seeing only as far as the next wall. The
+    pillars narrow the canyon without crossing the centreline, which is the expected path.
     """
     rng = np.random.default_rng(seed)
     altitude = 50.0
-    length, width = 1300.0, 700.0
+    length, width = 1200.0, 700.0
     phase = rng.uniform(-0.5, 0.5)
-    amplitude, wavelength = 100.0 + rng.uniform(-5, 5), 1000.0
-    bend_curvature = amplitude * (2 * np.pi / wavelength) ** 2
-    # Sidesteps may fall on a bend: size them so bend plus sidestep stays within 1 / (1.15 R).
-    sidestep_radius = 1.0 / (1.0 / (1.15 * TURN_RADIUS_M) - bend_curvature)
+    amplitude, wavelength = 105.0 + rng.uniform(-5, 5), 700.0
+    bend_radius = 1.0 / (amplitude * (2 * np.pi / wavelength) ** 2)
+    assert bend_radius >= 1.15 * TURN_RADIUS_M, bend_radius
 
     def centre_y(x):
         return 350.0 + amplitude * np.sin(2 * np.pi * x / wavelength + phase)
@@ -279,19 +281,19 @@ def valley(seed: int = 0) -> GeneratedScene:
     lateral, _ = tree.query(np.column_stack([gx.ravel(), gy.ravel()]))
     lateral = lateral.reshape(gx.shape)
     rim = 120.0 + 15.0 * np.sin(gx / 83.0 + 2 * phase) * np.cos(gy / 61.0)
-    z = rim * geo.smoothstep((lateral - 60.0) / 22.0) + 1.5 * np.sin(gx / 37.0) * np.cos(gy / 29.0)
+    z = rim * geo.smoothstep((lateral - 50.0) / 22.0) + 1.5 * np.sin(gx / 37.0) * np.cos(gy / 29.0)
     parts = [geo.heightfield(xs, ys, z)]
-    cx = np.linspace(10.0, length - 10.0, 1291)
+    cx = np.linspace(10.0, length - 10.0, 1191)
     centreline = np.column_stack([cx, centre_y(cx)])
     lane_len = float(geo.arc_length(centreline)[-1])
-    obstacles = [
-        Obstacle(s, int(rng.choice([-1, 1])), 22.0, 16.0)
-        for s in _spread(rng, 4, lane_len, 16.0, sidestep_radius)
-    ]
-    for ob in obstacles:
+    cells = np.linspace(0.0, lane_len, 5)
+    for s0, s1 in zip(cells[:-1], cells[1:]):
+        # One pillar per quarter of the canyon, against a wall: its inner face is ~28 m from
+        # the centreline, which stays clear.
+        ob = Obstacle(rng.uniform(s0 + 60.0, s1 - 60.0), int(rng.choice([-1, 1])), 38.0, 0.0)
         rx, ry = _obstacle_xy(centreline, ob)
-        parts.append(geo.rock(rng, (rx, ry), rng.uniform(10.0, 12.0), rng.uniform(90.0, 110.0)))
-    full = _expected_path(centreline, obstacles, sidestep_radius)
+        parts.append(geo.rock(rng, (rx, ry), rng.uniform(8.0, 10.0), rng.uniform(90.0, 110.0)))
+    full = centreline
     s = geo.arc_length(full)
     middle = full[(s > 0.2 * s[-1]) & (s < 0.8 * s[-1])]
     paths = (_path("west-east", full), _path("east-west", full[::-1]), _path("middle", middle))
@@ -299,7 +301,7 @@ def valley(seed: int = 0) -> GeneratedScene:
         name="valley", generator="valley", seed=seed, mesh=_finish(parts),
         bounds_min=(0.0, 0.0, -10.0), bounds_max=(length, width, 300.0), altitude_m=altitude,
         paths=paths,
-        description="Winding canyon with steep walls and four rock pillars; flight at 50 m, "
+        description="Winding canyon with bends of ~1.2 R and four rock pillars; flight at 50 m, "
         "below the rim, turning with the canyon.",
     )
 

@@ -1,0 +1,1 @@
+"""Perception: the StarNet-style depth encoder, RGB rendering, monocular depth, depth error model."""

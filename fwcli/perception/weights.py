@@ -1,0 +1,69 @@
+"""Shipped and trained weights: a state dict plus a JSON manifest that vouches for it.
+
+The manifest records the command, seed, data, git revision, config, metrics and training curve,
+and the SHA-256 of the weights file. Loading checks that hash (a tampered or swapped file is
+refused), loads with ``torch.load(weights_only=True)`` (no pickled code runs), and loads the
+state dict strictly (a file of the wrong shape is refused), each with a one-line message.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import torch
+
+from fwcli.errors import UserError
+
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def save_weights(module: torch.nn.Module, stem: Path, manifest: dict) -> tuple[Path, Path]:
+    """Write ``stem.pt`` and ``stem.json``; the manifest gains the weights' hash."""
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    pt = stem.with_suffix(".pt")
+    torch.save({k: v.detach().cpu() for k, v in module.state_dict().items()}, pt)
+    js = stem.with_suffix(".json")
+    js.write_text(json.dumps({**manifest, "weights_file": pt.name, "weights_sha256": sha256(pt)}, indent=2,
+                             default=str))
+    return pt, js
+
+
+def read_manifest(stem: Path) -> dict:
+    js = stem.with_suffix(".json")
+    if not js.is_file():
+        raise UserError(f"{js}: no manifest beside the weights")
+    try:
+        manifest = json.loads(js.read_text())
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{js}: manifest is not valid JSON ({exc})") from None
+    for key in ("weights_sha256", "config"):
+        if key not in manifest:
+            raise UserError(f"{js}: manifest lacks '{key}'")
+    return manifest
+
+
+def load_weights(module: torch.nn.Module, stem: Path, manifest: dict | None = None) -> dict:
+    """Load ``stem.pt`` into ``module`` after checking it against ``stem.json``."""
+    manifest = manifest or read_manifest(stem)
+    pt = stem.with_suffix(".pt")
+    if not pt.is_file():
+        raise UserError(f"{pt}: no such weights file")
+    if sha256(pt) != manifest["weights_sha256"]:
+        raise UserError(f"{pt}: SHA-256 does not match its manifest (tampered or swapped); retrain or restore it")
+    try:
+        state = torch.load(pt, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for a bad file; all mean "unreadable"
+        raise UserError(f"{pt}: cannot load weights ({type(exc).__name__}: {exc})") from None
+    try:
+        module.load_state_dict(state, strict=True)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()
+        detail = " ".join(line.strip() for line in first[:3])
+        raise UserError(f"{pt}: weights do not fit the model ({detail[:300]})") from None
+    return manifest

@@ -1,0 +1,43 @@
+"""Training curves and perception previews."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def plot_curve(curve: dict[str, list[float]], out_png: Path, title: str) -> Path:
+    fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
+    epochs = np.arange(1, len(curve["train"]) + 1)
+    ax.plot(epochs, curve["train"], "o-", label="train")
+    ax.plot(epochs, curve["val"], "s-", label="validation (held-out frames of the training worlds)")
+    ax.set(xlabel="epoch", ylabel="loss", title=title, yscale="log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
+    return out_png
+
+
+def plot_perception(rgb, depth, estimate, reconstruction, out_png: Path, title: str, max_range_m: float = 200.0) -> Path:
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4.4), constrained_layout=True)
+    axes[0].imshow(rgb)
+    axes[0].set_title("rendered RGB")
+    for ax, img, name in zip(axes[1:], (depth, estimate, reconstruction),
+                             ("true depth (ray cast)", "monocular estimate", "autoencoder reconstruction")):
+        im = ax.imshow(img, cmap="viridis_r", vmin=0, vmax=max_range_m)
+        ax.set_title(name)
+    fig.colorbar(im, ax=axes[1:], label="depth (m)", shrink=0.85)
+    for ax in axes:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(title)
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=100)
+    plt.close(fig)
+    return out_png

@@ -1,0 +1,140 @@
+"""Perception: shapes and ranges, determinism, learning on tiny data, the error model, safe loading."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from fwcli.errors import UserError
+from fwcli.perception import train as T
+from fwcli.perception.encoder import STARNET_S1, AutoEncoder, DepthEncoder, EncoderConfig, parameter_count
+from fwcli.perception.mono import MonoDepthNet, depth_errors
+from fwcli.perception.noise import NoiseConfig, NoisyDepth
+from fwcli.perception.weights import load_weights, save_weights
+from fwcli.world.camera import CameraConfig
+from fwcli.world.render import RgbCamera
+
+
+def test_encoder_shapes_dtype_and_determinism():
+    enc = DepthEncoder().eval()
+    x = torch.rand(3, 1, 224, 224) * 200.0
+    with torch.no_grad():
+        z1, z2 = enc(x), enc(x)
+    assert z1.shape == (3, 256) and z1.dtype == torch.float32
+    assert torch.equal(z1, z2)
+    assert torch.isfinite(z1).all()
+    # The network is the small one; StarNet-S1 is ~7x larger.
+    assert parameter_count(enc) < 500_000 < parameter_count(DepthEncoder(STARNET_S1))
+
+
+def test_autoencoder_and_mono_outputs_are_depth_in_range():
+    ae = AutoEncoder().eval()
+    mono = MonoDepthNet().eval()
+    with torch.no_grad():
+        rec = ae(torch.rand(2, 1, 224, 224) * 200.0)
+        est = mono(torch.randint(0, 256, (2, 3, 224, 224)).float())
+    for out in (rec, est):
+        assert out.shape == (2, 1, 224, 224)
+        assert float(out.min()) >= 0.0 and float(out.max()) <= 200.0 + 1e-3
+
+
+def test_rgb_render_shapes_and_sky():
+    ground = trimesh.Trimesh([[-5000, -5000, 0], [5000, -5000, 0], [5000, 5000, 0], [-5000, 5000, 0]], [[0, 1, 2], [0, 2, 3]])
+    cam = RgbCamera(ground, CameraConfig(32, 24, 90.0, 200.0))
+    rgb, depth = cam.render((0.0, 0.0, 30.0))
+    assert rgb.shape == (24, 32, 3) and rgb.dtype == np.uint8
+    assert depth.shape == (24, 32)
+    top, bottom = rgb[0].astype(int), rgb[-1].astype(int)
+    assert top[:, 2].mean() > top[:, 0].mean()  # blue sky above
+    assert np.all(depth[0] == 200.0) and np.all(depth[-1] < 200.0)
+
+
+def test_training_reduces_the_loss_on_a_tiny_set():
+    # The same networks at 64 x 64 px, so a few dozen steps fit in a unit test.
+    rng = np.random.default_rng(0)
+    depth = np.full((24, 64, 64), 200.0, np.float16)
+    for i in range(24):  # a wall at a random distance filling a random lower part
+        depth[i, rng.integers(16, 48):, :] = rng.uniform(20, 150)
+    model = AutoEncoder(EncoderConfig(image_px=64))
+    batches = T.depth_batches(depth)
+    before = T.evaluate(model, batches, T.ae_loss, np.arange(24), 8)
+    curve = T.fit(model, batches, T.ae_loss, 24, T.TrainConfig(epochs=10, batch=4, lr=3e-3, val_fraction=0.1))
+    after = T.evaluate(model, batches, T.ae_loss, np.arange(24), 8)
+    assert curve["train"][-1] < 0.6 * curve["train"][0]
+    assert after < 0.7 * before
+
+
+def test_error_model_statistics_match_its_parameters():
+    config = NoiseConfig(scale_sigma=0.2, blur_px=0.0, dropout=0.1, blob_px=4)
+    noisy = NoisyDepth(config, seed=1)
+    depth = np.full((224, 224), 50.0, np.float32)
+    scales, dropped = [], []
+    for _ in range(400):
+        out = noisy(depth)
+        valid = np.isfinite(out)
+        dropped.append(1.0 - valid.mean())
+        scales.append(np.log(out[valid].mean() / 50.0))
+    assert np.std(scales) == pytest.approx(0.2, rel=0.1)
+    assert abs(np.mean(scales)) < 0.03
+    assert np.mean(dropped) == pytest.approx(0.1, rel=0.05)
+
+
+def test_error_model_blur_spreads_an_edge():
+    depth = np.full((64, 64), 100.0, np.float32)
+    depth[:, 32:] = 20.0
+    out = NoisyDepth(NoiseConfig(scale_sigma=0.0, blur_px=2.0, dropout=0.0), seed=0)(depth)
+    assert out[10, 31] < 100.0 - 5 and out[10, 32] > 20.0 + 5
+    assert out[10, 5] == pytest.approx(100.0, abs=1e-3)
+
+
+def test_depth_errors_by_hand():
+    true = np.array([[10.0, 20.0, 200.0]])
+    pred = np.array([[11.0, 30.0, 5.0]])  # the 200 m pixel is "no hit": ignored
+    e = depth_errors(pred, true)
+    assert e["abs_rel"] == pytest.approx((0.1 + 0.5) / 2)
+    assert e["rmse_m"] == pytest.approx(math.sqrt((1 + 100) / 2))
+    assert e["delta_1.25"] == pytest.approx(0.5)
+
+
+def test_weights_round_trip_and_refusals(tmp_path):
+    enc = DepthEncoder()
+    stem = tmp_path / "encoder"
+    save_weights(enc, stem, {"config": enc.config.to_dict(), "seed": 0})
+    other = DepthEncoder()
+    load_weights(other, stem)
+    for a, b in zip(enc.state_dict().values(), other.state_dict().values()):
+        assert torch.equal(a, b)
+    # A model of another shape is refused with one line.
+    with pytest.raises(UserError, match="do not fit"):
+        load_weights(DepthEncoder(EncoderConfig(widths=(8, 16, 32, 64))), stem)
+    # A tampered manifest (hash) or weights file is refused.
+    manifest = json.loads(stem.with_suffix(".json").read_text())
+    manifest["weights_sha256"] = "0" * 64
+    stem.with_suffix(".json").write_text(json.dumps(manifest))
+    with pytest.raises(UserError, match="does not match"):
+        load_weights(DepthEncoder(), stem)
+    stem.with_suffix(".json").write_text("{not json")
+    with pytest.raises(UserError, match="not valid JSON"):
+        load_weights(DepthEncoder(), stem)
+
+
+def test_pickled_code_in_a_weights_file_is_not_run(tmp_path):
+    import hashlib
+    import pickle
+
+    class Evil:
+        def __reduce__(self):
+            return (exec, ("raise SystemExit('pwned')",))
+
+    stem = tmp_path / "evil"
+    stem.with_suffix(".pt").write_bytes(pickle.dumps(Evil()))
+    stem.with_suffix(".json").write_text(json.dumps({
+        "config": EncoderConfig().to_dict(),
+        "weights_sha256": hashlib.sha256(stem.with_suffix(".pt").read_bytes()).hexdigest()}))
+    with pytest.raises(UserError, match="cannot load weights"):
+        load_weights(DepthEncoder(), stem)
