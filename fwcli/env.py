@@ -195,3 +195,33 @@ class FixedWingAvoidEnv(gym.Env):
 
 
 gym.register(id=ENV_ID, entry_point="fwcli.env:FixedWingAvoidEnv")
+
+
+class MultiWorldEnv(FixedWingAvoidEnv):
+    """The same MDP over several worlds: each episode flies a world drawn from ``np_random``.
+
+    Used for training on worlds made with other seeds than the shipped scenes. Every world
+    keeps its own simulation (camera, collision BVH), built once.
+    """
+
+    def __init__(self, worlds, reward: RewardConfig = RewardConfig(), camera: CameraConfig = CameraConfig(),
+                 encoder=None, depth_source: str = "oracle"):
+        if not worlds:
+            raise ValueError("MultiWorldEnv needs at least one (scene, mission)")
+        scene, mission = worlds[0]
+        super().__init__(scene, mission, reward, camera, encoder, depth_source)
+        from fwcli.perception.sources import make_depth_source, scene_kind
+
+        self._sims = [self.sim] + [
+            Simulation(s, m, camera, depth_model=make_depth_source(depth_source, scene_kind(s))) for s, m in worlds[1:]
+        ]
+        self._missions = [mission] + [m for _, m in worlds[1:]]
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        gym.Env.reset(self, seed=seed)
+        k = int(self.np_random.integers(len(self._sims)))
+        self.sim, self.mission = self._sims[k], self._missions[k]
+        options = dict(options or {})
+        options.setdefault("episode", int(self.np_random.integers(2**31)))
+        options.setdefault("mission_seed", int(self.np_random.integers(2**31)))
+        return super().reset(seed=None, options=options)

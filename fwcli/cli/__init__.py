@@ -30,10 +30,11 @@ def _root() -> None:
 
 
 def _register() -> None:
-    from fwcli.cli import evaluate, fly, perception, report, scene
+    from fwcli.cli import evaluate, fly, perception, report, scene, train
 
     app.command("evaluate")(evaluate.evaluate)
     app.command("report")(report.report)
+    app.command("train")(train.train)
     app.command("fly")(fly.fly)
     app.add_typer(scene.app, name="scene")
     app.add_typer(perception.app, name="perception")

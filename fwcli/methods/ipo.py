@@ -174,7 +174,7 @@ def loss_terms(model: ActorCritic, batch: Batch, idx: torch.Tensor, sigma: torch
     l_vf = ((model.value(batch.states[idx]) - batch.returns[idx]) ** 2).mean()
     l_ent = dist.entropy().mean()
     loss = -(l_clip - config.value_coef * l_vf + w_ent * l_ent)
-    return loss, {"clip": float(l_clip), "value": float(l_vf), "entropy": float(l_ent)}
+    return loss, {"clip": l_clip.item(), "value": l_vf.item(), "entropy": l_ent.item()}
 
 
 def update(model: ActorCritic, opt: torch.optim.Optimizer, batch: Batch, config: IPOConfig,
@@ -197,7 +197,10 @@ def update(model: ActorCritic, opt: torch.optim.Optimizer, batch: Batch, config:
             loss, stats = loss_terms(model, batch, idx, sigma, config, w_ent)
             opt.zero_grad()
             loss.backward()
-            nn.utils.clip_grad_norm_(model.parameters(), config.max_grad_norm)
+            # Clip the two heads apart: the value loss is in return units squared (returns run to
+            # the hundreds here) and would otherwise shrink every policy step to nothing.
+            nn.utils.clip_grad_norm_(model.pi.parameters(), config.max_grad_norm)
+            nn.utils.clip_grad_norm_(model.v.parameters(), config.max_grad_norm)
             opt.step()
         stats["sigma_mean"] = float(sigma.mean())
     stats["entropy_weight"] = w_ent

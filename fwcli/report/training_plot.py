@@ -41,3 +41,30 @@ def plot_perception(rgb, depth, estimate, reconstruction, out_png: Path, title: 
     fig.savefig(out_png, dpi=100)
     plt.close(fig)
     return out_png
+
+
+def plot_reward_curves(logs: dict[str, Path], out_png: Path, title: str) -> Path:
+    """Mean return and success rate against training episodes; several runs of one label
+    (seeds) are drawn as their mean with a min-max band."""
+    import pandas as pd
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
+    groups: dict[str, list[pd.DataFrame]] = {}
+    for label, path in logs.items():
+        groups.setdefault(label.split("#")[0], []).append(pd.read_csv(path))
+    for label, frames in groups.items():
+        grid = np.linspace(0, min(f["episodes"].max() for f in frames), 50)
+        for ax, col in zip(axes, ("mean_return", "success_rate")):
+            ys = np.array([np.interp(grid, f["episodes"], f[col].rolling(5, min_periods=1).mean()) for f in frames])
+            ax.plot(grid, ys.mean(0), label=f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})")
+            if len(frames) > 1:
+                ax.fill_between(grid, ys.min(0), ys.max(0), alpha=0.2)
+    axes[0].set(xlabel="training episodes", ylabel="mean episode return")
+    axes[1].set(xlabel="training episodes", ylabel="success rate (per update)", ylim=(0, 1))
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
+    return out_png

@@ -1,0 +1,68 @@
+"""``fwcli train``: train IPO, PPO or a baseline on the training worlds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from fwcli.cli.common import out_console, progress
+
+TRAINABLE = ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg")
+
+
+def train(
+    method: Annotated[str, typer.Option(help="ipo (the paper's), ppo (ours with sigma and the adaptive weight off), trpo, a3c, dqn, ddpg.")] = "ipo",
+    episodes: Annotated[int, typer.Option(help="Training budget in episodes (the paper's 3000).", min=1)] = 3000,
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    entropy: Annotated[float | None, typer.Option(help="ppo: the fixed entropy weight (0.01 or 0.001 in the paper's ablation).")] = None,
+    distance_only: Annotated[bool, typer.Option(help="The reward ablation: distance term only (C3 = 1, C4 = 0), terminal terms kept.")] = False,
+    envs: Annotated[int, typer.Option(help="Parallel environments (one process each).", min=1)] = 2,
+    out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/METHOD-sSEED); an existing one is resumed.")] = None,
+) -> None:
+    """Train a policy on worlds of the three kinds made with other seeds than the shipped scenes.
+    Writes log.csv (every update), checkpoint.pt (resumable), the final weights and reward_curve.png."""
+    from fwcli.errors import UserError
+    from fwcli.report.training_plot import plot_reward_curves
+
+    if method not in TRAINABLE:
+        raise UserError(f"unknown method '{method}' (choose from {', '.join(TRAINABLE)})")
+    if entropy is not None and method != "ppo":
+        raise UserError("--entropy applies to --method ppo only")
+    tag = method + (f"-ent{entropy:g}" if entropy is not None else "") + ("-distonly" if distance_only else "")
+    run = out or Path("runs/train") / f"{tag}-s{seed}"
+    with progress() as bar:
+        task = bar.add_task(f"training {tag}", total=episodes)
+
+        def on_update(row: dict) -> None:
+            bar.update(task, completed=min(row["episodes"], episodes), description=(
+                f"training {tag} (success {row['success_rate']:.0%}, return {row['mean_return']:.1f}"
+                + (f", entropy w {row['entropy_weight']:.3f})" if "entropy_weight" in row else ")")))
+
+        final = _run(method, episodes, seed, entropy, distance_only, envs, run, on_update)
+    png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
+    out_console.print(f"wrote {final}, {run / 'log.csv'}, {png}")
+
+
+def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update):
+    from dataclasses import replace
+
+    from fwcli.env import RewardConfig
+    from fwcli.learning.trainer import make_env
+    from fwcli.learning.worlds import TRAIN_SEEDS
+    from fwcli.methods.ipo import IPOConfig
+
+    reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
+    env_fns = [make_env(TRAIN_SEEDS, i, reward) for i in range(n_envs)]
+    if method in ("ipo", "ppo"):
+        from fwcli.learning.trainer import train as train_ipo
+
+        config = IPOConfig(episodes=episodes, seed=seed)
+        if method == "ppo":
+            config = replace(config, use_sigma=False, entropy_mode="fixed",
+                             entropy_coef=0.01 if entropy is None else entropy)
+        return train_ipo(config, run, env_fns=env_fns, on_update=on_update)
+    from fwcli.learning.baselines import train_baseline
+
+    return train_baseline(method, env_fns, episodes, seed, run, on_update=on_update)

@@ -1,0 +1,179 @@
+"""Training IPO and PPO (our code) on the training worlds, with checkpoints and a log.
+
+Experience comes from parallel envs (one process each, so depth rendering and the encoder run on
+every core). Every update appends a row to ``log.csv`` and overwrites ``checkpoint.pt``; a killed
+run resumes from the checkpoint and carries on with the same log and step count.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, gae, update
+
+LOG_FIELDS = ["update", "episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return",
+              "entropy_weight", "entropy", "value", "clip", "sigma_mean", "wall_s"]
+
+
+def flat_state(obs: dict) -> np.ndarray:
+    """(..., K + 2): the encoder latent and the target features, the paper's state."""
+    return np.concatenate([obs["latent"], obs["target"]], axis=-1).astype(np.float32)
+
+
+def make_env(worlds_seeds: tuple[int, ...], index: int, reward=None) -> Callable[[], gym.Env]:
+    """A thunk for one training env process: all training worlds, the shipped encoder."""
+    def thunk() -> gym.Env:
+        torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
+        from fwcli.env import MultiWorldEnv, RewardConfig
+        from fwcli.learning.worlds import training_worlds
+        from fwcli.perception.models import load_encoder
+
+        return MultiWorldEnv(training_worlds(worlds_seeds), reward=reward or RewardConfig(), encoder=load_encoder())
+    return thunk
+
+
+@dataclass
+class Progress:
+    updates: int = 0
+    episodes: int = 0
+    steps: int = 0
+    wall_s: float = 0.0
+    returns: list[float] = field(default_factory=list)
+
+
+def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] = (1, 2, 3),
+          on_update: Callable[[dict], None] | None = None, env_fns=None) -> Path:
+    """Train until ``config.episodes`` episodes; returns the final weights path."""
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(config.seed)
+    env_fns = env_fns or [make_env(seeds, i) for i in range(n_envs)]
+    envs = gym.vector.AsyncVectorEnv(env_fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP) \
+        if len(env_fns) > 1 else gym.vector.SyncVectorEnv(env_fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+    state_dim = envs.single_observation_space["latent"].shape[0] + 2
+    model = ActorCritic(state_dim, envs.single_action_space.n, config.hidden)
+    opt = torch.optim.Adam(model.parameters(), lr=config.lr)
+    progress = Progress()
+    ckpt = out / "checkpoint.pt"
+    generator = torch.Generator().manual_seed(config.seed)
+    if ckpt.is_file():
+        state = torch.load(ckpt, map_location="cpu", weights_only=True)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["opt"])
+        generator.set_state(state["generator"])
+        progress = Progress(int(state["updates"]), int(state["episodes"]), int(state["steps"]), float(state["wall_s"]))
+    obs, _ = envs.reset(seed=config.seed + 1000 * progress.updates)
+    log_path = out / "log.csv"
+    new_log = not log_path.is_file()
+    with log_path.open("a", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=LOG_FIELDS)
+        if new_log:
+            writer.writeheader()
+        episode_ids = np.arange(len(env_fns)) * 10**7 + progress.episodes
+        next_id = int(episode_ids.max()) + 1
+        ep_return = np.zeros(len(env_fns))
+        while progress.episodes < config.episodes:
+            t0 = time.perf_counter()
+            batch, obs, episode_ids, next_id, ep_return, done_returns = collect(
+                envs, model, obs, config, episode_ids, next_id, ep_return)
+            stats = update(model, opt, batch, config, generator)
+            progress.updates += 1
+            progress.episodes += batch.episodes
+            progress.steps += len(batch.actions)
+            progress.wall_s += time.perf_counter() - t0
+            row = {"update": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
+                   "successes": batch.successes, "batch_episodes": batch.episodes,
+                   "success_rate": batch.successes / max(batch.episodes, 1), "mean_return": batch.mean_return,
+                   "entropy_weight": stats["entropy_weight"], "entropy": stats["entropy"], "value": stats["value"],
+                   "clip": stats["clip"], "sigma_mean": stats["sigma_mean"], "wall_s": round(progress.wall_s, 2)}
+            writer.writerow(row)
+            fh.flush()
+            torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
+                        "updates": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
+                        "wall_s": progress.wall_s}, ckpt)
+            if on_update is not None:
+                on_update(row)
+    envs.close()
+    final = out / "policy.pt"
+    torch.save(model.state_dict(), final)
+    (out / "policy_config.json").write_text(json.dumps({"state_dim": state_dim, "n_actions": int(model.n_actions),
+                                                        "hidden": config.hidden, "ipo": config.to_dict()}, indent=2))
+    return final
+
+
+def collect(envs, model: ActorCritic, obs: dict, config: IPOConfig, episode_ids: np.ndarray, next_id: int,
+            ep_return: np.ndarray):
+    """Step all envs until ``batch_steps`` steps; returns the batch in per-env time order."""
+    n_envs = envs.num_envs
+    per_env = math.ceil(config.batch_steps / n_envs)
+    buf = {k: [[] for _ in range(n_envs)] for k in
+           ("state", "action", "logp", "reward", "value", "next_value", "terminated", "end", "episode")}
+    successes = episodes = 0
+    done_returns: list[float] = []
+    state = flat_state(obs)
+    for t in range(per_env):
+        with torch.no_grad():
+            s = torch.from_numpy(state)
+            dist = model.dist(s)
+            action = dist.sample()
+            logp = dist.log_prob(action)
+            value = model.value(s)
+        obs, reward, terminated, truncated, info = envs.step(action.numpy())
+        next_state = flat_state(obs)
+        done = terminated | truncated
+        # With same-step autoreset, obs holds the new episode's first state where done; the
+        # ended episode's last state is in final_obs (needed to bootstrap a timeout).
+        boot_state = next_state.copy()
+        if done.any() and "final_obs" in info:
+            for i in np.flatnonzero(done):
+                boot_state[i] = flat_state(info["final_obs"][i])
+        with torch.no_grad():
+            next_value = model.value(torch.from_numpy(boot_state)).numpy()
+        for i in range(n_envs):
+            last = t == per_env - 1
+            buf["state"][i].append(state[i])
+            buf["action"][i].append(int(action[i]))
+            buf["logp"][i].append(float(logp[i]))
+            buf["reward"][i].append(float(reward[i]))
+            buf["value"][i].append(float(value[i]))
+            buf["next_value"][i].append(float(next_value[i]))
+            buf["terminated"][i].append(bool(terminated[i]))
+            buf["end"][i].append(bool(done[i]) or last)
+            buf["episode"][i].append(int(episode_ids[i]))
+            ep_return[i] += reward[i]
+            if done[i]:
+                episodes += 1
+                # Same-step autoreset: info now describes the new episode; the ended one's
+                # outcome is in final_info.
+                outcome = info["final_info"]["outcome"][i]
+                successes += outcome == "success"
+                done_returns.append(float(ep_return[i]))
+                ep_return[i] = 0.0
+                episode_ids[i] = next_id
+                next_id += 1
+        state = next_state
+    adv, ret, flat = [], [], {k: [] for k in buf}
+    for i in range(n_envs):
+        a, r = gae(np.array(buf["reward"][i]), np.array(buf["value"][i]), np.array(buf["next_value"][i]),
+                   np.array(buf["terminated"][i]), np.array(buf["end"][i]), config.gamma, config.gae_lambda)
+        adv.append(a)
+        ret.append(r)
+        for k in buf:
+            flat[k].extend(buf[k][i])
+    batch = Batch(
+        states=torch.from_numpy(np.stack(flat["state"])), actions=torch.tensor(flat["action"]),
+        logp_old=torch.tensor(flat["logp"], dtype=torch.float32),
+        advantages=torch.from_numpy(np.concatenate(adv)).float(), returns=torch.from_numpy(np.concatenate(ret)).float(),
+        episode=torch.tensor(flat["episode"]), successes=int(successes), episodes=int(episodes),
+        mean_return=float(np.mean(done_returns)) if done_returns else 0.0,
+    )
+    return batch, obs, episode_ids, next_id, ep_return, done_returns

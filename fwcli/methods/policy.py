@@ -1,0 +1,63 @@
+"""A trained policy as a Method: depth -> encoder latent -> argmax action -> waypoint."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from fwcli.env import action_to_waypoint, target_features
+from fwcli.errors import UserError
+from fwcli.methods.ipo import ActorCritic
+from fwcli.perception.weights import MODELS_DIR, load_weights, read_manifest
+from fwcli.simulation import Command, EpisodeSpec, Observation
+from fwcli.world.mission import Mission
+
+POLICY_DIR = MODELS_DIR / "policies"
+
+
+class PolicyMethod:
+    """Flies a trained actor: the most probable action at each decision (deterministic)."""
+
+    decision_period_s: float | None = None
+    stat_names: tuple[str, ...] = ()
+
+    def __init__(self, name: str, model: ActorCritic, encoder, d_max_m: float = 1300.0):
+        self.name = name
+        self.model = model.eval()
+        self.encoder = encoder
+        self.d_max_m = d_max_m
+
+    def reset(self, mission: Mission, spec: EpisodeSpec) -> None:
+        self._waypoint = None
+        self._distance = mission.waypoint_distance_m
+
+    def act(self, obs: Observation) -> Command:
+        state = np.concatenate([self.encoder(obs.depth), target_features(obs, self.d_max_m)]).astype(np.float32)
+        with torch.no_grad():
+            action = int(torch.argmax(self.model.pi(torch.from_numpy(state))))
+        self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)
+        return self._waypoint
+
+    def episode_stats(self) -> dict[str, float]:
+        return {}
+
+
+def shipped_policies() -> list[str]:
+    return sorted(p.stem for p in POLICY_DIR.glob("*.json")) if POLICY_DIR.is_dir() else []
+
+
+def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
+    from fwcli.perception.models import load_encoder
+
+    stem = stem or POLICY_DIR / name
+    if not stem.with_suffix(".json").is_file():
+        have = ", ".join(shipped_policies()) or "none yet"
+        raise UserError(f"no trained '{name}' policy is shipped (shipped: {have}); train one with 'fwcli train --method {name}'")
+    manifest = read_manifest(stem)
+    cfg = manifest["config"]
+    model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"])
+    load_weights(model, stem, manifest)
+    return PolicyMethod(name, model, load_encoder())
+
