@@ -137,9 +137,12 @@ def test_a_short_training_run_learns_to_reach_the_target(tmp_path):
     log = pd.read_csv(tmp_path / "run" / "log.csv")
     assert log["episodes"].iloc[-1] >= 200 and log["update"].is_monotonic_increasing
 
-    state = torch.load(tmp_path / "run" / "policy.pt", weights_only=True)
+    from fwcli.perception.weights import load_weights, read_manifest
+
     trained = ActorCritic(PooledDepth.latent_dim + 2, 8, 64)
-    trained.load_state_dict(state)
+    manifest = load_weights(trained, tmp_path / "run" / "policy")
+    assert manifest["config"] == {"state_dim": 18, "n_actions": 8, "hidden": 64}
+    assert len(read_manifest(tmp_path / "run" / "policy")["curve"]["episodes"]) == len(log)
     untrained = ActorCritic(PooledDepth.latent_dim + 2, 8, 64)
 
     class Uniform(PolicyMethod):
@@ -162,3 +165,17 @@ def test_a_short_training_run_learns_to_reach_the_target(tmp_path):
     log2 = pd.read_csv(tmp_path / "run" / "log.csv")
     assert len(log2) > len(log) and log2["update"].tolist() == list(range(1, len(log2) + 1))
     assert log2["steps"].is_monotonic_increasing and log2["steps"].iloc[len(log)] > log["steps"].iloc[-1]
+
+
+def test_every_shipped_policy_loads_and_flies_an_episode():
+    from fwcli.evaluate.episode import run_episode
+    from fwcli.methods.policy import load_policy, shipped_policies
+    from fwcli.simulation import Simulation, episode_spec
+    from fwcli.world.mission import load_mission
+
+    mission, scene = load_mission("city")
+    sim = Simulation(scene, mission)
+    for name in shipped_policies():
+        rec = run_episode(sim, load_policy(name), episode_spec(mission, 0, 0), 0)
+        assert rec.row["outcome"] in ("success", "collision", "out_of_bounds", "timeout")
+        assert rec.row["decisions"] >= 1

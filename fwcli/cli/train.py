@@ -20,6 +20,7 @@ def train(
     distance_only: Annotated[bool, typer.Option(help="The reward ablation: distance term only (C3 = 1, C4 = 0), terminal terms kept.")] = False,
     envs: Annotated[int, typer.Option(help="Parallel environments (one process each).", min=1)] = 2,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/METHOD-sSEED); an existing one is resumed.")] = None,
+    ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/METHOD).")] = False,
 ) -> None:
     """Train a policy on worlds of the three kinds made with other seeds than the shipped scenes.
     Writes log.csv (every update), checkpoint.pt (resumable), the final weights and reward_curve.png."""
@@ -43,12 +44,25 @@ def train(
         final = _run(method, episodes, seed, entropy, distance_only, envs, run, on_update)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     out_console.print(f"wrote {final}, {run / 'log.csv'}, {png}")
+    if ship:
+        import shutil
+
+        from fwcli.methods.policy import POLICY_DIR
+
+        POLICY_DIR.mkdir(parents=True, exist_ok=True)
+        for suffix in (".pt", ".json"):
+            shutil.copy(final.with_suffix(suffix), POLICY_DIR / f"{method}{suffix}")
+        shutil.copy(png, POLICY_DIR / f"{method}_reward_curve.png")
+        out_console.print(f"shipped as {POLICY_DIR / method}.pt (+ .json)")
 
 
 def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update):
     from dataclasses import replace
 
+    import sys
+
     from fwcli.env import RewardConfig
+    from fwcli.evaluate.runner import git_revision
     from fwcli.learning.trainer import make_env
     from fwcli.learning.worlds import TRAIN_SEEDS
     from fwcli.methods.ipo import IPOConfig
@@ -62,7 +76,9 @@ def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update)
         if method == "ppo":
             config = replace(config, use_sigma=False, entropy_mode="fixed",
                              entropy_coef=0.01 if entropy is None else entropy)
-        return train_ipo(config, run, env_fns=env_fns, on_update=on_update)
+        manifest = {"command": " ".join(["fwcli", *sys.argv[1:]]), "seed": seed, "git_revision": git_revision(),
+                    "reward": "distance-only" if distance_only else "full"}
+        return train_ipo(config, run, env_fns=env_fns, on_update=on_update, manifest=manifest)
     from fwcli.learning.baselines import train_baseline
 
     return train_baseline(method, env_fns, episodes, seed, run, on_update=on_update)

@@ -8,7 +8,6 @@ run resumes from the checkpoint and carries on with the same log and step count.
 from __future__ import annotations
 
 import csv
-import json
 import math
 import time
 from collections.abc import Callable
@@ -52,7 +51,7 @@ class Progress:
 
 
 def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] = (1, 2, 3),
-          on_update: Callable[[dict], None] | None = None, env_fns=None) -> Path:
+          on_update: Callable[[dict], None] | None = None, env_fns=None, manifest: dict | None = None) -> Path:
     """Train until ``config.episodes`` episodes; returns the final weights path."""
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
@@ -103,10 +102,15 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
             if on_update is not None:
                 on_update(row)
     envs.close()
-    final = out / "policy.pt"
-    torch.save(model.state_dict(), final)
-    (out / "policy_config.json").write_text(json.dumps({"state_dim": state_dim, "n_actions": int(model.n_actions),
-                                                        "hidden": config.hidden, "ipo": config.to_dict()}, indent=2))
+    from fwcli.perception.weights import save_weights
+
+    import pandas as pd
+
+    curve = pd.read_csv(log_path)[["episodes", "steps", "success_rate", "mean_return"]].to_dict("list")
+    final, _ = save_weights(model, out / "policy", {
+        **(manifest or {}), "config": {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": config.hidden},
+        "algorithm": config.to_dict(), "training_worlds_seeds": list(seeds), "episodes": progress.episodes,
+        "steps": progress.steps, "wall_s": round(progress.wall_s, 1), "curve": curve})
     return final
 
 

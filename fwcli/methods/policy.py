@@ -58,6 +58,7 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
     manifest = read_manifest(stem)
     cfg = manifest["config"]
     model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"])
+    # The latent must come from the encoder the policy was trained on.
     load_weights(model, stem, manifest)
     return PolicyMethod(name, model, load_encoder())
 

@@ -10,9 +10,23 @@ from fwcli.errors import UserError
 from fwcli.world.camera import CameraConfig
 
 METHODS = {
+    "ipo": "the paper's inverse PPO policy (trained by fwcli train, shipped)",
+    "ppo": "PPO, our code with sigma and the adaptive entropy weight off (shipped when trained)",
+    "trpo": "TRPO, sb3-contrib (shipped when trained)",
+    "a3c": "A2C over parallel envs: the synchronous variant of A3C (shipped when trained)",
+    "dqn": "DQN, Stable-Baselines3 (shipped when trained)",
+    "ddpg": "DDPG on a continuous yaw change mapped to the actions (shipped when trained)",
     "mpp": "the sampling-based motion-primitive planner (Paranjape et al. 2015)",
     "direct": "fly straight at the target, ignoring the camera (a floor to beat)",
 }
+LEARNED = ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg")
+
+
+def default_method() -> str:
+    """The trained IPO policy when it is shipped, else the planner."""
+    from fwcli.methods.policy import shipped_policies
+
+    return "ipo" if "ipo" in shipped_policies() else "mpp"
 
 
 def method_options(path: Path | None) -> dict[str, Any]:
@@ -31,6 +45,12 @@ def make_method(name: str, camera: CameraConfig = CameraConfig(), options: dict[
         except (TypeError, ValueError) as exc:
             raise UserError(f"planner config: {exc}") from None
         return MotionPrimitivePlanner(config, camera)
+    if name in LEARNED:
+        from fwcli.methods.policy import load_policy
+
+        if options:
+            raise UserError(f"method '{name}' takes no parameters (its weights decide)")
+        return load_policy(name)
     if name == "direct":
         from fwcli.methods.base import Direct
 

@@ -1,0 +1,48 @@
+"""``fwcli compare``: the same paired episodes for every method and scene; the paper's Table II."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from fwcli.cli.common import err_console, out_console
+
+
+def compare(
+    scenes: Annotated[str, typer.Option(help="Comma-separated scenes.")] = "city,line-cruising,valley",
+    methods: Annotated[str, typer.Option(help="Comma-separated methods (the first is compared with each other one).")] = "ipo,mpp",
+    episodes: Annotated[int, typer.Option(min=1)] = 100,
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    workers: Annotated[int, typer.Option(min=1)] = 1,
+    out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
+) -> None:
+    """Evaluate every method on every scene with the same episodes, then write table2.md / .csv
+    (success % with Wilson intervals), paired McNemar tests of the first method against the
+    others, smoothness and path-length metrics, and trajectory plots."""
+    from fwcli.errors import UserError
+    from fwcli.evaluate.runner import RunConfig, run_evaluation
+    from fwcli.methods.registry import METHODS, make_method
+    from fwcli.report.compare import write_comparison
+
+    scene_list = [s.strip() for s in scenes.split(",") if s.strip()]
+    method_list = [m.strip() for m in methods.split(",") if m.strip()]
+    if not scene_list or not method_list:
+        raise UserError("--scenes and --methods each need at least one name")
+    for m in method_list:
+        if m not in METHODS:
+            raise UserError(f"unknown method '{m}' (choose from {', '.join(METHODS)})")
+        make_method(m)  # a method without shipped weights is refused before any work
+    runs = {}
+    for scene in scene_list:
+        for m in method_list:
+            run_dir = out / f"{scene}-{m}"
+            done = (run_dir / "manifest.json").is_file()
+            err_console.print(f"{'resuming' if done else 'running'} {m} on {scene}")
+            run_evaluation(RunConfig(scene=scene, mission=None, method=m, episodes=episodes, seed=seed),
+                           run_dir, workers=workers, resume=done)
+            runs[(m, scene)] = run_dir
+    written = write_comparison(runs, method_list, scene_list, out)
+    out_console.print((out / "table2.md").read_text())
+    out_console.print(f"wrote {', '.join(str(p) for p in written)}")

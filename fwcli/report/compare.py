@@ -1,0 +1,92 @@
+"""Table II for our scenes, paired tests, metrics, and comparison plots."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+from scipy.stats import binomtest  # noqa: E402
+
+from fwcli.report.build import read_run  # noqa: E402
+from fwcli.report.run_plots import _trajectory, load_scene_map  # noqa: E402
+from fwcli.report.scene_plot import draw_map  # noqa: E402
+from fwcli.report.tables import fmt_rate, markdown_table, success_row  # noqa: E402
+
+PAPER = {"ipo": (86.0, 80.0, 74.0), "ppo": (82.0, 76.0, 69.0), "trpo": (80.0, 74.0, 68.0),
+         "a3c": (78.0, 72.0, 66.0), "dqn": (77.0, 70.0, 64.0), "ddpg": (76.0, 68.0, 62.0)}
+
+
+def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
+    """Exact McNemar test on the episodes both runs share (paired by episode index)."""
+    m = a[["episode", "outcome"]].merge(b[["episode", "outcome"]], on="episode", suffixes=("_a", "_b"))
+    sa, sb = m.outcome_a == "success", m.outcome_b == "success"
+    only_a, only_b = int((sa & ~sb).sum()), int((~sa & sb).sum())
+    n = only_a + only_b
+    p = 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
+    return {"paired": len(m), "only_first": only_a, "only_second": only_b, "p_value": p}
+
+
+def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Path) -> list[Path]:
+    data = {key: read_run(path) for key, path in runs.items()}
+    rows = []
+    for (m, s), (manifest, df) in data.items():
+        r = success_row(df)
+        rows.append({"method": m, "scene": s, **{k: r[k] for k in ("episodes", "successes", "success_rate", "ci95_low",
+                     "ci95_high", "path_length_ratio", "mean_abs_course_rate_deg_s", "curvature_integral_rad",
+                     "min_clearance_m")}})
+    table = pd.DataFrame(rows)
+    table.to_csv(out / "table2.csv", index=False)
+    md = ["# Table II on our scenes", "", "Success % with Wilson 95% intervals, the same episodes for every method.", ""]
+    md.append(markdown_table(["method", *scenes], [
+        [m, *[fmt_rate(int(table[(table.method == m) & (table.scene == s)].successes.iloc[0]),
+                       int(table[(table.method == m) & (table.scene == s)].episodes.iloc[0])) for s in scenes]]
+        for m in methods]))
+    shown = [m for m in methods if m in PAPER]
+    if shown and scenes == ["city", "line-cruising", "valley"]:
+        md += ["", "The paper's Table II (its scenes, not ours: compare order and spread):", "",
+               markdown_table(["method", *scenes], [[m, *PAPER[m]] for m in shown])]
+    first = methods[0]
+    tests = []
+    for other in methods[1:]:
+        for s in scenes:
+            t = mcnemar(data[(first, s)][1], data[(other, s)][1])
+            tests.append([f"{first} vs {other}", s, t["paired"], t["only_first"], t["only_second"], f"{t['p_value']:.3g}"])
+    if tests:
+        md += ["", f"Paired exact McNemar tests (episodes where only one of the two succeeded):", "",
+               markdown_table(["comparison", "scene", "paired episodes", f"only {first}", "only other", "p"], tests)]
+    md += ["", "Smoothness and path length (means over successful episodes; clearance: minimum over all):", "",
+           markdown_table(["method", "scene", "path length ratio", "mean abs course rate (deg/s)",
+                           "curvature integral (rad)", "min clearance (m)"],
+                          [[r.method, r.scene, r.path_length_ratio, r.mean_abs_course_rate_deg_s, r.curvature_integral_rad,
+                            r.min_clearance_m] for r in table.itertuples()])]
+    (out / "table2.md").write_text("\n".join(md) + "\n")
+    written = [out / "table2.md", out / "table2.csv"]
+    if len(methods) >= 2:
+        written.append(plot_pair(runs, data, methods[0], methods[1], scenes, out / f"{methods[0]}_vs_{methods[1]}.png"))
+    return written
+
+
+def plot_pair(runs, data, a: str, b: str, scenes: list[str], out_png: Path) -> Path:
+    fig, axes = plt.subplots(len(scenes), 2, figsize=(14, 4.5 * len(scenes)), squeeze=False, constrained_layout=True)
+    for r, s in enumerate(scenes):
+        for c, m in enumerate((a, b)):
+            ax = axes[r, c]
+            run_dir = runs[(m, s)]
+            smap = load_scene_map(run_dir)
+            draw_map(ax, smap["z"], tuple(smap["extent"]), float(smap["altitude_m"]))
+            for name, e in smap["paths"].items():
+                ax.plot(e[:, 0], e[:, 1], "k--", lw=1.0)
+            df = data[(m, s)][1]
+            for row in df.itertuples():
+                t = _trajectory(run_dir, row.episode)
+                if t is not None:
+                    ax.plot(t.x_m, t.y_m, color="tab:green" if row.outcome == "success" else "tab:red", lw=0.5, alpha=0.5)
+            k = int((df.outcome == "success").sum())
+            ax.set_title(f"{m} on {s}: {fmt_rate(k, len(df))} % success")
+    fig.savefig(out_png, dpi=90)
+    plt.close(fig)
+    return out_png
