@@ -150,3 +150,18 @@ def test_an_existing_run_is_not_overwritten(world, tmp_path, cli):
             "--episodes", "2", "--out", str(out))
     assert r.code == 2 and "--resume" in r.err
     assert (out / "episodes.csv").read_text() == before
+
+
+def test_noisy_depth_is_reproducible_across_workers(world, tmp_path):
+    scene, mission = world
+    config = RunConfig(scene=str(scene), mission=str(mission), method="mpp", episodes=2, seed=4, depth_source="noisy")
+    a = run_evaluation(config, tmp_path / "n1", workers=1)
+    b = run_evaluation(config, tmp_path / "n2", workers=2)
+    pd.testing.assert_frame_equal(deterministic_part(a.episodes_csv), deterministic_part(b.episodes_csv),
+                                  check_exact=True)
+
+
+def test_the_shipped_valley_runs_end_to_end(cli, tmp_path):
+    r = cli("evaluate", "--scene", "valley", "--method", "mpp", "--episodes", "2", "--out", str(tmp_path / "v"))
+    assert r.code == 0, r.err
+    assert len(pd.read_csv(tmp_path / "v" / "episodes.csv")) == 2

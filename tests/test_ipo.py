@@ -112,7 +112,6 @@ def easy_world(tmp_path):
 def test_a_short_training_run_learns_to_reach_the_target(tmp_path):
     """On an empty world with the target up to 70 deg off the initial heading, a policy that
     turns towards it succeeds; a uniform random one rarely does."""
-    import gymnasium as gym
 
     from fwcli.env import MultiWorldEnv
     from fwcli.learning import trainer

@@ -69,7 +69,6 @@ def test_empty_sky_accepts_every_primitive_inside_the_field_of_view():
     c = planner.config
     n_checked = 0
     for pts in points:
-        xyz = np.column_stack([pts[:, 0], pts[:, 1], np.full(len(pts), 40.0)])
         dist = np.hypot(pts[:, 0], pts[:, 1])
         r = c.r_safe_m + c.k_range * dist
         # In view by hand: in front, the window inside the 45 deg half-FOV, and within range.

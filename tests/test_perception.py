@@ -49,7 +49,7 @@ def test_rgb_render_shapes_and_sky():
     rgb, depth = cam.render((0.0, 0.0, 30.0))
     assert rgb.shape == (24, 32, 3) and rgb.dtype == np.uint8
     assert depth.shape == (24, 32)
-    top, bottom = rgb[0].astype(int), rgb[-1].astype(int)
+    top = rgb[0].astype(int)
     assert top[:, 2].mean() > top[:, 0].mean()  # blue sky above
     assert np.all(depth[0] == 200.0) and np.all(depth[-1] < 200.0)
 
@@ -138,3 +138,27 @@ def test_pickled_code_in_a_weights_file_is_not_run(tmp_path):
         "weights_sha256": hashlib.sha256(stem.with_suffix(".pt").read_bytes()).hexdigest()}))
     with pytest.raises(UserError, match="cannot load weights"):
         load_weights(DepthEncoder(), stem)
+
+
+def test_collect_and_train_encoder_cli(cli, tmp_path):
+    data = tmp_path / "frames.npz"
+    r = cli("perception", "collect", "--seeds", "1", "--frames", "2", "--out", str(data))
+    assert r.code == 0, r.err
+    frames = np.load(data)
+    assert frames["depth"].shape == (6, 224, 224) and frames["rgb"].shape == (6, 224, 224, 3)
+    assert list(frames["scene_names"]) == ["city-s1", "line-cruising-s1", "valley-s1"]
+    r = cli("perception", "train-encoder", "--data", str(data), "--epochs", "1", "--batch", "3",
+            "--out", str(tmp_path / "enc"))
+    assert r.code == 0, r.err
+    manifest = json.loads((tmp_path / "enc.json").read_text())
+    assert manifest["data"]["frames"] == 6 and "curve" in manifest and manifest["seed"] == 0
+    load_weights(DepthEncoder(), tmp_path / "enc")
+    assert cli("perception", "collect", "--seeds", "x").code == 2
+
+
+def test_the_shipped_encoder_loads_and_encodes():
+    from fwcli.perception.models import load_encoder
+
+    enc = load_encoder()
+    z = enc(np.full((224, 224), 80.0, np.float32))
+    assert z.shape == (256,) and z.dtype == np.float32 and np.isfinite(z).all()

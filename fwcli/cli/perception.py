@@ -112,31 +112,28 @@ def _train(kind: str, data: Path, held_out: Path | None, epochs: int, batch: int
     out_console.print(f"metrics: {metrics}")
 
 
+Data = Annotated[Path, typer.Option(help="Frames from 'fwcli perception collect'.", dir_okay=False)]
+HeldOut = Annotated[Path | None, typer.Option(help="Frames of the shipped scenes, for the held-out figures.", dir_okay=False)]
+Epochs = Annotated[int, typer.Option(min=1)]
+Batch = Annotated[int, typer.Option(min=1)]
+Rate = Annotated[float, typer.Option(min=0.0)]
+Seed = Annotated[int, typer.Option(min=0)]
+Stem = Annotated[Path, typer.Option(help="Weights stem (.pt, .json and .png are written).")]
+TRAIN_DATA = Path("runs/perception/train.npz")
+
+
 @app.command("train-encoder")
-def train_encoder(
-    data: Annotated[Path, typer.Option(help="Frames from 'fwcli perception collect'.", dir_okay=False)] = Path("runs/perception/train.npz"),
-    held_out: Annotated[Path | None, typer.Option(help="Frames of the shipped scenes for the held-out error.", dir_okay=False)] = None,
-    epochs: Annotated[int, typer.Option(min=1)] = 8,
-    batch: Annotated[int, typer.Option(min=1)] = 16,
-    lr: Annotated[float, typer.Option(min=0.0)] = 2e-3,
-    seed: Annotated[int, typer.Option(min=0)] = 0,
-    out: Annotated[Path, typer.Option(help="Weights stem (.pt, .json and .png are written).")] = Path("runs/perception/encoder"),
-) -> None:
+def train_encoder(data: Data = TRAIN_DATA, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16,
+                  lr: Rate = 2e-3, seed: Seed = 0, out: Stem = Path("runs/perception/encoder")) -> None:
     """Train the StarNet-style encoder as a depth autoencoder (resumes from its checkpoint)."""
     _train("encoder", data, held_out, epochs, batch, lr, seed, out)
 
 
 @app.command("train-depth")
-def train_depth(
-    data: Annotated[Path, typer.Option(help="Frames from 'fwcli perception collect'.", dir_okay=False)] = Path("runs/perception/train.npz"),
-    held_out: Annotated[Path | None, typer.Option(help="Frames of the shipped scenes for AbsRel, RMSE, delta<1.25.", dir_okay=False)] = None,
-    epochs: Annotated[int, typer.Option(min=1)] = 8,
-    batch: Annotated[int, typer.Option(min=1)] = 16,
-    lr: Annotated[float, typer.Option(min=0.0)] = 2e-3,
-    seed: Annotated[int, typer.Option(min=0)] = 0,
-    out: Annotated[Path, typer.Option(help="Weights stem (.pt, .json and .png are written).")] = Path("runs/perception/mono_depth"),
-) -> None:
-    """Train the monocular depth network on rendered RGB / depth pairs (resumes from its checkpoint)."""
+def train_depth(data: Data = TRAIN_DATA, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16,
+                lr: Rate = 2e-3, seed: Seed = 0, out: Stem = Path("runs/perception/mono_depth")) -> None:
+    """Train the monocular depth network on rendered RGB / depth pairs (resumes from its checkpoint);
+    with --held-out, reports AbsRel, RMSE and delta < 1.25 on each shipped scene."""
     _train("mono", data, held_out, epochs, batch, lr, seed, out)
 
 
@@ -147,7 +144,6 @@ def show(
     out: Annotated[Path, typer.Option(help="PNG to write.")] = Path("runs/perception/show.png"),
 ) -> None:
     """RGB, true depth, estimated (mono) depth and the autoencoder's reconstruction, side by side."""
-    import numpy as np
     import torch
 
     from fwcli.errors import UserError
@@ -179,6 +175,5 @@ def show(
         recon = ae.eval()(torch.from_numpy(depth)[None, None])[0, 0].numpy()
     errors = depth_errors(est, depth)
     png = plot_perception(rgb, depth, est, recon, out, f"{the_scene.name} / {p.name}: mono AbsRel {errors['abs_rel']:.3f}")
-    del np
     err_console.print(f"mono depth on this frame: {errors}")
     out_console.print(f"wrote {png}")

@@ -10,7 +10,6 @@ import multiprocessing as mp
 import platform
 import subprocess
 import sys
-import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -21,7 +20,7 @@ import numpy as np
 
 from fwcli import __version__
 from fwcli.errors import UserError
-from fwcli.evaluate.episode import TIMING_PREFIX, EpisodeRecord, episode_columns, run_episode
+from fwcli.evaluate.episode import EpisodeRecord, episode_columns, run_episode
 from fwcli.evaluate.rundir import RunDir
 from fwcli.methods.registry import make_method
 from fwcli.simulation import Simulation, episode_spec
@@ -256,8 +255,3 @@ def _run_pool(config: RunConfig, mission: Mission, columns: list[str], pending: 
                 suspects.sort()
             if not solo:
                 queue = batch
-
-
-def timing_columns(columns) -> list[str]:
-    return [c for c in columns if c.startswith(TIMING_PREFIX)]
-

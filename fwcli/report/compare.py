@@ -56,7 +56,7 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
             t = mcnemar(data[(first, s)][1], data[(other, s)][1])
             tests.append([f"{first} vs {other}", s, t["paired"], t["only_first"], t["only_second"], f"{t['p_value']:.3g}"])
     if tests:
-        md += ["", f"Paired exact McNemar tests (episodes where only one of the two succeeded):", "",
+        md += ["", "Paired exact McNemar tests (episodes where only one of the two succeeded):", "",
                markdown_table(["comparison", "scene", "paired episodes", f"only {first}", "only other", "p"], tests)]
     md += ["", "Smoothness and path length (means over successful episodes; clearance: minimum over all):", "",
            markdown_table(["method", "scene", "path length ratio", "mean abs course rate (deg/s)",

@@ -6,7 +6,6 @@ obstacle, or outside the scene, is refused with a message that says what to move
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 

@@ -8,7 +8,6 @@ file, whose bounds are then taken from the mesh. Shipped scenes live in the repo
 from __future__ import annotations
 
 import hashlib
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
