@@ -17,6 +17,7 @@ def compare(
     seed: Annotated[int, typer.Option(min=0)] = 0,
     workers: Annotated[int, typer.Option(min=1)] = 1,
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
+    training: Annotated[Path | None, typer.Option(help="Folder of training runs (each with log.csv, named METHOD-sSEED) for the reward-curve plot.", file_okay=False)] = None,
 ) -> None:
     """Evaluate every method on every scene with the same episodes, then write table2.md / .csv
     (success % with Wilson intervals), paired McNemar tests of the first method against the
@@ -44,5 +45,15 @@ def compare(
                            run_dir, workers=workers, resume=done)
             runs[(m, scene)] = run_dir
     written = write_comparison(runs, method_list, scene_list, out)
+    if training is not None:
+        from fwcli.report.training_plot import plot_reward_curves
+
+        logs = {}
+        for log in sorted(training.glob("*/log.csv")):
+            tag, _, seed = log.parent.name.rpartition("-s")
+            logs[f"{tag}#{seed}"] = log
+        if logs:
+            written.append(plot_reward_curves(logs, out / "training_curves.png",
+                                              "training on worlds of seeds 1-3 (mean, min-max over seeds)"))
     out_console.print((out / "table2.md").read_text())
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
