@@ -153,6 +153,13 @@ def test_collect_and_train_encoder_cli(cli, tmp_path):
     manifest = json.loads((tmp_path / "enc.json").read_text())
     assert manifest["data"]["frames"] == 6 and "curve" in manifest and manifest["seed"] == 0
     load_weights(DepthEncoder(), tmp_path / "enc")
+    r = cli("perception", "train-depth", "--data", str(data), "--held-out", str(data), "--epochs", "1", "--batch", "3",
+            "--out", str(tmp_path / "mono"))
+    assert r.code == 0, r.err
+    held_out = json.loads((tmp_path / "mono.json").read_text())["metrics"]["held_out"]
+    assert set(held_out) == {"city-s1", "line-cruising-s1", "valley-s1"}
+    for errors in held_out.values():
+        assert errors["abs_rel"] > 0 and 0 <= errors["delta_1.25"] <= 1 and errors["rmse_m"] > 0
     assert cli("perception", "collect", "--seeds", "x").code == 2
 
 
