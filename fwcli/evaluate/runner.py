@@ -112,7 +112,6 @@ def file_sha256(path: Path | None) -> str | None:
 
 
 def manifest(config: RunConfig, scene: Scene, mission: Mission, method) -> dict:
-    import embreex  # noqa: F401  (version below)
     import fcl
     import gymnasium
     import jsbsim
@@ -246,7 +245,7 @@ def _run_pool(config: RunConfig, mission: Mission, columns: list[str], pending: 
                         else:
                             suspects.append(i)
                         continue
-                    except Exception:
+                    except Exception:  # as in the in-process loop: logged, marked, the run goes on
                         _log_error(run, i, traceback.format_exc())
                         rec = _failed_record(i, config, mission, columns, "exception (see errors.log)")
                     record(rec)

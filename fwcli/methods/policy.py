@@ -51,6 +51,9 @@ def shipped_policies() -> list[str]:
 def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
     from fwcli.perception.models import load_encoder
 
+    # Episodes run one per worker process, one per core: torch's own intra-op threads would
+    # oversubscribe the cores (measured: the 4 ms encoder took ~900 ms a decision with 3 workers).
+    torch.set_num_threads(1)
     stem = stem or POLICY_DIR / name
     if not stem.with_suffix(".json").is_file():
         have = ", ".join(shipped_policies()) or "none yet"
