@@ -169,3 +169,17 @@ def test_the_shipped_encoder_loads_and_encodes():
     enc = load_encoder()
     z = enc(np.full((224, 224), 80.0, np.float32))
     assert z.shape == (256,) and z.dtype == np.float32 and np.isfinite(z).all()
+
+
+def test_the_shipped_mono_depth_net_estimates_a_rendered_frame():
+    from fwcli.perception.models import load_mono
+    from fwcli.world.mission import load_mission
+
+    mission, scene = load_mission("valley")
+    p = mission.paths[0]
+    rgb, depth = RgbCamera(scene.mesh, kind="valley").render((*p.start_xy, mission.altitude_m), 0.0, 0.0,
+                                                             math.radians(p.heading_deg))
+    with torch.no_grad():
+        est = load_mono()(torch.from_numpy(rgb).permute(2, 0, 1)[None].float())[0, 0].numpy()
+    errors = depth_errors(est, depth)
+    assert est.shape == depth.shape and errors["abs_rel"] < 0.3 and errors["delta_1.25"] > 0.7

@@ -20,8 +20,12 @@ def make_depth_source(name: str, scene_kind: str = "generic"):
 
         return NoisyDepth()
     if name == "mono":
+        import torch
+
         from fwcli.perception.models import load_mono
         from fwcli.perception.mono import MonoDepth
+
+        torch.set_num_threads(1)  # one worker per core (see fwcli.methods.policy.load_policy)
 
         return MonoDepth(load_mono(), scene_kind)
     raise UserError(f"unknown depth source '{name}' (choose from {', '.join(DEPTH_SOURCES)})")
