@@ -29,8 +29,7 @@ class MPPConfig:
 
     t_delay_s: float = 1.0
     """t_d: the previous bank is held this long before a primitive's own bank. Measured on
-    our X8: the autopilot takes 1.9 s from wings level to 90% of a 40 deg bank, about 1 s
-    to half of it (docs/planner.md)."""
+    our X8 (benchmarks/roll_response.py): 0.8 s to half and 1.9 s to 90% of a 40 deg bank."""
     horizon_s: float = 4.5
     """T_h: duration of the arc after the delay; V (t_d + T_h) <= D_max - r_safe."""
     n_banks: int = 13
