@@ -104,7 +104,3 @@ class RunDir:
         tmp.write_text(buf.getvalue())
         os.replace(tmp, self.episodes_csv)
         return pd.read_csv(self.episodes_csv)
-
-    def read(self) -> pd.DataFrame:
-        self._repair()
-        return pd.read_csv(self.episodes_csv)

@@ -43,7 +43,7 @@ class GeoReference:
             raise ValueError(f"lon_deg must be within +-180, got {self.lon_deg}")
 
     @property
-    def _m_per_rad(self) -> tuple[float, float]:
+    def metres_per_rad(self) -> tuple[float, float]:
         """(metres per radian of latitude, metres per radian of longitude) at the reference."""
         s = math.sin(math.radians(self.lat_deg))
         w = 1.0 - _WGS84_E2 * s * s
@@ -53,7 +53,7 @@ class GeoReference:
 
     def to_geodetic(self, x_m: float, y_m: float, z_m: float) -> tuple[float, float, float]:
         """Scene point -> (lat_deg, lon_deg, height above sea level in m)."""
-        m_lat, m_lon = self._m_per_rad
+        m_lat, m_lon = self.metres_per_rad
         return (
             self.lat_deg + math.degrees(y_m / m_lat),
             self.lon_deg + math.degrees(x_m / m_lon),
@@ -62,7 +62,7 @@ class GeoReference:
 
     def to_scene(self, lat_deg: float, lon_deg: float, h_sl_m: float) -> tuple[float, float, float]:
         """(lat_deg, lon_deg, height above sea level) -> scene point."""
-        m_lat, m_lon = self._m_per_rad
+        m_lat, m_lon = self.metres_per_rad
         return (
             math.radians(lon_deg - self.lon_deg) * m_lon,
             math.radians(lat_deg - self.lat_deg) * m_lat,
@@ -215,7 +215,7 @@ class X8:
         self._lon = pm.get_node("position/long-gc-deg")
         self._h = pm.get_node("position/h-sl-meters")
         self._state_nodes = [pm.get_node(p) for p in _STATE_PROPS]
-        m_lat, m_lon = geo._m_per_rad
+        m_lat, m_lon = geo.metres_per_rad
         self._k_lat = math.radians(1.0) * m_lat
         self._k_lon = math.radians(1.0) * m_lon
         self._run = fdm.run

@@ -21,9 +21,6 @@ from gymnasium import spaces
 
 from fwcli.env import YAW_CHANGES_RAD
 
-BASELINES = ("trpo", "a3c", "dqn", "ddpg")
-
-
 class FlatState(gym.ObservationWrapper):
     """Dict(latent, target) -> one float32 vector, the state every method sees."""
 
@@ -74,12 +71,12 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     out.mkdir(parents=True, exist_ok=True)
     wrap = (lambda f: (lambda: ContinuousYaw(FlatState(f())))) if name == "ddpg" else (lambda f: (lambda: FlatState(f())))
     fns = [wrap(f) for f in env_fns]
-    if name in ("dqn", "ddpg", "trpo"):
-        fns = fns[:1] if name != "trpo" else fns
+    if name in ("dqn", "ddpg"):  # off-policy with a replay buffer: one env
+        fns = fns[:1]
     venv = SubprocVecEnv(fns) if len(fns) > 1 else DummyVecEnv(fns)
     ckpt = out / "checkpoint.zip"
     model = make_baseline(name, venv, seed)
-    state = {"episodes": 0, "successes": 0, "returns": [], "window": []}
+    state = {"episodes": 0}
     log_path = out / "log.csv"
     if ckpt.is_file():
         model = type(model).load(ckpt, env=venv, device="cpu")

@@ -82,7 +82,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
         ep_return = np.zeros(len(env_fns))
         while progress.episodes < config.episodes:
             t0 = time.perf_counter()
-            batch, obs, episode_ids, next_id, ep_return, done_returns = collect(
+            batch, obs, episode_ids, next_id, ep_return = collect(
                 envs, model, obs, config, episode_ids, next_id, ep_return)
             stats = update(model, opt, batch, config, generator)
             progress.updates += 1
@@ -180,4 +180,4 @@ def collect(envs, model: ActorCritic, obs: dict, config: IPOConfig, episode_ids:
         episode=torch.tensor(flat["episode"]), successes=int(successes), episodes=int(episodes),
         mean_return=float(np.mean(done_returns)) if done_returns else 0.0,
     )
-    return batch, obs, episode_ids, next_id, ep_return, done_returns
+    return batch, obs, episode_ids, next_id, ep_return

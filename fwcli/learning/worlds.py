@@ -10,8 +10,6 @@ from fwcli.world.scene import Scene
 
 TRAIN_SEEDS = (1, 2, 3)
 """Worlds the policies train on."""
-VALIDATION_SEEDS = (4,)
-"""Worlds for choosing the checkpoint to ship (never the shipped scenes)."""
 
 
 def make_world(kind: str, seed: int) -> tuple[Scene, Mission]:
