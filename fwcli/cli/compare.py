@@ -24,7 +24,7 @@ def compare(
     others, smoothness and path-length metrics, and trajectory plots."""
     from fwcli.errors import UserError
     from fwcli.evaluate.runner import RunConfig, run_evaluation
-    from fwcli.methods.registry import METHODS, make_method
+    from fwcli.methods.registry import make_method
     from fwcli.report.compare import write_comparison
 
     scene_list = [s.strip() for s in scenes.split(",") if s.strip()]
@@ -32,9 +32,7 @@ def compare(
     if not scene_list or not method_list:
         raise UserError("--scenes and --methods each need at least one name")
     for m in method_list:
-        if m not in METHODS:
-            raise UserError(f"unknown method '{m}' (choose from {', '.join(METHODS)})")
-        make_method(m)  # a method without shipped weights is refused before any work
+        make_method(m)  # an unknown method, or one without shipped weights, is refused before any work
     runs = {}
     for scene in scene_list:
         for m in method_list:

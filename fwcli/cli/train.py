@@ -20,7 +20,7 @@ def train(
     distance_only: Annotated[bool, typer.Option(help="The reward ablation: distance term only (C3 = 1, C4 = 0), terminal terms kept.")] = False,
     envs: Annotated[int, typer.Option(help="Parallel environments (one process each).", min=1)] = 2,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/METHOD-sSEED); an existing one is resumed.")] = None,
-    ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/METHOD).")] = False,
+    ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
 ) -> None:
     """Train a policy on worlds of the three kinds made with other seeds than the shipped scenes.
     Writes log.csv (every update), checkpoint.pt (resumable), the final weights and reward_curve.png."""
@@ -32,6 +32,8 @@ def train(
     if entropy is not None and method != "ppo":
         raise UserError("--entropy applies to --method ppo only")
     tag = method + (f"-ent{entropy:g}" if entropy is not None else "") + ("-distonly" if distance_only else "")
+    # Shipped under the method's own name unless it is a variant (PPO's default entropy is 0.01).
+    ship_name = method + (f"-ent{entropy:g}" if entropy not in (None, 0.01) else "") + ("-distonly" if distance_only else "")
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     with progress() as bar:
         task = bar.add_task(f"training {tag}", total=episodes)
@@ -51,9 +53,9 @@ def train(
 
         POLICY_DIR.mkdir(parents=True, exist_ok=True)
         for suffix in (".pt", ".json"):
-            shutil.copy(final.with_suffix(suffix), POLICY_DIR / f"{method}{suffix}")
-        shutil.copy(png, POLICY_DIR / f"{method}_reward_curve.png")
-        out_console.print(f"shipped as {POLICY_DIR / method}.pt (+ .json)")
+            shutil.copy(final.with_suffix(suffix), POLICY_DIR / f"{ship_name}{suffix}")
+        shutil.copy(png, POLICY_DIR / f"{ship_name}_reward_curve.png")
+        out_console.print(f"shipped as {POLICY_DIR / ship_name}.pt (+ .json); evaluate it with --method {ship_name}")
 
 
 def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update):
@@ -68,6 +70,8 @@ def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update)
     from fwcli.methods.ipo import IPOConfig
 
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
+    manifest = {"command": " ".join(["fwcli", *sys.argv[1:]]), "seed": seed, "git_revision": git_revision(),
+                "reward": "distance-only" if distance_only else "full", "training_worlds_seeds": list(TRAIN_SEEDS)}
     env_fns = [make_env(TRAIN_SEEDS, i, reward) for i in range(n_envs)]
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train as train_ipo
@@ -76,9 +80,7 @@ def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update)
         if method == "ppo":
             config = replace(config, use_sigma=False, entropy_mode="fixed",
                              entropy_coef=0.01 if entropy is None else entropy)
-        manifest = {"command": " ".join(["fwcli", *sys.argv[1:]]), "seed": seed, "git_revision": git_revision(),
-                    "reward": "distance-only" if distance_only else "full"}
         return train_ipo(config, run, env_fns=env_fns, on_update=on_update, manifest=manifest)
     from fwcli.learning.baselines import train_baseline
 
-    return train_baseline(method, env_fns, episodes, seed, run, on_update=on_update)
+    return train_baseline(method, env_fns, episodes, seed, run, on_update=on_update, manifest=manifest)

@@ -4,22 +4,35 @@
 - A3C: SB3's A2C over parallel envs, i.e. the synchronous variant of A3C.
 - DDPG (SB3): a continuous yaw change in [-pi/3, pi/3], mapped to the nearest of the seven yaw
   actions (DDPG needs continuous actions; the policy still flies the same MDP).
-All see the paper's state: the 256-d encoder latent and the two target features. Training stops
-after the same number of episodes as IPO's; a checkpoint is saved every few thousand steps and
-training resumes from it.
+All see the paper's state: the 256-d encoder latent and the two target features, and train on
+the same parallel envs until the same number of episodes as IPO's. A checkpoint (SB3's zip, our
+own file) is saved at every log row and training resumes from it; the shipped policy is the
+policy network's state dict alone, with a manifest, so loading it runs no pickled code.
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import time
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from fwcli.env import YAW_CHANGES_RAD
+from fwcli.env import N_ACTIONS, YAW_CHANGES_RAD
+
+BASELINES = ("trpo", "a3c", "dqn", "ddpg")
+LOG_EVERY_EPISODES = 20
+LOG_FIELDS = ["episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return", "wall_s"]
+
+
+def yaw_to_action(value: float) -> int:
+    """DDPG's output in [-1, 1] (a yaw change of value * pi/3) -> the nearest yaw action."""
+    yaw = float(np.clip(value, -1.0, 1.0)) * math.pi / 3
+    return int(np.argmin(np.abs(np.array(YAW_CHANGES_RAD) - yaw)))
+
 
 class FlatState(gym.ObservationWrapper):
     """Dict(latent, target) -> one float32 vector, the state every method sees."""
@@ -39,85 +52,136 @@ class ContinuousYaw(gym.ActionWrapper):
     def __init__(self, env: gym.Env):
         super().__init__(env)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self._yaws = np.array(YAW_CHANGES_RAD)
 
     def action(self, action):
-        yaw = float(np.clip(action[0], -1.0, 1.0)) * math.pi / 3
-        return int(np.argmin(np.abs(self._yaws - yaw)))
+        return yaw_to_action(action[0])
 
 
-def make_baseline(name: str, env, seed: int, lr: float = 3e-4, gamma: float = 0.95):
-    from stable_baselines3 import A2C, DDPG, DQN
+class SpacesOnly(gym.Env):
+    """An env with the training spaces and nothing else: SB3 builds its policy from it when a
+    shipped policy is loaded (no scene, no simulator)."""
+
+    def __init__(self, name: str, state_dim: int):
+        self.observation_space = spaces.Box(-np.inf, np.inf, (state_dim,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32) if name == "ddpg" else spaces.Discrete(N_ACTIONS)
+
+    def reset(self, *, seed=None, options=None):
+        raise RuntimeError("SpacesOnly is never stepped")
+
+    def step(self, action):
+        raise RuntimeError("SpacesOnly is never stepped")
+
+
+def make_baseline(name: str, env, seed: int, lr: float = 3e-4, gamma: float = 0.95, buffer_size: int = 50_000):
+    """The SB3 algorithm with our settings (the paper's lr and gamma)."""
     from sb3_contrib import TRPO
+    from stable_baselines3 import A2C, DDPG, DQN
+    from stable_baselines3.common.noise import NormalActionNoise
 
-    common = dict(seed=seed, gamma=gamma, verbose=0, device="cpu")
-    if name == "trpo":
-        return TRPO("MlpPolicy", env, learning_rate=lr, n_steps=1024, batch_size=256, **common)
+    common = dict(seed=seed, gamma=gamma, verbose=0, device="cpu", learning_rate=lr)
+    n_envs = getattr(env, "num_envs", 1)
+    if name == "trpo":  # 1024 steps per env: the paper's batch of 2048 on two envs
+        return TRPO("MlpPolicy", env, n_steps=max(2048 // n_envs, 64), batch_size=256, **common)
     if name == "a3c":
-        return A2C("MlpPolicy", env, learning_rate=lr, n_steps=16, **common)
+        return A2C("MlpPolicy", env, n_steps=16, **common)
     if name == "dqn":
-        return DQN("MlpPolicy", env, learning_rate=lr, buffer_size=50_000, learning_starts=1000,
-                   exploration_fraction=0.3, **common)
+        # epsilon from 1 to 0.05 over 15% of the steps passed to learn() (an upper bound on the
+        # budget's steps, so ~30% of training); the target net follows every 1000 steps.
+        return DQN("MlpPolicy", env, buffer_size=buffer_size, learning_starts=1000, target_update_interval=1000,
+                   exploration_fraction=0.15, **common)
     if name == "ddpg":
-        return DDPG("MlpPolicy", env, learning_rate=lr, buffer_size=50_000, learning_starts=1000, **common)
-    raise ValueError(name)
+        # SB3's DDPG explores with no noise by default; a Gaussian of 0.3 (a third of the range)
+        # explores the yaw changes.
+        noise = NormalActionNoise(np.zeros(1), np.full(1, 0.3))
+        return DDPG("MlpPolicy", env, buffer_size=buffer_size, learning_starts=1000, action_noise=noise,
+                    gradient_steps=-1, **common)
+    raise ValueError(f"unknown baseline '{name}'")
 
 
-def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_update=None) -> Path:
-    """Train a baseline until ``episodes`` episodes have ended; returns the saved model path."""
+def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_update=None,
+                   manifest: dict | None = None) -> Path:
+    """Train a baseline until ``episodes`` episodes have ended; returns the policy weights' path."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     out.mkdir(parents=True, exist_ok=True)
     wrap = (lambda f: (lambda: ContinuousYaw(FlatState(f())))) if name == "ddpg" else (lambda f: (lambda: FlatState(f())))
     fns = [wrap(f) for f in env_fns]
-    if name in ("dqn", "ddpg"):  # off-policy with a replay buffer: one env
-        fns = fns[:1]
     venv = SubprocVecEnv(fns) if len(fns) > 1 else DummyVecEnv(fns)
     ckpt = out / "checkpoint.zip"
-    model = make_baseline(name, venv, seed)
-    state = {"episodes": 0}
     log_path = out / "log.csv"
-    if ckpt.is_file():
+    state = {"episodes": 0, "wall_s": 0.0}
+    model = make_baseline(name, venv, seed)
+    if ckpt.is_file():  # our own checkpoint; the replay buffer (DQN, DDPG) is not kept
         model = type(model).load(ckpt, env=venv, device="cpu")
-        if log_path.is_file():
-            rows = list(csv.DictReader(log_path.open()))
-            if rows:
-                state["episodes"] = int(rows[-1]["episodes"])
+        rows = list(csv.DictReader(log_path.open())) if log_path.is_file() else []
+        if rows:
+            state.update(episodes=int(rows[-1]["episodes"]), wall_s=float(rows[-1]["wall_s"]))
+    # An upper bound on the budget's steps (every episode at the 60-decision limit); training
+    # stops at the episode budget long before. DQN's exploration schedule is a fraction of it.
+    budget_steps = episodes * 60
 
     class Logger(BaseCallback):
-        def __init__(self):
-            super().__init__()
+        def _on_training_start(self) -> None:
             self.returns = np.zeros(venv.num_envs)
             self.window: list[tuple[bool, float]] = []
+            self.t0 = time.perf_counter() - state["wall_s"]
 
         def _on_step(self) -> bool:
             self.returns += self.locals["rewards"]
             for i, done in enumerate(self.locals["dones"]):
                 if done:
-                    info = self.locals["infos"][i]
-                    self.window.append((info.get("outcome") == "success", float(self.returns[i])))
+                    self.window.append((self.locals["infos"][i].get("outcome") == "success", float(self.returns[i])))
                     self.returns[i] = 0.0
                     state["episodes"] += 1
-            if len(self.window) >= 20:
+            if len(self.window) >= LOG_EVERY_EPISODES:
                 ok = sum(s for s, _ in self.window)
                 row = {"episodes": state["episodes"], "steps": self.num_timesteps, "successes": ok,
                        "batch_episodes": len(self.window), "success_rate": ok / len(self.window),
-                       "mean_return": float(np.mean([r for _, r in self.window]))}
+                       "mean_return": float(np.mean([r for _, r in self.window])),
+                       "wall_s": round(time.perf_counter() - self.t0, 2)}
                 new = not log_path.is_file()
                 with log_path.open("a", newline="") as fh:
-                    w = csv.DictWriter(fh, fieldnames=list(row))
+                    writer = csv.DictWriter(fh, fieldnames=LOG_FIELDS)
                     if new:
-                        w.writeheader()
-                    w.writerow(row)
+                        writer.writeheader()
+                    writer.writerow(row)
                 self.window = []
-                model.save(ckpt)
+                state["wall_s"] = row["wall_s"]
+                self.model.save(ckpt)
                 if on_update is not None:
                     on_update(row)
             return state["episodes"] < episodes
 
-    model.learn(total_timesteps=10**9, callback=Logger(), reset_num_timesteps=not ckpt.is_file())
-    final = out / "model.zip"
-    model.save(final)
+    resumed = ckpt.is_file()
+    model.learn(total_timesteps=max(budget_steps - model.num_timesteps, 1), callback=Logger(),
+                reset_num_timesteps=not resumed)
     venv.close()
-    return final
+    import pandas as pd
+    import stable_baselines3
+
+    from fwcli.perception.weights import save_weights
+
+    log = pd.read_csv(log_path)
+    curve = log[["episodes", "steps", "success_rate", "mean_return"]].to_dict("list")
+    pt, _ = save_weights(model.policy, out / "policy", {
+        **(manifest or {}), "config": {"sb3": name, "state_dim": int(venv.observation_space.shape[0]),
+                                       "n_actions": N_ACTIONS},
+        "algorithm": {"class": type(model).__name__, "learning_rate": model.learning_rate, "gamma": model.gamma,
+                      "policy": str(model.policy.__class__.__name__), "n_envs": venv.num_envs},
+        "stable_baselines3": stable_baselines3.__version__, "episodes": state["episodes"],
+        "steps": int(model.num_timesteps), "wall_s": state["wall_s"], "curve": curve})
+    return pt
+
+
+def load_baseline(name: str, stem: Path, manifest: dict):
+    """The SB3 policy of a shipped baseline: built from the spaces, weights loaded safely."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from fwcli.perception.weights import load_weights
+
+    cfg = manifest["config"]
+    model = make_baseline(name, DummyVecEnv([lambda: SpacesOnly(name, cfg["state_dim"])]), seed=0, buffer_size=1)
+    load_weights(model.policy, stem, manifest)
+    model.policy.set_training_mode(False)
+    return model.policy

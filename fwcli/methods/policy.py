@@ -1,4 +1,8 @@
-"""A trained policy as a Method: depth -> encoder latent -> argmax action -> waypoint."""
+"""A trained policy as a Method: depth -> encoder latent -> most probable action -> waypoint.
+
+Our IPO/PPO actor-critics and the SB3 baselines' policy networks load the same way: a state dict
+checked against its manifest, ``torch.load(weights_only=True)``.
+"""
 
 from __future__ import annotations
 
@@ -35,13 +39,26 @@ class PolicyMethod:
 
     def act(self, obs: Observation) -> Command:
         state = np.concatenate([self.encoder(obs.depth), target_features(obs, self.d_max_m)]).astype(np.float32)
-        with torch.no_grad():
-            action = int(torch.argmax(self.model.pi(torch.from_numpy(state))))
-        self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)
+        self._waypoint = action_to_waypoint(self.action(state), obs, self._waypoint, self._distance)
         return self._waypoint
+
+    def action(self, state: np.ndarray) -> int:
+        with torch.no_grad():
+            return int(torch.argmax(self.model.pi(torch.from_numpy(state))))
 
     def episode_stats(self) -> dict[str, float]:
         return {}
+
+
+class BaselinePolicy(PolicyMethod):
+    """An SB3 baseline's policy network, deterministic; DDPG's continuous yaw change is mapped
+    to the nearest yaw action, as in training."""
+
+    def action(self, state: np.ndarray) -> int:
+        from fwcli.learning.baselines import yaw_to_action
+
+        action, _ = self.model.predict(state, deterministic=True)
+        return yaw_to_action(float(action[0])) if self.name == "ddpg" else int(action)
 
 
 def shipped_policies() -> list[str]:
@@ -60,6 +77,10 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
         raise UserError(f"no trained '{name}' policy is shipped (shipped: {have}); train one with 'fwcli train --method {name}'")
     manifest = read_manifest(stem)
     cfg = manifest["config"]
+    if "sb3" in cfg:
+        from fwcli.learning.baselines import load_baseline
+
+        return BaselinePolicy(name, load_baseline(cfg["sb3"], stem, manifest), load_encoder())
     model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"])
     # The latent must come from the encoder the policy was trained on.
     load_weights(model, stem, manifest)

@@ -20,6 +20,13 @@ METHODS = {
     "direct": "fly straight at the target, ignoring the camera (a floor to beat)",
 }
 LEARNED = ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg")
+"""Trained methods; shipped variants (e.g. 'ipo-distonly', the reward ablation) are methods too."""
+
+
+def known_methods() -> list[str]:
+    from fwcli.methods.policy import shipped_policies
+
+    return list(METHODS) + [p for p in shipped_policies() if p not in METHODS]
 
 
 def default_method() -> str:
@@ -45,7 +52,7 @@ def make_method(name: str, camera: CameraConfig = CameraConfig(), options: dict[
         except (TypeError, ValueError) as exc:
             raise UserError(f"planner config: {exc}") from None
         return MotionPrimitivePlanner(config, camera)
-    if name in LEARNED:
+    if name in LEARNED or name in known_methods():
         from fwcli.methods.policy import load_policy
 
         if options:
@@ -57,4 +64,4 @@ def make_method(name: str, camera: CameraConfig = CameraConfig(), options: dict[
         if options:
             raise UserError("method 'direct' takes no parameters")
         return Direct()
-    raise UserError(f"unknown method '{name}' (choose from {', '.join(METHODS)})")
+    raise UserError(f"unknown method '{name}' (choose from {', '.join(known_methods())})")

@@ -1,0 +1,95 @@
+"""The SB3 baselines: they train on our env, checkpoint, resume, and load back safely as Methods."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from tests.test_ipo import PooledDepth, easy_world
+
+
+def test_yaw_to_action_picks_the_nearest_yaw_change():
+    from fwcli.env import YAW_CHANGES_RAD
+    from fwcli.learning.baselines import yaw_to_action
+
+    for a, yaw in enumerate(YAW_CHANGES_RAD):
+        assert yaw_to_action(yaw / (math.pi / 3)) == a
+    assert yaw_to_action(0.2) == 0            # 12 deg: nearer 0 than 30 deg
+    assert yaw_to_action(0.3) == 1            # 18 deg: nearer 30 deg
+    assert yaw_to_action(-5.0) == 6           # clipped to -60 deg
+
+
+@pytest.mark.parametrize("name", ["trpo", "a3c", "dqn", "ddpg"])
+def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name):
+    from fwcli.env import MultiWorldEnv
+    from fwcli.evaluate.episode import run_episode
+    from fwcli.learning.baselines import LOG_EVERY_EPISODES, train_baseline
+    from fwcli.methods.policy import load_policy
+    from fwcli.perception.weights import read_manifest
+    from fwcli.simulation import Simulation, episode_spec
+    from fwcli.world.camera import CameraConfig
+
+    torch.set_num_threads(1)
+    scene, mission = easy_world(tmp_path)
+    camera = CameraConfig(16, 16, 90.0, 200.0)
+
+    def make():
+        return MultiWorldEnv([(scene, mission)], camera=camera, encoder=PooledDepth())
+
+    run = tmp_path / name
+    pt = train_baseline(name, [make], LOG_EVERY_EPISODES, 0, run, manifest={"seed": 0})
+    log = pd.read_csv(run / "log.csv")
+    assert log["episodes"].tolist() == [LOG_EVERY_EPISODES] and (run / "checkpoint.zip").is_file()
+
+    # Resuming with a larger budget continues the log and the step count.
+    train_baseline(name, [make], 2 * LOG_EVERY_EPISODES, 0, run, manifest={"seed": 0})
+    log2 = pd.read_csv(run / "log.csv")
+    assert log2["episodes"].tolist() == [LOG_EVERY_EPISODES, 2 * LOG_EVERY_EPISODES]
+    assert log2["steps"].iloc[1] > log2["steps"].iloc[0] and log2["wall_s"].is_monotonic_increasing
+
+    manifest = read_manifest(pt.with_suffix(""))
+    assert manifest["config"] == {"sb3": name, "state_dim": PooledDepth.latent_dim + 2, "n_actions": 8}
+    assert manifest["curve"]["episodes"] == log2["episodes"].tolist()
+
+    # The shipped form (policy weights alone, rebuilt from the spaces) acts as the trained model
+    # does: SB3's own loader on the final checkpoint (our file, so unpickling it is safe here).
+    from fwcli.learning.baselines import make_baseline, yaw_to_action
+
+    method = load_policy(name, pt.with_suffix(""))
+    method.encoder = PooledDepth()
+    algo = type(make_baseline(name, make_vec(make, name), 0, buffer_size=1)).load(run / "checkpoint.zip", device="cpu")
+    states = np.random.default_rng(0).normal(size=(64, PooledDepth.latent_dim + 2)).astype(np.float32)
+    ours = [method.action(s) for s in states]
+    theirs = [algo.predict(s, deterministic=True)[0] for s in states]
+    theirs = [yaw_to_action(float(a[0])) if name == "ddpg" else int(a) for a in theirs]
+    assert ours == theirs and all(0 <= a < 8 for a in ours)
+    rec = run_episode(Simulation(scene, mission, camera), method, episode_spec(mission, 0, 0), 0)
+    assert rec.row["decisions"] >= 1
+
+
+def make_vec(make, name):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from fwcli.learning.baselines import ContinuousYaw, FlatState
+
+    return DummyVecEnv([lambda: ContinuousYaw(FlatState(make())) if name == "ddpg" else FlatState(make())])
+
+
+def test_a_baseline_policy_with_tampered_weights_is_refused(tmp_path):
+    from fwcli.env import MultiWorldEnv
+    from fwcli.errors import UserError
+    from fwcli.learning.baselines import LOG_EVERY_EPISODES, train_baseline
+    from fwcli.methods.policy import load_policy
+    from fwcli.world.camera import CameraConfig
+
+    scene, mission = easy_world(tmp_path)
+    camera = CameraConfig(16, 16, 90.0, 200.0)
+    pt = train_baseline("a3c", [lambda: MultiWorldEnv([(scene, mission)], camera=camera, encoder=PooledDepth())],
+                        LOG_EVERY_EPISODES, 0, tmp_path / "a3c")
+    pt.write_bytes(pt.read_bytes() + b"x")
+    with pytest.raises(UserError, match="SHA-256"):
+        load_policy("a3c", pt.with_suffix(""))
