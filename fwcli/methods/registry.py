@@ -52,16 +52,16 @@ def make_method(name: str, camera: CameraConfig = CameraConfig(), options: dict[
         except (TypeError, ValueError) as exc:
             raise UserError(f"planner config: {exc}") from None
         return MotionPrimitivePlanner(config, camera)
-    if name in LEARNED or name in known_methods():
-        from fwcli.methods.policy import load_policy
-
-        if options:
-            raise UserError(f"method '{name}' takes no parameters (its weights decide)")
-        return load_policy(name)
     if name == "direct":
         from fwcli.methods.base import Direct
 
         if options:
             raise UserError("method 'direct' takes no parameters")
         return Direct()
+    if name in LEARNED or name in known_methods():
+        from fwcli.methods.policy import load_policy
+
+        if options:
+            raise UserError(f"method '{name}' takes no parameters (its weights decide)")
+        return load_policy(name)
     raise UserError(f"unknown method '{name}' (choose from {', '.join(known_methods())})")

@@ -65,8 +65,8 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
                             r.min_clearance_m] for r in table.itertuples()])]
     (out / "table2.md").write_text("\n".join(md) + "\n")
     written = [out / "table2.md", out / "table2.csv"]
-    if len(methods) >= 2:
-        written.append(plot_pair(runs, data, methods[0], methods[1], scenes, out / f"{methods[0]}_vs_{methods[1]}.png"))
+    for other in methods[1:]:  # trajectories side by side: the first method against each other one
+        written.append(plot_pair(runs, data, first, other, scenes, out / f"{first}_vs_{other}.png"))
     return written
 
 

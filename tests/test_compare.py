@@ -1,0 +1,58 @@
+"""fwcli compare: paired episodes, Table II, McNemar tests, plots."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+
+def outcomes(*xs: str) -> pd.DataFrame:
+    return pd.DataFrame({"episode": range(len(xs)), "outcome": ["success" if x == "S" else "collision" for x in xs]})
+
+
+def test_mcnemar_against_a_hand_computation():
+    from fwcli.report.compare import mcnemar
+
+    # Six discordant pairs, all won by the second method: p = 2 * 0.5**6.
+    t = mcnemar(outcomes("S", "F", "F", "F", "F", "F", "F", "F"), outcomes("S", "S", "S", "S", "S", "S", "S", "F"))
+    assert (t["paired"], t["only_first"], t["only_second"]) == (8, 0, 6)
+    assert t["p_value"] == pytest.approx(2 * 0.5**6)
+    # Concordant pairs carry no evidence: identical outcomes give p = 1.
+    assert mcnemar(outcomes("S", "F"), outcomes("S", "F"))["p_value"] == 1.0
+    # Pairs are matched by episode index, not by row order.
+    a = outcomes("S", "F", "F")
+    b = outcomes("F", "S", "S").iloc[::-1]
+    assert mcnemar(a, b)["only_first"] == 1 and mcnemar(a, b)["only_second"] == 2
+
+
+def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
+    training = tmp_path / "train"
+    for run, ret in (("ipo-s0", 10.0), ("ipo-s1", 20.0), ("ppo-ent0.01-s0", 5.0)):
+        (training / run).mkdir(parents=True)
+        pd.DataFrame({"episodes": [20, 40], "success_rate": [0.1, 0.2], "mean_return": [ret, ret + 1]}).to_csv(
+            training / run / "log.csv", index=False)
+    out = tmp_path / "cmp"
+    r = cli("compare", "--scenes", "valley", "--methods", "ipo,direct", "--episodes", "2", "--out", str(out),
+            "--training", str(training))
+    assert r.code == 0, r.err
+    table = pd.read_csv(out / "table2.csv")
+    assert set(table.method) == {"ipo", "direct"} and set(table.episodes) == {2}
+    # Both methods flew the same episodes: the same starts, episode by episode.
+    starts = [pd.read_csv(out / f"valley-{m}" / "episodes.csv")[["episode", "start_x_m", "start_y_m"]] for m in ("ipo", "direct")]
+    assert starts[0].equals(starts[1])
+    md = (out / "table2.md").read_text()
+    assert "ipo vs direct" in md and "McNemar" in md
+    for png in ("ipo_vs_direct.png", "training_curves.png"):
+        assert (out / png).stat().st_size > 10_000, png
+    # A second call resumes the finished runs instead of flying them again.
+    flown = {p: p.stat().st_mtime_ns for p in (out / "valley-ipo" / "trajectories").glob("ep*.csv")}
+    assert len(flown) == 2
+    assert cli("compare", "--scenes", "valley", "--methods", "ipo,direct", "--episodes", "2", "--out", str(out)).code == 0
+    assert {p: p.stat().st_mtime_ns for p in flown} == flown
+
+
+def test_compare_refuses_unknown_methods_and_scenes(cli, tmp_path):
+    r = cli("compare", "--methods", "ipo,teleport", "--out", str(tmp_path / "x"))
+    assert r.code == 2 and "unknown method 'teleport'" in r.err
+    r = cli("compare", "--scenes", "atlantis", "--methods", "direct", "--out", str(tmp_path / "y"))
+    assert r.code == 2 and "atlantis" in r.err
