@@ -1,0 +1,76 @@
+"""Where a training step's time goes: one env process on the training worlds, random actions.
+
+An env step is one decision: one second of flight (JSBSim at 120 Hz, the autopilot, a collision
+check per physics step), then a depth frame and the encoder. Prints each part's share of the
+step (they should add up to nearly all of it) and env steps per second on one core; the
+trainers' own wall time per 1000 episodes is in each run's log.csv (wall_s).
+
+    python benchmarks/bench_train_step.py [--steps 400]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import defaultdict
+
+import numpy as np
+import torch
+
+
+def timed(obj, name: str, totals: dict):
+    fn = getattr(obj, name)
+
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            totals[name] += time.perf_counter() - t0
+    setattr(obj, name, wrapper)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--steps", type=int, default=400)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    from fwcli.env import MultiWorldEnv
+    from fwcli.learning.worlds import training_worlds
+    from fwcli.perception.models import load_encoder
+
+    env = MultiWorldEnv(training_worlds(), encoder=load_encoder())
+    totals: dict[str, float] = defaultdict(float)
+    for sim in env._sims:
+        timed(sim, "advance", totals)   # physics, autopilot, collision checks
+        timed(sim, "observe", totals)   # the depth frame (and own state)
+    timed(env, "encoder", totals)
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    for _ in range(20):  # warm-up
+        _, _, term, trunc, _ = env.step(int(rng.integers(8)))
+        if term or trunc:
+            env.reset()
+    totals.clear()
+    t0 = time.perf_counter()
+    steps = 0
+    while steps < args.steps:
+        _, _, term, trunc, _ = env.step(int(rng.integers(8)))
+        steps += 1
+        if term or trunc:
+            before, t_reset = dict(totals), time.perf_counter()
+            env.reset()  # its own first frame and encoding are part of the reset, not of a step
+            totals.update(before, reset=before.get("reset", 0.0) + time.perf_counter() - t_reset)
+    wall = time.perf_counter() - t0
+    per_step = (wall - totals["reset"]) / steps
+    print(f"{steps} env steps on one core: {steps / wall:.1f} steps/s, {per_step * 1e3:.2f} ms a step (resets aside)")
+    parts = {"flight (JSBSim + autopilot + collision)": totals["advance"],
+             "depth frame (observe)": totals["observe"], "encoder": totals["encoder"]}
+    for name, t in parts.items():
+        print(f"  {name:<40} {t / steps * 1e3:7.2f} ms  {t / (wall - totals['reset']):6.1%}")
+    rest = wall - totals["reset"] - sum(parts.values())
+    print(f"  {'rest (reward, env bookkeeping)':<40} {rest / steps * 1e3:7.2f} ms  {rest / (wall - totals['reset']):6.1%}")
+
+
+if __name__ == "__main__":
+    main()
