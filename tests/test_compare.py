@@ -42,7 +42,7 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     assert starts[0].equals(starts[1])
     md = (out / "table2.md").read_text()
     assert "ipo vs direct" in md and "McNemar" in md
-    for png in ("ipo_vs_direct.png", "training_curves.png"):
+    for png in ("ipo_vs_direct.png", "training_curves.png", "training_ipo_vs_ppo.png"):
         assert (out / png).stat().st_size > 10_000, png
     # A second call resumes the finished runs instead of flying them again.
     flown = {p: p.stat().st_mtime_ns for p in (out / "valley-ipo" / "trajectories").glob("ep*.csv")}

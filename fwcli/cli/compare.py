@@ -44,14 +44,25 @@ def compare(
             runs[(m, scene)] = run_dir
     written = write_comparison(runs, method_list, scene_list, out)
     if training is not None:
-        from fwcli.report.training_plot import plot_reward_curves
-
-        logs = {}
-        for log in sorted(training.glob("*/log.csv")):
-            tag, _, seed = log.parent.name.rpartition("-s")
-            logs[f"{tag}#{seed}"] = log
-        if logs:
-            written.append(plot_reward_curves(logs, out / "training_curves.png",
-                                              "training on worlds of seeds 1-3 (mean, min-max over seeds)"))
+        written += _training_plots(training, out)
     out_console.print((out / "table2.md").read_text())
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
+
+
+def _training_plots(training: Path, out: Path) -> list[Path]:
+    """Reward curves of every training run (named TAG-sSEED; seeds of a tag are banded), and the
+    paper's ablation alone: IPO against PPO with entropy weights 0.01 and 0.001."""
+    from fwcli.report.training_plot import plot_reward_curves
+
+    logs = {}
+    for log in sorted(training.glob("*/log.csv")):
+        tag, _, seed = log.parent.name.rpartition("-s")
+        logs[f"{tag}#{seed}"] = log
+    if not logs:
+        return []
+    title = "training on worlds of seeds 1-3 (mean, min-max over seeds)"
+    written = [plot_reward_curves(logs, out / "training_curves.png", title)]
+    ablation = {k: v for k, v in logs.items() if k.split("#")[0] in ("ipo", "ppo-ent0.01", "ppo-ent0.001")}
+    if ablation:
+        written.append(plot_reward_curves(ablation, out / "training_ipo_vs_ppo.png", "IPO against PPO: " + title))
+    return written
