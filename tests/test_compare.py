@@ -26,29 +26,48 @@ def test_mcnemar_against_a_hand_computation():
 
 
 def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
+    import shutil
+
+    from fwcli.methods.policy import POLICY_DIR
+
+    # Training runs: seed 0 holds the shipped IPO weights, "seed 1" the shipped PPO's (other
+    # weights, so it must be flown; it must then fly exactly as PPO does).
     training = tmp_path / "train"
-    for run, ret in (("ipo-s0", 10.0), ("ipo-s1", 20.0), ("ppo-ent0.01-s0", 5.0)):
+    for run, ret, weights in (("ipo-s0", 10.0, "ipo"), ("ipo-s1", 20.0, "ppo"), ("ppo-ent0.001-s0", 5.0, None)):
         (training / run).mkdir(parents=True)
         pd.DataFrame({"episodes": [20, 40], "success_rate": [0.1, 0.2], "mean_return": [ret, ret + 1]}).to_csv(
             training / run / "log.csv", index=False)
+        for suffix in (".pt", ".json") if weights else ():
+            shutil.copy(POLICY_DIR / f"{weights}{suffix}", training / run / f"policy{suffix}")
     out = tmp_path / "cmp"
-    r = cli("compare", "--scenes", "valley", "--methods", "ipo,direct", "--episodes", "2", "--out", str(out),
+    r = cli("compare", "--scenes", "valley", "--methods", "ipo,direct,ppo", "--episodes", "2", "--out", str(out),
             "--training", str(training))
     assert r.code == 0, r.err
     table = pd.read_csv(out / "table2.csv")
-    assert set(table.method) == {"ipo", "direct"} and set(table.episodes) == {2}
+    assert set(table.method) == {"ipo", "direct", "ppo"} and set(table.episodes) == {2}
+    seeds = pd.read_csv(out / "seeds.csv")
+    assert seeds[["method", "seed"]].values.tolist() == [["ipo", 0], ["ipo", 1]]
+    assert not (out / "seeds" / "valley-ipo-s0").exists()  # the shipped weights reuse the main run
+    flown = deterministic(out / "seeds" / "valley-ipo-s1" / "episodes.csv")
+    assert flown.equals(deterministic(out / "valley-ppo" / "episodes.csv"))
     # Both methods flew the same episodes: the same starts, episode by episode.
     starts = [pd.read_csv(out / f"valley-{m}" / "episodes.csv")[["episode", "start_x_m", "start_y_m"]] for m in ("ipo", "direct")]
     assert starts[0].equals(starts[1])
     md = (out / "table2.md").read_text()
     assert "ipo vs direct" in md and "McNemar" in md
-    for png in ("ipo_vs_direct.png", "training_curves.png", "training_ipo_vs_ppo.png"):
+    for png in ("ipo_vs_direct.png", "ipo_vs_ppo.png", "training_curves.png", "training_ipo_vs_ppo.png"):
         assert (out / png).stat().st_size > 10_000, png
     # A second call resumes the finished runs instead of flying them again.
     flown = {p: p.stat().st_mtime_ns for p in (out / "valley-ipo" / "trajectories").glob("ep*.csv")}
     assert len(flown) == 2
-    assert cli("compare", "--scenes", "valley", "--methods", "ipo,direct", "--episodes", "2", "--out", str(out)).code == 0
+    assert cli("compare", "--scenes", "valley", "--methods", "ipo,direct,ppo", "--episodes", "2", "--out", str(out),
+               "--training", str(training)).code == 0
     assert {p: p.stat().st_mtime_ns for p in flown} == flown
+
+
+def deterministic(csv):
+    df = pd.read_csv(csv)
+    return df[[c for c in df.columns if not c.startswith("time_")]]
 
 
 def test_compare_refuses_unknown_methods_and_scenes(cli, tmp_path):

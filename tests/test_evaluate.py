@@ -131,6 +131,8 @@ def test_evaluate_cli_end_to_end_and_report_from_files(world, tmp_path, cli):
         (["--episodes", "0"], "0"),
         (["--workers", "0"], "0"),
         (["--bogus"], "No such option"),
+        (["--method", "ipo", "--weights", "nope.pt"], "no policy manifest"),
+        (["--method", "mpp", "--weights", "nope.pt"], "planner config"),
     ],
 )
 def test_bad_input_one_line_exit_2(cli, tmp_path, args, needle):

@@ -17,7 +17,7 @@ def compare(
     seed: Annotated[int, typer.Option(min=0)] = 0,
     workers: Annotated[int, typer.Option(min=1)] = 1,
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
-    training: Annotated[Path | None, typer.Option(help="Folder of training runs (each with log.csv, named METHOD-sSEED) for the reward-curve plot.", file_okay=False)] = None,
+    training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, and every seed's policy of a compared method flown on the same episodes (spread over seeds).", file_okay=False)] = None,
 ) -> None:
     """Evaluate every method on every scene with the same episodes, then write table2.md / .csv
     (success % with Wilson intervals), paired McNemar tests of the first method against the
@@ -42,11 +42,40 @@ def compare(
             run_evaluation(RunConfig(scene=scene, mission=None, method=m, episodes=episodes, seed=seed),
                            run_dir, workers=workers, resume=done)
             runs[(m, scene)] = run_dir
-    written = write_comparison(runs, method_list, scene_list, out)
+    seed_runs = None if training is None else _seed_runs(training, method_list, scene_list, runs, out, episodes,
+                                                         seed, workers)
+    written = write_comparison(runs, method_list, scene_list, out, seed_runs)
     if training is not None:
         written += _training_plots(training, out)
     out_console.print((out / "table2.md").read_text())
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
+
+
+def _seed_runs(training: Path, methods: list[str], scenes: list[str], runs: dict, out: Path, episodes: int,
+               seed: int, workers: int) -> dict:
+    """{(method, scene): [(training seed, run dir)]}: every trained seed of a compared method on
+    the same episodes. The seed whose weights are the shipped ones reuses the main run."""
+    from fwcli.evaluate.runner import RunConfig, run_evaluation
+    from fwcli.learning.runs import method_of, training_runs
+    from fwcli.methods.policy import POLICY_DIR
+    from fwcli.perception.weights import read_manifest
+
+    found: dict = {}
+    for tag, train_seed, run_dir in training_runs(training):
+        method = method_of(tag)
+        if method not in methods or not (run_dir / "policy.json").is_file():
+            continue
+        stem = (run_dir / "policy").resolve()
+        same = read_manifest(stem)["weights_sha256"] == read_manifest(POLICY_DIR / method)["weights_sha256"]
+        for scene in scenes:
+            target = runs[(method, scene)] if same else out / "seeds" / f"{scene}-{tag}-s{train_seed}"
+            if not same:
+                done = (target / "manifest.json").is_file()
+                err_console.print(f"{'resuming' if done else 'running'} {tag} seed {train_seed} on {scene}")
+                run_evaluation(RunConfig(scene=scene, mission=None, method=method, episodes=episodes, seed=seed,
+                                         method_options={"weights": str(stem)}), target, workers=workers, resume=done)
+            found.setdefault((method, scene), []).append((train_seed, target))
+    return found
 
 
 def _training_plots(training: Path, out: Path) -> list[Path]:

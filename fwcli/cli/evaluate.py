@@ -21,6 +21,7 @@ def evaluate(
     out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/SCENE-METHOD-sSEED).")] = None,
     resume: Annotated[Path | None, typer.Option(help="Finish a killed run in this directory; its manifest decides the rest.", file_okay=False)] = None,
     method_config: Annotated[Path | None, typer.Option(help="TOML of method parameters (e.g. the planner's).", dir_okay=False)] = None,
+    weights: Annotated[Path | None, typer.Option(help="A learned method's policy file to fly instead of the shipped one (e.g. runs/train/ipo-s1/policy.pt).", dir_okay=False)] = None,
     depth_source: Annotated[str, typer.Option(help="Depth the method sees: oracle (ray cast), noisy (error model) or mono (our network on the RGB frame).")] = "oracle",
 ) -> None:
     """Fly a method through a mission's episodes; write episodes.csv, trajectories, summary.md and plots."""
@@ -37,6 +38,8 @@ def evaluate(
         config = None
     else:
         options = method_options(method_config)
+        if weights is not None:
+            options["weights"] = str(weights.resolve())
         make_method(method, options=options)  # refuse bad names and parameters before any work
         from fwcli.errors import UserError
         from fwcli.perception.sources import DEPTH_SOURCES

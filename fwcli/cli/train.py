@@ -25,15 +25,15 @@ def train(
     """Train a policy on worlds of the three kinds made with other seeds than the shipped scenes.
     Writes log.csv (every update), checkpoint.pt (resumable), the final weights and reward_curve.png."""
     from fwcli.errors import UserError
+    from fwcli.learning.runs import method_of, run_tag
     from fwcli.report.training_plot import plot_reward_curves
 
     if method not in TRAINABLE:
         raise UserError(f"unknown method '{method}' (choose from {', '.join(TRAINABLE)})")
     if entropy is not None and method != "ppo":
         raise UserError("--entropy applies to --method ppo only")
-    tag = method + (f"-ent{entropy:g}" if entropy is not None else "") + ("-distonly" if distance_only else "")
-    # Shipped under the method's own name unless it is a variant (PPO's default entropy is 0.01).
-    ship_name = method + (f"-ent{entropy:g}" if entropy not in (None, 0.01) else "") + ("-distonly" if distance_only else "")
+    tag = run_tag(method, entropy, distance_only)
+    ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     with progress() as bar:
         task = bar.add_task(f"training {tag}", total=episodes)

@@ -32,6 +32,8 @@ class PolicyMethod:
         self.model = model.eval()
         self.encoder = encoder
         self.d_max_m = d_max_m
+        self.provenance: dict = {}
+        """Which weights fly (path, hash, the command and seed that trained them), for manifests."""
 
     def reset(self, mission: Mission, spec: EpisodeSpec) -> None:
         self._waypoint = None
@@ -71,6 +73,8 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
     # Episodes run one per worker process, one per core: torch's own intra-op threads would
     # oversubscribe the cores (measured: the 4 ms encoder took ~900 ms a decision with 3 workers).
     torch.set_num_threads(1)
+    if stem is not None and not stem.with_suffix(".json").is_file():
+        raise UserError(f"{stem.with_suffix('.json')}: no policy manifest there")
     stem = stem or POLICY_DIR / name
     if not stem.with_suffix(".json").is_file():
         have = ", ".join(shipped_policies()) or "none yet"
@@ -80,9 +84,13 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
     if "sb3" in cfg:
         from fwcli.learning.baselines import load_baseline
 
-        return BaselinePolicy(name, load_baseline(cfg["sb3"], stem, manifest), load_encoder())
-    model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"])
-    # The latent must come from the encoder the policy was trained on.
-    load_weights(model, stem, manifest)
-    return PolicyMethod(name, model, load_encoder())
+        method = BaselinePolicy(name, load_baseline(cfg["sb3"], stem, manifest), load_encoder())
+    else:
+        model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"])
+        # The latent must come from the encoder the policy was trained on.
+        load_weights(model, stem, manifest)
+        method = PolicyMethod(name, model, load_encoder())
+    method.provenance = {"weights": str(stem.with_suffix(".pt")), "weights_sha256": manifest["weights_sha256"],
+                         **{k: manifest.get(k) for k in ("command", "seed", "git_revision", "episodes", "steps")}}
+    return method
 

@@ -61,7 +61,9 @@ def make_method(name: str, camera: CameraConfig = CameraConfig(), options: dict[
     if name in LEARNED or name in known_methods():
         from fwcli.methods.policy import load_policy
 
-        if options:
-            raise UserError(f"method '{name}' takes no parameters (its weights decide)")
-        return load_policy(name)
+        # One option: which weights fly (a training run's policy, e.g. another seed's).
+        if set(options) - {"weights"}:
+            raise UserError(f"method '{name}' takes one parameter, 'weights' (a policy file; default: the shipped one)")
+        weights = options.get("weights")
+        return load_policy(name, None if weights is None else Path(weights).with_suffix(""))
     raise UserError(f"unknown method '{name}' (choose from {', '.join(known_methods())})")

@@ -30,7 +30,11 @@ def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
     return {"paired": len(m), "only_first": only_a, "only_second": only_b, "p_value": p}
 
 
-def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Path) -> list[Path]:
+def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Path,
+                     seed_runs: dict | None = None) -> list[Path]:
+    """Table II (markdown, CSV), McNemar tests of the first method against the others, metrics,
+    trajectory plots; with ``seed_runs`` ({(method, scene): [(seed, run dir)]}) also every
+    trained seed's success and their spread beside the shipped policy's."""
     data = {key: read_run(path) for key, path in runs.items()}
     rows = []
     for (m, s), (manifest, df) in data.items():
@@ -63,11 +67,33 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
                            "curvature integral (rad)", "min clearance (m)"],
                           [[r.method, r.scene, r.path_length_ratio, r.mean_abs_course_rate_deg_s, r.curvature_integral_rad,
                             r.min_clearance_m] for r in table.itertuples()])]
-    (out / "table2.md").write_text("\n".join(md) + "\n")
     written = [out / "table2.md", out / "table2.csv"]
+    if seed_runs:
+        spread = seed_table(seed_runs, methods, scenes)
+        spread.to_csv(out / "seeds.csv", index=False)
+        written.append(out / "seeds.csv")
+        md += ["", "Over training seeds (each seed's policy on the same episodes; the shipped one is one of them):", "",
+               markdown_table(["method", "scene", "seeds", "success % per seed", "mean", "min-max"], [
+                   [m, s, len(g), ", ".join(f"s{r.seed}: {r.success_pct:.0f}" for r in g.itertuples()),
+                    f"{g.success_pct.mean():.1f}", f"{g.success_pct.min():.0f}-{g.success_pct.max():.0f}"]
+                   for (m, s), g in spread.groupby(["method", "scene"], sort=False)])]
+    (out / "table2.md").write_text("\n".join(md) + "\n")
     for other in methods[1:]:  # trajectories side by side: the first method against each other one
         written.append(plot_pair(runs, data, first, other, scenes, out / f"{first}_vs_{other}.png"))
     return written
+
+
+def seed_table(seed_runs: dict, methods: list[str], scenes: list[str]) -> pd.DataFrame:
+    """One row per (method, scene, training seed): episodes, successes, success %."""
+    rows = []
+    for m in methods:
+        for s in scenes:
+            for seed, run_dir in sorted(seed_runs.get((m, s), [])):
+                df = read_run(run_dir)[1]
+                k = int((df.outcome == "success").sum())
+                rows.append({"method": m, "scene": s, "seed": seed, "episodes": len(df), "successes": k,
+                             "success_pct": 100.0 * k / len(df)})
+    return pd.DataFrame(rows, columns=["method", "scene", "seed", "episodes", "successes", "success_pct"])
 
 
 def plot_pair(runs, data, a: str, b: str, scenes: list[str], out_png: Path) -> Path:
