@@ -23,8 +23,15 @@ def test_yaw_to_action_picks_the_nearest_yaw_change():
     assert yaw_to_action(-5.0) == 6           # clipped to -60 deg
 
 
+def test_snapshots_fall_due_once_per_mark():
+    from fwcli.learning.runs import SNAPSHOT_EVERY_EPISODES as N, snapshot_due
+
+    assert snapshot_due(0, N - 1) is None and snapshot_due(N - 1, N) == N
+    assert snapshot_due(N, N + 5) is None and snapshot_due(N - 3, 2 * N + 1) == 2 * N
+
+
 @pytest.mark.parametrize("name", ["trpo", "a3c", "dqn", "ddpg"])
-def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name):
+def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, monkeypatch):
     from fwcli.env import MultiWorldEnv
     from fwcli.evaluate.episode import run_episode
     from fwcli.learning.baselines import LOG_EVERY_EPISODES, train_baseline
@@ -41,6 +48,7 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name):
         return MultiWorldEnv([(scene, mission)], camera=camera, encoder=PooledDepth())
 
     run = tmp_path / name
+    monkeypatch.setattr("fwcli.learning.runs.SNAPSHOT_EVERY_EPISODES", LOG_EVERY_EPISODES)
     pt = train_baseline(name, [make], LOG_EVERY_EPISODES, 0, run, manifest={"seed": 0})
     log = pd.read_csv(run / "log.csv")
     assert log["episodes"].tolist() == [LOG_EVERY_EPISODES] and (run / "checkpoint.zip").is_file()
@@ -51,6 +59,8 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name):
     assert log2["episodes"].tolist() == [LOG_EVERY_EPISODES, 2 * LOG_EVERY_EPISODES]
     assert log2["steps"].iloc[1] > log2["steps"].iloc[0] and log2["wall_s"].is_monotonic_increasing
 
+    snapshots = sorted(p.stem for p in (run / "snapshots").glob("*.json"))
+    assert snapshots == [f"policy-ep{LOG_EVERY_EPISODES}", f"policy-ep{2 * LOG_EVERY_EPISODES}"]
     manifest = read_manifest(pt.with_suffix(""))
     assert manifest["config"] == {"sb3": name, "state_dim": PooledDepth.latent_dim + 2, "n_actions": 8}
     assert manifest["curve"]["episodes"] == log2["episodes"].tolist()

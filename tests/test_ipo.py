@@ -109,7 +109,7 @@ def easy_world(tmp_path):
     return scene, mission
 
 
-def test_a_short_training_run_learns_to_reach_the_target(tmp_path):
+def test_a_short_training_run_learns_to_reach_the_target(tmp_path, monkeypatch):
     """On an empty world with the target up to 70 deg off the initial heading, a policy that
     turns towards it succeeds; a uniform random one rarely does."""
 
@@ -132,8 +132,10 @@ def test_a_short_training_run_learns_to_reach_the_target(tmp_path):
     # terms are checked by the unit tests above.
     config = IPOConfig(lr=1e-3, batch_steps=256, minibatch=64, epochs=4, episodes=200, seed=0, hidden=64,
                        use_sigma=False, entropy_mode="fixed", entropy_coef=0.01)
+    monkeypatch.setattr("fwcli.learning.runs.SNAPSHOT_EVERY_EPISODES", 100)
     trainer.train(config, tmp_path / "run", env_fns=[make])
     log = pd.read_csv(tmp_path / "run" / "log.csv")
+    assert sorted(p.stem for p in (tmp_path / "run" / "snapshots").glob("*.pt")) == ["policy-ep100", "policy-ep200"]
     assert log["episodes"].iloc[-1] >= 200 and log["update"].is_monotonic_increasing
 
     from fwcli.perception.weights import load_weights, read_manifest

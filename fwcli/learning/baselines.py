@@ -22,6 +22,8 @@ import numpy as np
 from gymnasium import spaces
 
 from fwcli.env import N_ACTIONS, YAW_CHANGES_RAD
+from fwcli.learning.runs import snapshot_due
+from fwcli.perception.weights import save_weights
 
 BASELINES = ("trpo", "a3c", "dqn", "ddpg")
 LOG_EVERY_EPISODES = 20
@@ -120,12 +122,14 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     # An upper bound on the budget's steps (every episode at the 60-decision limit); training
     # stops at the episode budget long before. DQN's exploration schedule is a fraction of it.
     budget_steps = episodes * 60
+    policy_config = {"sb3": name, "state_dim": int(venv.observation_space.shape[0]), "n_actions": N_ACTIONS}
 
     class Logger(BaseCallback):
         def _on_training_start(self) -> None:
             self.returns = np.zeros(venv.num_envs)
             self.window: list[tuple[bool, float]] = []
             self.t0 = time.perf_counter() - state["wall_s"]
+            self.logged = state["episodes"]
 
         def _on_step(self) -> bool:
             self.returns += self.locals["rewards"]
@@ -149,6 +153,11 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
                 self.window = []
                 state["wall_s"] = row["wall_s"]
                 self.model.save(ckpt)
+                mark = snapshot_due(self.logged, state["episodes"])
+                self.logged = state["episodes"]
+                if mark is not None:
+                    save_weights(self.model.policy, out / "snapshots" / f"policy-ep{mark}", {
+                        "config": policy_config, "episodes": state["episodes"], "steps": self.num_timesteps})
                 if on_update is not None:
                     on_update(row)
             return state["episodes"] < episodes
@@ -160,13 +169,10 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     import pandas as pd
     import stable_baselines3
 
-    from fwcli.perception.weights import save_weights
-
     log = pd.read_csv(log_path)
     curve = log[["episodes", "steps", "success_rate", "mean_return"]].to_dict("list")
     pt, _ = save_weights(model.policy, out / "policy", {
-        **(manifest or {}), "config": {"sb3": name, "state_dim": int(venv.observation_space.shape[0]),
-                                       "n_actions": N_ACTIONS},
+        **(manifest or {}), "config": policy_config,
         "algorithm": {"class": type(model).__name__, "learning_rate": model.learning_rate, "gamma": model.gamma,
                       "policy": str(model.policy.__class__.__name__), "n_envs": venv.num_envs},
         "stable_baselines3": stable_baselines3.__version__, "episodes": state["episodes"],

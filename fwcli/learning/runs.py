@@ -5,6 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 PPO_DEFAULT_ENTROPY = 0.01
+SNAPSHOT_EVERY_EPISODES = 500
+"""Policies are also saved every this many episodes (snapshots/policy-epN), so a checkpoint can
+be chosen on validation worlds after training."""
 
 
 def run_tag(method: str, entropy: float | None = None, distance_only: bool = False) -> str:
@@ -26,3 +29,9 @@ def training_runs(folder: Path) -> list[tuple[str, int, Path]]:
         if seed.isdigit():
             runs.append((tag, int(seed), log.parent))
     return runs
+
+
+def snapshot_due(episodes_before: int, episodes_now: int) -> int | None:
+    """The snapshot mark crossed by this update, if any."""
+    k = episodes_now // SNAPSHOT_EVERY_EPISODES
+    return k * SNAPSHOT_EVERY_EPISODES if k > episodes_before // SNAPSHOT_EVERY_EPISODES else None

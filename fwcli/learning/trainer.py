@@ -18,7 +18,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from fwcli.learning.runs import snapshot_due
 from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, gae, update
+from fwcli.perception.weights import save_weights
 
 LOG_FIELDS = ["update", "episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return",
               "entropy_weight", "entropy", "value", "clip", "sigma_mean", "wall_s"]
@@ -60,6 +62,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
         if len(env_fns) > 1 else gym.vector.SyncVectorEnv(env_fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
     state_dim = envs.single_observation_space["latent"].shape[0] + 2
     model = ActorCritic(state_dim, envs.single_action_space.n, config.hidden)
+    policy_config = {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": config.hidden}
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
     progress = Progress()
     ckpt = out / "checkpoint.pt"
@@ -86,6 +89,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
                 envs, model, obs, config, episode_ids, next_id, ep_return)
             stats = update(model, opt, batch, config, generator)
             progress.updates += 1
+            mark = snapshot_due(progress.episodes, progress.episodes + batch.episodes)
             progress.episodes += batch.episodes
             progress.steps += len(batch.actions)
             progress.wall_s += time.perf_counter() - t0
@@ -99,11 +103,12 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
             torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
                         "updates": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
                         "wall_s": progress.wall_s}, ckpt)
+            if mark is not None:
+                save_weights(model, out / "snapshots" / f"policy-ep{mark}", {
+                    "config": policy_config, "episodes": progress.episodes, "steps": progress.steps})
             if on_update is not None:
                 on_update(row)
     envs.close()
-    from fwcli.perception.weights import save_weights
-
     import pandas as pd
 
     curve = pd.read_csv(log_path)[["episodes", "steps", "success_rate", "mean_return"]].to_dict("list")
