@@ -75,3 +75,38 @@ def test_compare_refuses_unknown_methods_and_scenes(cli, tmp_path):
     assert r.code == 2 and "unknown method 'teleport'" in r.err
     r = cli("compare", "--scenes", "atlantis", "--methods", "direct", "--out", str(tmp_path / "y"))
     assert r.code == 2 and "atlantis" in r.err
+
+
+def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(cli, tmp_path):
+    import json
+    import shutil
+
+    from fwcli.methods.policy import POLICY_DIR, load_policy
+    from fwcli.perception.weights import read_manifest, sha256
+
+    # A run whose snapshot and final policy are two different trained policies.
+    run = tmp_path / "train" / "ipo-s0"
+    (run / "snapshots").mkdir(parents=True)
+    for src, dst in (("ppo", run / "snapshots" / "policy-ep500"), ("ipo", run / "policy")):
+        for suffix in (".pt", ".json"):
+            shutil.copy(POLICY_DIR / f"{src}{suffix}", dst.with_suffix(suffix))
+    r = cli("select", str(run), "--episodes", "2", "--worlds", str(tmp_path / "worlds"))
+    assert r.code == 0, r.err
+    table = pd.read_csv(run / "selection.csv")
+    assert table.checkpoint.tolist() == ["ep500", "final"] and set(table.episodes) == {6}
+    assert (table[["city", "line-cruising", "valley"]].sum(axis=1) == table.successes).all()
+    # Every candidate flew the same validation episodes (world by world, episode by episode).
+    for kind in ("city", "line-cruising", "valley"):
+        starts = [pd.read_csv(run / "selection" / f"{c}-{kind}" / "episodes.csv")[["start_x_m", "start_y_m"]]
+                  for c in ("ep500", "final")]
+        assert starts[0].equals(starts[1])
+    best = table.successes.max()
+    chosen = table[table.selected].checkpoint.tolist()
+    assert chosen == [table[table.successes == best].checkpoint.iloc[-1]]  # a tie goes to the later one
+    source = run / "snapshots" / "policy-ep500.pt" if chosen == ["ep500"] else run / "policy.pt"
+    selected = json.loads((run / "selected.json").read_text())
+    assert sha256(run / "selected.pt") == sha256(source) == selected["weights_sha256"]
+    assert selected["command"] == read_manifest(run / "policy")["command"]  # provenance of the run kept
+    assert selected["validation"]["worlds_seed"] == 4
+    load_policy("ipo", run / "selected")  # the hash check passes: it loads
+    assert (tmp_path / "worlds" / "scenes" / "city-s4.toml").is_file()

@@ -30,11 +30,12 @@ def _root() -> None:
 
 
 def _register() -> None:
-    from fwcli.cli import compare, evaluate, fly, perception, report, scene, train
+    from fwcli.cli import compare, evaluate, fly, perception, report, scene, select, train
 
     app.command("evaluate")(evaluate.evaluate)
     app.command("report")(report.report)
     app.command("train")(train.train)
+    app.command("select")(select.select)
     app.command("compare")(compare.compare)
     app.command("fly")(fly.fly)
     app.add_typer(scene.app, name="scene")

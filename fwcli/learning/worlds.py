@@ -10,6 +10,8 @@ from fwcli.world.scene import Scene
 
 TRAIN_SEEDS = (1, 2, 3)
 """Worlds the policies train on."""
+VALIDATION_SEED = 4
+"""Worlds a checkpoint is chosen on: training kinds, never trained on, not the shipped scenes."""
 
 
 def make_world(kind: str, seed: int) -> tuple[Scene, Mission]:

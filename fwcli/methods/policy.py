@@ -56,11 +56,15 @@ class BaselinePolicy(PolicyMethod):
     """An SB3 baseline's policy network, deterministic; DDPG's continuous yaw change is mapped
     to the nearest yaw action, as in training."""
 
+    def __init__(self, name: str, algorithm: str, policy, encoder):
+        super().__init__(name, policy, encoder)
+        self.continuous = algorithm == "ddpg"
+
     def action(self, state: np.ndarray) -> int:
         from fwcli.learning.baselines import yaw_to_action
 
         action, _ = self.model.predict(state, deterministic=True)
-        return yaw_to_action(float(action[0])) if self.name == "ddpg" else int(action)
+        return yaw_to_action(float(action[0])) if self.continuous else int(action)
 
 
 def shipped_policies() -> list[str]:
@@ -84,7 +88,7 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
     if "sb3" in cfg:
         from fwcli.learning.baselines import load_baseline
 
-        method = BaselinePolicy(name, load_baseline(cfg["sb3"], stem, manifest), load_encoder())
+        method = BaselinePolicy(name, cfg["sb3"], load_baseline(cfg["sb3"], stem, manifest), load_encoder())
     else:
         model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"])
         # The latent must come from the encoder the policy was trained on.

@@ -1,0 +1,51 @@
+"""``fwcli select``: choose a training run's checkpoint on validation worlds, optionally ship it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from fwcli.cli.common import out_console, progress
+
+
+def select(
+    run: Annotated[Path, typer.Argument(help="A training run directory (runs/train/TAG-sSEED).", file_okay=False)],
+    episodes: Annotated[int, typer.Option(help="Episodes per validation world and checkpoint.", min=1)] = 30,
+    workers: Annotated[int, typer.Option(min=1)] = 1,
+    worlds: Annotated[Path, typer.Option(help="Where the validation worlds are generated (once).", file_okay=False)] = Path("runs/validation"),
+    ship: Annotated[bool, typer.Option(help="Ship the selected policy (fwcli/models/policies/NAME) with its manifest.")] = False,
+) -> None:
+    """Fly the run's snapshots (every 500 episodes) and final policy on worlds of the three kinds
+    made with the validation seed (4), never the shipped scenes; the most successful is written
+    as selected.pt / .json with the table in selection.md."""
+    from fwcli.errors import UserError
+    from fwcli.learning.runs import method_of
+    from fwcli.learning.select import KINDS, candidates, select_checkpoint
+
+    if not run.is_dir():
+        raise UserError(f"{run}: no such training run")
+    tag = run.name.rpartition("-s")[0] or run.name
+    base = tag.split("-")[0]
+    n = len(candidates(run)) * len(KINDS) * episodes
+    with progress() as bar:
+        task = bar.add_task(f"validating {run.name}", total=n)
+        table = select_checkpoint(run, base, episodes, worlds, workers, on_episode=lambda _row: bar.advance(task))
+    out_console.print((run / "selection.md").read_text())
+    chosen = table[table.selected].iloc[0]
+    out_console.print(f"selected {chosen.checkpoint}: wrote {run / 'selected.pt'}, {run / 'selected.json'}")
+    if ship:
+        import json
+        import shutil
+
+        from fwcli.methods.policy import POLICY_DIR
+
+        name = method_of(tag)
+        POLICY_DIR.mkdir(parents=True, exist_ok=True)
+        shutil.copy(run / "selected.pt", POLICY_DIR / f"{name}.pt")
+        manifest = json.loads((run / "selected.json").read_text())
+        (POLICY_DIR / f"{name}.json").write_text(json.dumps({**manifest, "weights_file": f"{name}.pt"}, indent=2))
+        if (run / "reward_curve.png").is_file():
+            shutil.copy(run / "reward_curve.png", POLICY_DIR / f"{name}_reward_curve.png")
+        out_console.print(f"shipped as {POLICY_DIR / name}.pt (+ .json)")

@@ -1,0 +1,107 @@
+"""Choosing the checkpoint to ship on validation worlds (DESIGN.md's training protocol).
+
+A training run's snapshots (every 500 episodes) and its final policy are flown on worlds of the
+three kinds made with the validation seed (never trained on, and not the shipped scenes); the one
+with the most successes is the run's selected policy. Ties go to the later checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from fwcli.errors import UserError
+from fwcli.evaluate.metrics import wilson_interval
+from fwcli.learning.worlds import VALIDATION_SEED
+from fwcli.perception.weights import read_manifest, sha256
+from fwcli.world.build import build, scene_name
+
+KINDS = ("city", "line-cruising", "valley")
+
+
+@dataclass(frozen=True)
+class Candidate:
+    label: str  # "ep1500" or "final"
+    stem: Path
+    episodes: int
+
+
+def candidates(run: Path) -> list[Candidate]:
+    """The run's snapshots in training order, then its final policy."""
+    if not (run / "policy.json").is_file():
+        raise UserError(f"{run}: no finished training run here (no policy.json)")
+    found = []
+    for js in (run / "snapshots").glob("policy-ep*.json"):
+        m = re.fullmatch(r"policy-ep(\d+)", js.stem)
+        if m:
+            found.append(Candidate(f"ep{m.group(1)}", js.with_suffix(""), int(m.group(1))))
+    final = read_manifest(run / "policy")
+    return sorted(found, key=lambda c: c.episodes) + [Candidate("final", run / "policy", int(final.get("episodes", 0)))]
+
+
+def validation_worlds(root: Path, seed: int = VALIDATION_SEED) -> list[tuple[str, Path, Path]]:
+    """(kind, scene TOML, mission TOML) of the validation worlds, generated once under ``root``."""
+    worlds = []
+    for kind in KINDS:
+        name = scene_name(kind, seed)
+        scene_toml, mission_toml = root / "scenes" / f"{name}.toml", root / "missions" / f"{name}.toml"
+        if not (scene_toml.is_file() and mission_toml.is_file()):
+            built = build(kind, seed, root / "scenes", root / "missions")
+            scene_toml, mission_toml = built.scene_toml, built.mission_toml
+        worlds.append((kind, scene_toml, mission_toml))
+    return worlds
+
+
+def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, workers: int = 1,
+                      seed: int = VALIDATION_SEED, on_episode: Callable[[dict], None] | None = None) -> pd.DataFrame:
+    """Fly every candidate on the validation worlds; writes selection.csv / .md and
+    selected.pt / .json in ``run``; returns the table (one row per candidate)."""
+    from fwcli.evaluate.runner import RunConfig, run_evaluation
+
+    rows = []
+    worlds = validation_worlds(worlds_root, seed)
+    for cand in candidates(run):
+        row = {"checkpoint": cand.label, "training_episodes": cand.episodes}
+        for kind, scene_toml, mission_toml in worlds:
+            out = run / "selection" / f"{cand.label}-{kind}"
+            config = RunConfig(scene=str(scene_toml), mission=str(mission_toml), method=method, episodes=episodes,
+                               seed=0, method_options={"weights": str(cand.stem.resolve())})
+            done = (out / "manifest.json").is_file()
+            df = pd.read_csv(run_evaluation(config, out, workers=workers, resume=done, on_episode=on_episode).episodes_csv)
+            row[kind] = int((df.outcome == "success").sum())
+        row["successes"] = sum(row[k] for k in KINDS)
+        row["episodes"] = episodes * len(KINDS)
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    best = table.iloc[::-1]["successes"].idxmax()  # the later checkpoint wins a tie
+    table["selected"] = table.index == best
+    table.to_csv(run / "selection.csv", index=False)
+    _write_markdown(table, run / "selection.md", episodes, seed)
+    chosen = candidates(run)[best]
+    final = read_manifest(run / "policy")
+    shutil.copy(chosen.stem.with_suffix(".pt"), run / "selected.pt")
+    selected = {**final, "weights_file": "selected.pt", "weights_sha256": sha256(run / "selected.pt"),
+                "selected_checkpoint": chosen.label, "selected_at_episodes": chosen.episodes,
+                "validation": {"worlds_seed": seed, "episodes_per_world": episodes,
+                               "successes": {r["checkpoint"]: int(r["successes"]) for r in rows}}}
+    (run / "selected.json").write_text(json.dumps(selected, indent=2, default=str))
+    return table
+
+
+def _write_markdown(table: pd.DataFrame, path: Path, episodes: int, seed: int) -> None:
+    lines = [f"# Checkpoint selection: {episodes} episodes on each validation world (seed {seed})", "",
+             "| checkpoint | training episodes | " + " | ".join(KINDS) + " | all: success % [95% CI] | selected |",
+             "|---" * (len(KINDS) + 4) + "|"]
+    for _, r in table.iterrows():
+        lo, hi = wilson_interval(int(r["successes"]), int(r["episodes"]))
+        cells = " | ".join(str(int(r[k])) for k in KINDS)
+        lines.append(f"| {r['checkpoint']} | {r['training_episodes']} | {cells} | "
+                     f"{100 * r['successes'] / r['episodes']:.1f} [{100 * lo:.1f}, {100 * hi:.1f}] | "
+                     f"{'yes' if r['selected'] else ''} |")
+    path.write_text("\n".join(lines) + "\n")
