@@ -120,7 +120,8 @@ def test_evaluate_cli_end_to_end_and_report_from_files(world, tmp_path, cli):
     assert r.code == 0, r.err
     table = pd.read_csv(tmp_path / "cmp" / "comparison.csv")
     assert set(table.method) == {"mpp", "direct"} and set(table.episodes) == {3}
-    assert "mpp" in (tmp_path / "cmp" / "comparison.md").read_text()
+    md = (tmp_path / "cmp" / "comparison.md").read_text()
+    assert "mpp" in md and "| mpp vs direct | test | 3 |" in md  # paired on the same 3 episodes
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,7 @@ import pandas as pd
 
 from fwcli.errors import UserError
 from fwcli.report.run_plots import plot_trajectories, plot_xy_trend
-from fwcli.report.tables import comparison, comparison_markdown, summarize, summary_markdown
+from fwcli.report.tables import comparison, comparison_markdown, paired_tests, summarize, summary_markdown
 
 
 def read_run(run_dir: Path) -> tuple[dict, pd.DataFrame]:
@@ -36,9 +36,11 @@ def build_run_report(run_dir: Path) -> list[Path]:
 
 
 def build_comparison(run_dirs: Sequence[Path], out: Path) -> list[Path]:
-    """comparison.md and comparison.csv: methods x scenes."""
-    table = comparison([read_run(d) for d in run_dirs])
+    """comparison.md and comparison.csv: methods x scenes, and paired tests of the first run on
+    each scene against the later ones."""
+    runs = [read_run(d) for d in run_dirs]
+    table = comparison(runs)
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "comparison.csv", index=False)
-    (out / "comparison.md").write_text(comparison_markdown(table))
+    (out / "comparison.md").write_text(comparison_markdown(table, paired_tests(runs)))
     return [out / "comparison.md", out / "comparison.csv"]

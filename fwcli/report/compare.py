@@ -9,25 +9,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
-from scipy.stats import binomtest  # noqa: E402
 
 from fwcli.report.build import read_run  # noqa: E402
 from fwcli.report.run_plots import _trajectory, load_scene_map  # noqa: E402
 from fwcli.report.scene_plot import draw_map  # noqa: E402
-from fwcli.report.tables import fmt_rate, markdown_table, success_row  # noqa: E402
+from fwcli.report.tables import fmt_rate, markdown_table, mcnemar, success_row  # noqa: E402
 
 PAPER = {"ipo": (86.0, 80.0, 74.0), "ppo": (82.0, 76.0, 69.0), "trpo": (80.0, 74.0, 68.0),
          "a3c": (78.0, 72.0, 66.0), "dqn": (77.0, 70.0, 64.0), "ddpg": (76.0, 68.0, 62.0)}
-
-
-def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
-    """Exact McNemar test on the episodes both runs share (paired by episode index)."""
-    m = a[["episode", "outcome"]].merge(b[["episode", "outcome"]], on="episode", suffixes=("_a", "_b"))
-    sa, sb = m.outcome_a == "success", m.outcome_b == "success"
-    only_a, only_b = int((sa & ~sb).sum()), int((~sa & sb).sum())
-    n = only_a + only_b
-    p = 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
-    return {"paired": len(m), "only_first": only_a, "only_second": only_b, "p_value": p}
 
 
 def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Path,

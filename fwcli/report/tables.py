@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 
 import pandas as pd
+from scipy.stats import binomtest
 
 from fwcli.evaluate.metrics import wilson_interval
 from fwcli.simulation import OUTCOMES
@@ -89,27 +90,64 @@ def summary_markdown(df: pd.DataFrame, manifest: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
+    """Exact McNemar test on the episodes both runs share (paired by episode index)."""
+    m = a[["episode", "outcome"]].merge(b[["episode", "outcome"]], on="episode", suffixes=("_a", "_b"))
+    sa, sb = m.outcome_a == "success", m.outcome_b == "success"
+    only_a, only_b = int((sa & ~sb).sum()), int((~sa & sb).sum())
+    n = only_a + only_b
+    p = 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
+    return {"paired": len(m), "only_first": only_a, "only_second": only_b, "p_value": p}
+
+
+def run_label(manifest: dict) -> str:
+    """The method, and its depth source when it is not the oracle: 'mpp', 'mpp (mono depth)'."""
+    depth = manifest["config"].get("depth_source", "oracle")
+    return manifest["config"]["method"] + ("" if depth == "oracle" else f" ({depth} depth)")
+
+
 def comparison(runs: Sequence[tuple[dict, pd.DataFrame]]) -> pd.DataFrame:
     """Methods x scenes: success counts and Wilson intervals, one row per (method, scene)."""
     rows = []
     for manifest, df in runs:
         cfg = manifest["config"]
         r = success_row(df)
-        rows.append({"method": cfg["method"], "scene": manifest["scene"]["name"], "seed": cfg["seed"],
+        rows.append({"label": run_label(manifest), "method": cfg["method"], "scene": manifest["scene"]["name"],
+                     "seed": cfg["seed"],
                      "depth": cfg.get("depth_source", "oracle"), **{k: r[k] for k in
                      ("episodes", "successes", "success_rate", "ci95_low", "ci95_high", "path_length_ratio",
                       "mean_abs_course_rate_deg_s", "min_clearance_m")}})
     return pd.DataFrame(rows)
 
 
-def comparison_markdown(table: pd.DataFrame) -> str:
-    scenes = list(dict.fromkeys(table["scene"]))
-    methods = list(dict.fromkeys(table["method"]))
+def paired_tests(runs: Sequence[tuple[dict, pd.DataFrame]]) -> list[list[object]]:
+    """McNemar rows: per scene, its first run against each later one with the same episode seed."""
+    by_scene: dict[str, list[tuple[dict, pd.DataFrame]]] = {}
+    for manifest, df in runs:
+        by_scene.setdefault(manifest["scene"]["name"], []).append((manifest, df))
     rows = []
-    for m in methods:
+    for scene, ((ma, a), *rest) in by_scene.items():
+        for mb, b in rest:
+            if ma["config"]["seed"] == mb["config"]["seed"]:
+                t = mcnemar(a, b)
+                rows.append([f"{run_label(ma)} vs {run_label(mb)}", scene, t["paired"], t["only_first"],
+                             t["only_second"], f"{t['p_value']:.3g}"])
+    return rows
+
+
+def comparison_markdown(table: pd.DataFrame, tests: list[list[object]] | None = None) -> str:
+    scenes = list(dict.fromkeys(table["scene"]))
+    labels = list(dict.fromkeys(table["label"]))
+    rows = []
+    for m in labels:
         row = [m]
         for sc in scenes:
-            hit = table[(table.method == m) & (table.scene == sc)]
+            hit = table[(table.label == m) & (table.scene == sc)]
             row.append(fmt_rate(int(hit.successes.iloc[0]), int(hit.episodes.iloc[0])) if len(hit) else "-")
         rows.append(row)
-    return ("Success % with Wilson 95% intervals.\n\n" + markdown_table(["method", *scenes], rows) + "\n")
+    text = "Success % with Wilson 95% intervals.\n\n" + markdown_table(["method", *scenes], rows) + "\n"
+    if tests:
+        text += ("\nPaired exact McNemar tests (the same episodes; counts of episodes only one run succeeded in):\n\n"
+                 + markdown_table(["comparison", "scene", "paired episodes", "only first", "only second", "p"], tests)
+                 + "\n")
+    return text
