@@ -1,5 +1,7 @@
 """Held-out accuracy of a monocular depth model (a training checkpoint or shipped weights) on
-frames of the shipped scenes: AbsRel, RMSE and delta < 1.25 per scene.
+frames of the shipped scenes: AbsRel, RMSE and delta < 1.25 per scene, and the sign of the
+error where it matters to a planner: the median log ratio estimate / truth over pixels whose
+true depth is under 100 m (negative: obstacles look nearer than they are).
 
     python benchmarks/mono_heldout.py runs/perception/mono_depth.ckpt runs/perception/heldout.npz
 """
@@ -27,14 +29,18 @@ def main(model_path: str, frames_path: str) -> None:
     net.eval()
     frames = np.load(frames_path)
     print(f"model {path} ({'epochs trained: ' + str(epochs) if epochs else 'weights'}), frames {frames_path}")
-    print(f"{'scene':14s} {'frames':>6s} {'AbsRel':>7s} {'RMSE m':>7s} {'d<1.25':>7s}")
+    print(f"{'scene':14s} {'frames':>6s} {'AbsRel':>7s} {'RMSE m':>7s} {'d<1.25':>7s} {'bias<100m':>9s} {'nearer':>7s}")
     with torch.no_grad():
         for s, name in enumerate(frames["scene_names"]):
             idx = np.flatnonzero(frames["scene"] == s)
             pred = np.concatenate([net(torch.from_numpy(frames["rgb"][idx[i:i + 16]]).permute(0, 3, 1, 2).float())[:, 0].numpy()
                                    for i in range(0, len(idx), 16)])
-            e = depth_errors(pred, frames["depth"][idx].astype(np.float32))
-            print(f"{str(name):14s} {len(idx):6d} {e['abs_rel']:7.3f} {e['rmse_m']:7.2f} {e['delta_1.25']:7.3f}")
+            true = frames["depth"][idx].astype(np.float32)
+            e = depth_errors(pred, true)
+            near = true < 100.0
+            log_ratio = np.log(np.maximum(pred[near], 1e-3) / true[near])
+            print(f"{str(name):14s} {len(idx):6d} {e['abs_rel']:7.3f} {e['rmse_m']:7.2f} {e['delta_1.25']:7.3f} "
+                  f"{np.median(log_ratio):9.3f} {np.mean(log_ratio < 0):7.1%}")
 
 
 if __name__ == "__main__":
