@@ -16,6 +16,7 @@ def compare(
     episodes: Annotated[int, typer.Option(min=1)] = 100,
     seed: Annotated[int, typer.Option(min=0)] = 0,
     workers: Annotated[int, typer.Option(min=1)] = 1,
+    depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy or mono.")] = "oracle",
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
     training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, and every seed's policy of a compared method flown on the same episodes (spread over seeds).", file_okay=False)] = None,
 ) -> None:
@@ -31,6 +32,10 @@ def compare(
     method_list = [m.strip() for m in methods.split(",") if m.strip()]
     if not scene_list or not method_list:
         raise UserError("--scenes and --methods each need at least one name")
+    from fwcli.perception.sources import DEPTH_SOURCES
+
+    if depth_source not in DEPTH_SOURCES:
+        raise UserError(f"unknown depth source '{depth_source}' (choose from {', '.join(DEPTH_SOURCES)})")
     for m in method_list:
         make_method(m)  # an unknown method, or one without shipped weights, is refused before any work
     runs = {}
@@ -39,11 +44,11 @@ def compare(
             run_dir = out / f"{scene}-{m}"
             done = (run_dir / "manifest.json").is_file()
             err_console.print(f"{'resuming' if done else 'running'} {m} on {scene}")
-            run_evaluation(RunConfig(scene=scene, mission=None, method=m, episodes=episodes, seed=seed),
-                           run_dir, workers=workers, resume=done)
+            run_evaluation(RunConfig(scene=scene, mission=None, method=m, episodes=episodes, seed=seed,
+                                     depth_source=depth_source), run_dir, workers=workers, resume=done)
             runs[(m, scene)] = run_dir
     seed_runs = None if training is None else _seed_runs(training, method_list, scene_list, runs, out, episodes,
-                                                         seed, workers)
+                                                         seed, workers, depth_source)
     written = write_comparison(runs, method_list, scene_list, out, seed_runs)
     if training is not None:
         written += _training_plots(training, out)
@@ -52,7 +57,7 @@ def compare(
 
 
 def _seed_runs(training: Path, methods: list[str], scenes: list[str], runs: dict, out: Path, episodes: int,
-               seed: int, workers: int) -> dict:
+               seed: int, workers: int, depth_source: str) -> dict:
     """{(method, scene): [(training seed, run dir)]}: every trained seed of a compared method on
     the same episodes. The seed whose weights are the shipped ones reuses the main run."""
     from fwcli.evaluate.runner import RunConfig, run_evaluation
@@ -73,7 +78,8 @@ def _seed_runs(training: Path, methods: list[str], scenes: list[str], runs: dict
                 done = (target / "manifest.json").is_file()
                 err_console.print(f"{'resuming' if done else 'running'} {tag} seed {train_seed} on {scene}")
                 run_evaluation(RunConfig(scene=scene, mission=None, method=method, episodes=episodes, seed=seed,
-                                         method_options={"weights": str(stem)}), target, workers=workers, resume=done)
+                                         method_options={"weights": str(stem)}, depth_source=depth_source),
+                               target, workers=workers, resume=done)
             found.setdefault((method, scene), []).append((train_seed, target))
     return found
 
