@@ -27,6 +27,7 @@ from fwcli.perception.weights import save_weights
 
 BASELINES = ("trpo", "a3c", "dqn", "ddpg")
 LOG_EVERY_EPISODES = 20
+HIDDEN = 256
 LOG_FIELDS = ["episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return", "wall_s"]
 
 
@@ -80,7 +81,10 @@ def make_baseline(name: str, env, seed: int, lr: float = 3e-4, gamma: float = 0.
     from stable_baselines3 import A2C, DDPG, DQN
     from stable_baselines3.common.noise import NormalActionNoise
 
-    common = dict(seed=seed, gamma=gamma, verbose=0, device="cpu", learning_rate=lr)
+    # Two hidden layers of 256, as IPO's actor and critic, so every method has the same capacity
+    # (SB3's defaults differ by algorithm: 64-64 on-policy, 400-300 for DDPG).
+    common = dict(seed=seed, gamma=gamma, verbose=0, device="cpu", learning_rate=lr,
+                  policy_kwargs={"net_arch": [HIDDEN, HIDDEN]})
     n_envs = getattr(env, "num_envs", 1)
     if name == "trpo":  # 1024 steps per env: the paper's batch of 2048 on two envs
         return TRPO("MlpPolicy", env, n_steps=max(2048 // n_envs, 64), batch_size=256, **common)
