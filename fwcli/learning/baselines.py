@@ -25,7 +25,6 @@ from fwcli.env import N_ACTIONS, YAW_CHANGES_RAD
 from fwcli.learning.runs import snapshot_due
 from fwcli.perception.weights import save_weights
 
-BASELINES = ("trpo", "a3c", "dqn", "ddpg")
 LOG_EVERY_EPISODES = 20
 HIDDEN = 256
 LOG_FIELDS = ["episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return", "wall_s"]
