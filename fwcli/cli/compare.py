@@ -70,7 +70,8 @@ def _seed_runs(training: Path, methods: list[str], scenes: list[str], runs: dict
         method = method_of(tag)
         if method not in methods or not (run_dir / "policy.json").is_file():
             continue
-        stem = (run_dir / "policy").resolve()
+        # A seed's policy: the checkpoint chosen on validation worlds if there is one (fwcli select).
+        stem = (run_dir / ("selected" if (run_dir / "selected.json").is_file() else "policy")).resolve()
         same = read_manifest(stem)["weights_sha256"] == read_manifest(POLICY_DIR / method)["weights_sha256"]
         for scene in scenes:
             target = runs[(method, scene)] if same else out / "seeds" / f"{scene}-{tag}-s{train_seed}"
