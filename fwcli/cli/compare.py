@@ -20,9 +20,10 @@ def compare(
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
     training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, and every seed's policy of a compared method flown on the same episodes (spread over seeds).", file_okay=False)] = None,
 ) -> None:
-    """Evaluate every method on every scene with the same episodes, then write table2.md / .csv
-    (success % with Wilson intervals), paired McNemar tests of the first method against the
-    others, smoothness and path-length metrics, and trajectory plots."""
+    """Every method on every scene, the same episodes: the paper's Table II.
+
+    Writes table2.md / .csv (success % with Wilson intervals), paired McNemar tests of the first
+    method against the others, smoothness and path-length metrics, and trajectory plots."""
     from fwcli.errors import UserError
     from fwcli.evaluate.runner import RunConfig, run_evaluation
     from fwcli.methods.registry import make_method

@@ -14,8 +14,10 @@ def report(
     runs: Annotated[list[Path], typer.Argument(help="Run directories (each with episodes.csv and manifest.json).")],
     out: Annotated[Path, typer.Option(help="Where the side-by-side table goes when several runs are given.")] = Path("runs/report"),
 ) -> None:
-    """Rebuild summary.md and the plots of each run from its episodes.csv; with several runs,
-    also write a methods x scenes table (comparison.md, comparison.csv)."""
+    """Rebuild summaries and plots from run directories; compare runs.
+
+    Rebuilds summary.md and the plots of each run from its episodes.csv; with several runs, also
+    writes a methods x scenes table and paired tests (comparison.md, comparison.csv)."""
     from fwcli.report.build import build_comparison, build_run_report
 
     for run in runs:

@@ -17,7 +17,9 @@ def select(
     worlds: Annotated[Path, typer.Option(help="Where the validation worlds are generated (once).", file_okay=False)] = Path("runs/validation"),
     ship: Annotated[bool, typer.Option(help="Ship the selected policy (fwcli/models/policies/NAME) with its manifest.")] = False,
 ) -> None:
-    """Fly the run's snapshots (every 500 episodes) and final policy on worlds of the three kinds
+    """Choose a training run's checkpoint on validation worlds.
+
+    Flies the run's snapshots (every 500 episodes) and final policy on worlds of the three kinds
     made with the validation seed (4), never the shipped scenes; the most successful is written
     as selected.pt / .json with the table in selection.md."""
     from fwcli.errors import UserError

@@ -22,8 +22,10 @@ def train(
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/METHOD-sSEED); an existing one is resumed.")] = None,
     ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
 ) -> None:
-    """Train a policy on worlds of the three kinds made with other seeds than the shipped scenes.
-    Writes log.csv (every update), checkpoint.pt (resumable), the final weights and reward_curve.png."""
+    """Train a policy on worlds of other seeds than the shipped scenes.
+
+    Writes log.csv (every update), a checkpoint to resume from, policy snapshots every 500
+    episodes (for fwcli select), the final weights and reward_curve.png."""
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of, run_tag
     from fwcli.report.training_plot import plot_reward_curves
