@@ -84,10 +84,12 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
     from fwcli.methods.policy import POLICY_DIR, load_policy
     from fwcli.perception.weights import read_manifest, sha256
 
-    # A run whose snapshot and final policy are two different trained policies.
+    # A run whose snapshot and final policy are two different trained policies, and whose last
+    # snapshot is the final policy itself (flown once, as "final").
     run = tmp_path / "train" / "ipo-s0"
     (run / "snapshots").mkdir(parents=True)
-    for src, dst in (("ppo", run / "snapshots" / "policy-ep500"), ("ipo", run / "policy")):
+    for src, dst in (("ppo", run / "snapshots" / "policy-ep500"), ("ipo", run / "snapshots" / "policy-ep1000"),
+                     ("ipo", run / "policy")):
         for suffix in (".pt", ".json"):
             shutil.copy(POLICY_DIR / f"{src}{suffix}", dst.with_suffix(suffix))
     r = cli("select", str(run), "--episodes", "2", "--worlds", str(tmp_path / "worlds"))

@@ -42,6 +42,8 @@ def candidates(run: Path) -> list[Candidate]:
         if m:
             found.append(Candidate(f"ep{m.group(1)}", js.with_suffix(""), int(m.group(1))))
     final = read_manifest(run / "policy")
+    # The last snapshot is often the final policy itself (saved by the same update): fly it once.
+    found = [c for c in found if read_manifest(c.stem)["weights_sha256"] != final["weights_sha256"]]
     return sorted(found, key=lambda c: c.episodes) + [Candidate("final", run / "policy", int(final.get("episodes", 0)))]
 
 
