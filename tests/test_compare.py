@@ -112,3 +112,21 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
     assert selected["validation"]["worlds_seed"] == 4
     load_policy("ipo", run / "selected")  # the hash check passes: it loads
     assert (tmp_path / "worlds" / "scenes" / "city-s4.toml").is_file()
+
+
+def test_ship_policy_copies_weights_and_manifest_that_load(tmp_path, monkeypatch):
+    import json
+
+    from fwcli.methods import policy
+    from fwcli.perception.weights import sha256
+
+    source = policy.POLICY_DIR / "ipo"
+    monkeypatch.setattr(policy, "POLICY_DIR", tmp_path / "policies")
+    shipped = policy.ship_policy(source, "ipo-variant", source.parent / "ipo_reward_curve.png")
+    assert sha256(shipped) == sha256(source.with_suffix(".pt"))
+    manifest = json.loads(shipped.with_suffix(".json").read_text())
+    assert manifest["weights_file"] == "ipo-variant.pt" and manifest["command"] == json.loads(
+        source.with_suffix(".json").read_text())["command"]
+    assert policy.shipped_policies() == ["ipo-variant"]
+    assert (tmp_path / "policies" / "ipo-variant_reward_curve.png").is_file()
+    assert policy.load_policy("ipo-variant").provenance["weights_sha256"] == manifest["weights_sha256"]

@@ -89,12 +89,10 @@ def _seed_runs(training: Path, methods: list[str], scenes: list[str], runs: dict
 def _training_plots(training: Path, out: Path) -> list[Path]:
     """Reward curves of every training run (named TAG-sSEED; seeds of a tag are banded), and the
     paper's ablation alone: IPO against PPO with entropy weights 0.01 and 0.001."""
+    from fwcli.learning.runs import training_runs
     from fwcli.report.training_plot import plot_reward_curves
 
-    logs = {}
-    for log in sorted(training.glob("*/log.csv")):
-        tag, _, seed = log.parent.name.rpartition("-s")
-        logs[f"{tag}#{seed}"] = log
+    logs = {f"{tag}#{seed}": run_dir / "log.csv" for tag, seed, run_dir in training_runs(training)}
     if not logs:
         return []
     title = "training on worlds of seeds 1-3 (mean, min-max over seeds)"

@@ -38,16 +38,7 @@ def select(
     chosen = table[table.selected].iloc[0]
     out_console.print(f"selected {chosen.checkpoint}: wrote {run / 'selected.pt'}, {run / 'selected.json'}")
     if ship:
-        import json
-        import shutil
+        from fwcli.methods.policy import ship_policy
 
-        from fwcli.methods.policy import POLICY_DIR
-
-        name = method_of(tag)
-        POLICY_DIR.mkdir(parents=True, exist_ok=True)
-        shutil.copy(run / "selected.pt", POLICY_DIR / f"{name}.pt")
-        manifest = json.loads((run / "selected.json").read_text())
-        (POLICY_DIR / f"{name}.json").write_text(json.dumps({**manifest, "weights_file": f"{name}.pt"}, indent=2))
-        if (run / "reward_curve.png").is_file():
-            shutil.copy(run / "reward_curve.png", POLICY_DIR / f"{name}_reward_curve.png")
-        out_console.print(f"shipped as {POLICY_DIR / name}.pt (+ .json)")
+        shipped = ship_policy(run / "selected", method_of(tag), run / "reward_curve.png")
+        out_console.print(f"shipped as {shipped} (+ .json)")

@@ -49,16 +49,10 @@ def train(
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     out_console.print(f"wrote {final}, {run / 'log.csv'}, {png}")
     if ship:
-        import shutil
+        from fwcli.methods.policy import ship_policy
 
-        from fwcli.methods.policy import POLICY_DIR
-
-        POLICY_DIR.mkdir(parents=True, exist_ok=True)
-        for suffix in (".pt", ".json"):
-            shutil.copy(final.with_suffix(suffix), POLICY_DIR / f"{ship_name}{suffix}")
-        shutil.copy(png, POLICY_DIR / f"{ship_name}_reward_curve.png")
-        out_console.print(f"shipped as {POLICY_DIR / ship_name}.pt (+ .json); evaluate it with --method {ship_name}")
-
+        shipped = ship_policy(final.with_suffix(""), ship_name, png)
+        out_console.print(f"shipped as {shipped} (+ .json); evaluate it with --method {ship_name}")
 
 def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update):
     from dataclasses import replace

@@ -67,6 +67,20 @@ class BaselinePolicy(PolicyMethod):
         return yaw_to_action(float(action[0])) if self.continuous else int(action)
 
 
+def ship_policy(stem: Path, name: str, curve_png: Path | None = None) -> Path:
+    """Copy trained weights and their manifest into the package as policy ``name``."""
+    import json
+    import shutil
+
+    POLICY_DIR.mkdir(parents=True, exist_ok=True)
+    shutil.copy(stem.with_suffix(".pt"), POLICY_DIR / f"{name}.pt")
+    manifest = read_manifest(stem)
+    (POLICY_DIR / f"{name}.json").write_text(json.dumps({**manifest, "weights_file": f"{name}.pt"}, indent=2))
+    if curve_png is not None and curve_png.is_file():
+        shutil.copy(curve_png, POLICY_DIR / f"{name}_reward_curve.png")
+    return POLICY_DIR / f"{name}.pt"
+
+
 def shipped_policies() -> list[str]:
     return sorted(p.stem for p in POLICY_DIR.glob("*.json")) if POLICY_DIR.is_dir() else []
 
