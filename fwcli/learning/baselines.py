@@ -30,10 +30,13 @@ HIDDEN = 256
 LOG_FIELDS = ["episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return", "wall_s"]
 
 
+_YAWS = np.array(YAW_CHANGES_RAD)
+
+
 def yaw_to_action(value: float) -> int:
     """DDPG's output in [-1, 1] (a yaw change of value * pi/3) -> the nearest yaw action."""
     yaw = float(np.clip(value, -1.0, 1.0)) * math.pi / 3
-    return int(np.argmin(np.abs(np.array(YAW_CHANGES_RAD) - yaw)))
+    return int(np.argmin(np.abs(_YAWS - yaw)))
 
 
 class FlatState(gym.ObservationWrapper):

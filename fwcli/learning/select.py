@@ -68,7 +68,8 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
 
     rows = []
     worlds = validation_worlds(worlds_root, seed)
-    for cand in candidates(run):
+    cands = candidates(run)
+    for cand in cands:
         row = {"checkpoint": cand.label, "training_episodes": cand.episodes}
         for kind, scene_toml, mission_toml in worlds:
             out = run / "selection" / f"{cand.label}-{kind}"
@@ -85,7 +86,7 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
     table["selected"] = table.index == best
     table.to_csv(run / "selection.csv", index=False)
     _write_markdown(table, run / "selection.md", episodes, seed)
-    chosen = candidates(run)[best]
+    chosen = cands[best]
     final = read_manifest(run / "policy")
     shutil.copy(chosen.stem.with_suffix(".pt"), run / "selected.pt")
     selected = {**final, "weights_file": "selected.pt", "weights_sha256": sha256(run / "selected.pt"),

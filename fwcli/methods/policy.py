@@ -57,14 +57,14 @@ class BaselinePolicy(PolicyMethod):
     to the nearest yaw action, as in training."""
 
     def __init__(self, name: str, algorithm: str, policy, encoder):
-        super().__init__(name, policy, encoder)
-        self.continuous = algorithm == "ddpg"
-
-    def action(self, state: np.ndarray) -> int:
         from fwcli.learning.baselines import yaw_to_action
 
+        super().__init__(name, policy, encoder)
+        self._to_action = (lambda a: yaw_to_action(float(a[0]))) if algorithm == "ddpg" else int
+
+    def action(self, state: np.ndarray) -> int:
         action, _ = self.model.predict(state, deterministic=True)
-        return yaw_to_action(float(action[0])) if self.continuous else int(action)
+        return self._to_action(action)
 
 
 def ship_policy(stem: Path, name: str, curve_png: Path | None = None) -> Path:
