@@ -155,6 +155,20 @@ def test_an_existing_run_is_not_overwritten(world, tmp_path, cli):
     assert (out / "episodes.csv").read_text() == before
 
 
+def test_a_run_directory_that_cannot_be_one_is_refused(world, tmp_path, cli):
+    scene, mission = world
+    broken = tmp_path / "linked"
+    broken.symlink_to(tmp_path / "gone")
+    a_file = tmp_path / "file"
+    a_file.write_text("kept")
+    for out, needle in ((broken, "broken symlink"), (a_file, "not a directory")):
+        r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "direct",
+                "--episodes", "1", "--out", str(out))
+        lines = r.err.strip().splitlines()
+        assert r.code == 2 and len(lines) == 1 and needle in lines[0], r.err
+    assert a_file.read_text() == "kept" and not (tmp_path / "gone").exists()
+
+
 def test_noisy_depth_is_reproducible_across_workers(world, tmp_path):
     scene, mission = world
     config = RunConfig(scene=str(scene), mission=str(mission), method="mpp", episodes=2, seed=4, depth_source="noisy")

@@ -54,6 +54,9 @@ def evaluate(
                            depth_source=depth_source)
         suffix = "" if depth_source == "oracle" else f"-{depth_source}"
         run_dir = out or Path("runs") / f"{Path(scene).stem}-{method}{suffix}-s{seed}"
+    from fwcli.evaluate.rundir import RunDir
+
+    RunDir(run_dir).check()
     counts = {"done": 0, "success": 0}
     t0 = time.perf_counter()
     with progress() as bar:
@@ -69,8 +72,6 @@ def evaluate(
         if config is not None:
             bar.update(task, total=config.episodes)
         else:
-            from fwcli.evaluate.rundir import RunDir
-
             manifest = RunDir(run_dir).read_manifest() if (run_dir / "manifest.json").is_file() else None
             if manifest is not None:
                 done = len(RunDir(run_dir).done())

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from fwcli.errors import UserError
 from fwcli.evaluate.episode import EpisodeRecord
 
 EPISODES_CSV = "episodes.csv"
@@ -30,7 +31,15 @@ class RunDir:
         self.trajectories = path / "trajectories"
         self.decisions = path / "decisions"
 
+    def check(self) -> None:
+        """Refuse a path that cannot become a run directory, before any work is done."""
+        if self.path.is_symlink() and not self.path.exists():
+            raise UserError(f"run directory {self.path} is a broken symlink (to {os.readlink(self.path)})")
+        if self.path.exists() and not self.path.is_dir():
+            raise UserError(f"run directory {self.path} exists and is not a directory")
+
     def create(self) -> None:
+        self.check()
         self.trajectories.mkdir(parents=True, exist_ok=True)
         self.decisions.mkdir(parents=True, exist_ok=True)
 

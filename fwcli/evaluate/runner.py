@@ -163,6 +163,7 @@ def run_evaluation(
 ) -> RunDir:
     """Run (or finish) the episodes of ``config`` into ``out``; returns the run directory."""
     run = RunDir(out)
+    run.check()
     if resume:
         if not run.manifest_path.is_file():
             raise UserError(f"{out}: not a run directory (no manifest.json) to resume")
