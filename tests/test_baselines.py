@@ -53,11 +53,13 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, mo
     log = pd.read_csv(run / "log.csv")
     assert log["episodes"].tolist() == [LOG_EVERY_EPISODES] and (run / "checkpoint.zip").is_file()
 
-    # Resuming with a larger budget continues the log and the step count.
-    train_baseline(name, [make], 2 * LOG_EVERY_EPISODES, 0, run, manifest={"seed": 0})
+    # Resuming with a larger budget continues the log and the step count; the budget's last
+    # episodes (fewer than a log row's) get a row of their own.
+    train_baseline(name, [make], 2 * LOG_EVERY_EPISODES + 5, 0, run, manifest={"seed": 0})
     log2 = pd.read_csv(run / "log.csv")
-    assert log2["episodes"].tolist() == [LOG_EVERY_EPISODES, 2 * LOG_EVERY_EPISODES]
-    assert log2["steps"].iloc[1] > log2["steps"].iloc[0] and log2["wall_s"].is_monotonic_increasing
+    assert log2["episodes"].tolist() == [LOG_EVERY_EPISODES, 2 * LOG_EVERY_EPISODES, 2 * LOG_EVERY_EPISODES + 5]
+    assert log2["batch_episodes"].tolist() == [LOG_EVERY_EPISODES, LOG_EVERY_EPISODES, 5]
+    assert log2["steps"].is_monotonic_increasing and log2["wall_s"].is_monotonic_increasing
 
     snapshots = sorted(p.stem for p in (run / "snapshots").glob("*.json"))
     assert snapshots == [f"policy-ep{LOG_EVERY_EPISODES}", f"policy-ep{2 * LOG_EVERY_EPISODES}"]

@@ -144,7 +144,8 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
                     self.window.append((self.locals["infos"][i].get("outcome") == "success", float(self.returns[i])))
                     self.returns[i] = 0.0
                     state["episodes"] += 1
-            if len(self.window) >= LOG_EVERY_EPISODES:
+            # A row every LOG_EVERY_EPISODES episodes, and one for the rest at the end of the budget.
+            if len(self.window) >= LOG_EVERY_EPISODES or (self.window and state["episodes"] >= episodes):
                 ok = sum(s for s, _ in self.window)
                 row = {"episodes": state["episodes"], "steps": self.num_timesteps, "successes": ok,
                        "batch_episodes": len(self.window), "success_rate": ok / len(self.window),
