@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
+import torch
 
 
 def outcomes(*xs: str) -> pd.DataFrame:
@@ -88,10 +89,16 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
     # snapshot is the final policy itself (flown once, as "final").
     run = tmp_path / "train" / "ipo-s0"
     (run / "snapshots").mkdir(parents=True)
-    for src, dst in (("ppo", run / "snapshots" / "policy-ep500"), ("ipo", run / "snapshots" / "policy-ep1000"),
-                     ("ipo", run / "policy")):
+    for src, dst in (("ppo", run / "snapshots" / "policy-ep500"), ("ipo", run / "policy")):
         for suffix in (".pt", ".json"):
             shutil.copy(POLICY_DIR / f"{src}{suffix}", dst.with_suffix(suffix))
+    # Saved as the trainer saves a snapshot: the same tensors, other bytes (the archive is named
+    # after its file).
+    last = run / "snapshots" / "policy-ep1000"
+    torch.save(torch.load(POLICY_DIR / "ipo.pt", weights_only=True), last.with_suffix(".pt"))
+    last.with_suffix(".json").write_text(json.dumps({**read_manifest(POLICY_DIR / "ipo"),
+                                                     "weights_sha256": sha256(last.with_suffix(".pt"))}))
+    assert sha256(last.with_suffix(".pt")) != sha256(run / "policy.pt")
     r = cli("select", str(run), "--episodes", "2", "--worlds", str(tmp_path / "worlds"))
     assert r.code == 0, r.err
     table = pd.read_csv(run / "selection.csv")

@@ -34,6 +34,13 @@ def save_weights(module: torch.nn.Module, stem: Path, manifest: dict) -> tuple[P
     return pt, js
 
 
+def same_weights(a: Path, b: Path) -> bool:
+    """Whether two weight files hold the same tensors. Their bytes differ even then: torch.save
+    names its archive's records after the file."""
+    x, y = (torch.load(p, map_location="cpu", weights_only=True) for p in (a, b))
+    return x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
+
+
 def read_manifest(stem: Path) -> dict:
     js = stem.with_suffix(".json")
     if not js.is_file():
