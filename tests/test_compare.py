@@ -129,11 +129,13 @@ def test_ship_policy_copies_weights_and_manifest_that_load(tmp_path, monkeypatch
 
     source = policy.POLICY_DIR / "ipo"
     monkeypatch.setattr(policy, "POLICY_DIR", tmp_path / "policies")
-    shipped = policy.ship_policy(source, "ipo-variant", source.parent / "ipo_reward_curve.png")
+    # A variant's name may hold a dot (PPO with entropy weight 0.001 ships as 'ppo-ent0.001').
+    shipped = policy.ship_policy(source, "ipo-ent0.05", source.parent / "ipo_reward_curve.png")
     assert sha256(shipped) == sha256(source.with_suffix(".pt"))
-    manifest = json.loads(shipped.with_suffix(".json").read_text())
-    assert manifest["weights_file"] == "ipo-variant.pt" and manifest["command"] == json.loads(
+    assert shipped.name == "ipo-ent0.05.pt"
+    manifest = json.loads((tmp_path / "policies" / "ipo-ent0.05.json").read_text())
+    assert manifest["weights_file"] == "ipo-ent0.05.pt" and manifest["command"] == json.loads(
         source.with_suffix(".json").read_text())["command"]
-    assert policy.shipped_policies() == ["ipo-variant"]
-    assert (tmp_path / "policies" / "ipo-variant_reward_curve.png").is_file()
-    assert policy.load_policy("ipo-variant").provenance["weights_sha256"] == manifest["weights_sha256"]
+    assert policy.shipped_policies() == ["ipo-ent0.05"]
+    assert (tmp_path / "policies" / "ipo-ent0.05_reward_curve.png").is_file()
+    assert policy.load_policy("ipo-ent0.05").provenance["weights_sha256"] == manifest["weights_sha256"]

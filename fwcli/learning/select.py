@@ -19,7 +19,7 @@ import pandas as pd
 from fwcli.errors import UserError
 from fwcli.evaluate.metrics import wilson_interval
 from fwcli.learning.worlds import VALIDATION_SEED
-from fwcli.perception.weights import read_manifest, same_weights, sha256
+from fwcli.perception.weights import beside, read_manifest, same_weights, sha256
 from fwcli.world.build import build, scene_name
 
 KINDS = ("city", "line-cruising", "valley")
@@ -43,7 +43,7 @@ def candidates(run: Path) -> list[Candidate]:
             found.append(Candidate(f"ep{m.group(1)}", js.with_suffix(""), int(m.group(1))))
     final = read_manifest(run / "policy")
     # The last snapshot is often the final policy itself (saved by the same update): fly it once.
-    found = [c for c in found if not same_weights(c.stem.with_suffix(".pt"), run / "policy.pt")]
+    found = [c for c in found if not same_weights(beside(c.stem, ".pt"), run / "policy.pt")]
     return sorted(found, key=lambda c: c.episodes) + [Candidate("final", run / "policy", int(final.get("episodes", 0)))]
 
 
@@ -88,7 +88,7 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
     _write_markdown(table, run / "selection.md", episodes, seed)
     chosen = cands[best]
     final = read_manifest(run / "policy")
-    shutil.copy(chosen.stem.with_suffix(".pt"), run / "selected.pt")
+    shutil.copy(beside(chosen.stem, ".pt"), run / "selected.pt")
     selected = {**final, "weights_file": "selected.pt", "weights_sha256": sha256(run / "selected.pt"),
                 "selected_checkpoint": chosen.label, "selected_at_episodes": chosen.episodes,
                 "validation": {"worlds_seed": seed, "episodes_per_world": episodes,

@@ -14,7 +14,7 @@ import torch
 from fwcli.env import action_to_waypoint, target_features
 from fwcli.errors import UserError
 from fwcli.methods.ipo import ActorCritic
-from fwcli.perception.weights import MODELS_DIR, load_weights, read_manifest
+from fwcli.perception.weights import MODELS_DIR, beside, load_weights, read_manifest
 from fwcli.simulation import Command, EpisodeSpec, Observation
 from fwcli.world.mission import Mission
 
@@ -73,7 +73,7 @@ def ship_policy(stem: Path, name: str, curve_png: Path | None = None) -> Path:
     import shutil
 
     POLICY_DIR.mkdir(parents=True, exist_ok=True)
-    shutil.copy(stem.with_suffix(".pt"), POLICY_DIR / f"{name}.pt")
+    shutil.copy(beside(stem, ".pt"), POLICY_DIR / f"{name}.pt")
     manifest = read_manifest(stem)
     (POLICY_DIR / f"{name}.json").write_text(json.dumps({**manifest, "weights_file": f"{name}.pt"}, indent=2))
     if curve_png is not None and curve_png.is_file():
@@ -91,10 +91,10 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
     # Episodes run one per worker process, one per core: torch's own intra-op threads would
     # oversubscribe the cores (measured: the 4 ms encoder took ~900 ms a decision with 3 workers).
     torch.set_num_threads(1)
-    if stem is not None and not stem.with_suffix(".json").is_file():
-        raise UserError(f"{stem.with_suffix('.json')}: no policy manifest there")
+    if stem is not None and not beside(stem, ".json").is_file():
+        raise UserError(f"{beside(stem, '.json')}: no policy manifest there")
     stem = stem or POLICY_DIR / name
-    if not stem.with_suffix(".json").is_file():
+    if not beside(stem, ".json").is_file():
         have = ", ".join(shipped_policies()) or "none yet"
         raise UserError(f"no trained '{name}' policy is shipped (shipped: {have}); train one with 'fwcli train --method {name}'")
     manifest = read_manifest(stem)
@@ -108,7 +108,7 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
         # The latent must come from the encoder the policy was trained on.
         load_weights(model, stem, manifest)
         method = PolicyMethod(name, model, load_encoder())
-    method.provenance = {"weights": str(stem.with_suffix(".pt")), "weights_sha256": manifest["weights_sha256"],
+    method.provenance = {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
                          **{k: manifest.get(k) for k in ("command", "seed", "git_revision", "episodes", "steps")}}
     return method
 

@@ -64,6 +64,8 @@ def make_method(name: str, camera: CameraConfig = CameraConfig(), options: dict[
         # One option: which weights fly (a training run's policy, e.g. another seed's).
         if set(options) - {"weights"}:
             raise UserError(f"method '{name}' takes one parameter, 'weights' (a policy file; default: the shipped one)")
-        weights = options.get("weights")
-        return load_policy(name, None if weights is None else Path(weights).with_suffix(""))
+        weights = None if options.get("weights") is None else Path(options["weights"])
+        if weights is not None and weights.suffix in (".pt", ".json"):
+            weights = weights.with_suffix("")
+        return load_policy(name, weights)
     raise UserError(f"unknown method '{name}' (choose from {', '.join(known_methods())})")

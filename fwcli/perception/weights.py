@@ -19,6 +19,11 @@ from fwcli.errors import UserError
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 
 
+def beside(stem: Path, ext: str) -> Path:
+    """``stem`` + ``ext``. Not with_suffix, which would cut a dotted name ('ppo-ent0.001')."""
+    return stem.with_name(stem.name + ext)
+
+
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -26,9 +31,9 @@ def sha256(path: Path) -> str:
 def save_weights(module: torch.nn.Module, stem: Path, manifest: dict) -> tuple[Path, Path]:
     """Write ``stem.pt`` and ``stem.json``; the manifest gains the weights' hash."""
     stem.parent.mkdir(parents=True, exist_ok=True)
-    pt = stem.with_suffix(".pt")
+    pt = beside(stem, ".pt")
     torch.save({k: v.detach().cpu() for k, v in module.state_dict().items()}, pt)
-    js = stem.with_suffix(".json")
+    js = beside(stem, ".json")
     js.write_text(json.dumps({**manifest, "weights_file": pt.name, "weights_sha256": sha256(pt)}, indent=2,
                              default=str))
     return pt, js
@@ -42,7 +47,7 @@ def same_weights(a: Path, b: Path) -> bool:
 
 
 def read_manifest(stem: Path) -> dict:
-    js = stem.with_suffix(".json")
+    js = beside(stem, ".json")
     if not js.is_file():
         raise UserError(f"{js}: no manifest beside the weights")
     try:
@@ -58,7 +63,7 @@ def read_manifest(stem: Path) -> dict:
 def load_weights(module: torch.nn.Module, stem: Path, manifest: dict | None = None) -> dict:
     """Load ``stem.pt`` into ``module`` after checking it against ``stem.json``."""
     manifest = manifest or read_manifest(stem)
-    pt = stem.with_suffix(".pt")
+    pt = beside(stem, ".pt")
     if not pt.is_file():
         raise UserError(f"{pt}: no such weights file")
     if sha256(pt) != manifest["weights_sha256"]:
