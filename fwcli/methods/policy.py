@@ -14,6 +14,7 @@ import torch
 from fwcli.env import action_to_waypoint, target_features
 from fwcli.errors import UserError
 from fwcli.methods.ipo import ActorCritic
+from fwcli.methods.registry import LEARNED
 from fwcli.perception.weights import MODELS_DIR, beside, load_weights, read_manifest
 from fwcli.simulation import Command, EpisodeSpec, Observation
 from fwcli.world.mission import Mission
@@ -96,7 +97,8 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
     stem = stem or POLICY_DIR / name
     if not beside(stem, ".json").is_file():
         have = ", ".join(shipped_policies()) or "none yet"
-        raise UserError(f"no trained '{name}' policy is shipped (shipped: {have}); train one with 'fwcli train --method {name}'")
+        how = f"fwcli train --method {name} --ship" if name in LEARNED else "fwcli train ... --ship, or fwcli select RUN --ship"
+        raise UserError(f"no trained '{name}' policy is shipped (shipped: {have}); make one with '{how}'")
     manifest = read_manifest(stem)
     cfg = manifest["config"]
     if "sb3" in cfg:
