@@ -56,9 +56,9 @@ def plot_reward_curves(logs: dict[str, Path], out_png: Path, title: str) -> Path
         grid = np.linspace(0, min(f["episodes"].max() for f in frames), 50)
         for ax, col in zip(axes, ("mean_return", "success_rate")):
             ys = np.array([np.interp(grid, f["episodes"], f[col].rolling(5, min_periods=1).mean()) for f in frames])
-            ax.plot(grid, ys.mean(0), label=f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})")
-            if len(frames) > 1:
-                ax.fill_between(grid, ys.min(0), ys.max(0), alpha=0.2)
+            (line,) = ax.plot(grid, ys.mean(0), label=f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})")
+            if len(frames) > 1:  # the band in its line's colour (fill_between would take the next one)
+                ax.fill_between(grid, ys.min(0), ys.max(0), color=line.get_color(), alpha=0.2)
     axes[0].set(xlabel="training episodes", ylabel="mean episode return")
     axes[1].set(xlabel="training episodes", ylabel="success rate (per update)", ylim=(0, 1))
     for ax in axes:
