@@ -39,7 +39,6 @@ class RunDir:
             raise UserError(f"run directory {self.path} exists and is not a directory")
 
     def create(self) -> None:
-        self.check()
         self.trajectories.mkdir(parents=True, exist_ok=True)
         self.decisions.mkdir(parents=True, exist_ok=True)
 
