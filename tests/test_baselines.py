@@ -53,10 +53,22 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, mo
     log = pd.read_csv(run / "log.csv")
     assert log["episodes"].tolist() == [LOG_EVERY_EPISODES] and (run / "checkpoint.zip").is_file()
 
-    # Resuming with a larger budget continues the log and the step count; the budget's last
-    # episodes (fewer than a log row's) get a row of their own.
+    off_policy = name in ("dqn", "ddpg")
+    assert (run / "replay.pkl").is_file() == off_policy
+    # A kill between a log row and its checkpoint leaves a row the checkpoint does not have.
+    pd.concat([log, log.assign(steps=log["steps"] + 1, episodes=log["episodes"] + 1)]).to_csv(
+        run / "log.csv", index=False)
+
+    # Resuming with a larger budget continues the log (without the stray row) and the step
+    # count; the budget's last episodes (fewer than a log row's) get a row of their own.
     train_baseline(name, [make], 2 * LOG_EVERY_EPISODES + 5, 0, run, manifest={"seed": 0})
     log2 = pd.read_csv(run / "log.csv")
+    if off_policy:
+        # The replay buffer came through the resume: it holds every step (one env) but the one
+        # each run saved at, since SB3 calls back before it stores that step's transition.
+        from stable_baselines3.common.save_util import load_from_pkl
+
+        assert load_from_pkl(run / "replay.pkl").size() == log2["steps"].iloc[-1] - 2
     assert log2["episodes"].tolist() == [LOG_EVERY_EPISODES, 2 * LOG_EVERY_EPISODES, 2 * LOG_EVERY_EPISODES + 5]
     assert log2["batch_episodes"].tolist() == [LOG_EVERY_EPISODES, LOG_EVERY_EPISODES, 5]
     assert log2["steps"].is_monotonic_increasing and log2["wall_s"].is_monotonic_increasing

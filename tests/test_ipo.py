@@ -161,7 +161,10 @@ def test_a_short_training_run_learns_to_reach_the_target(tmp_path, monkeypatch):
         results[name] = sum(o == "success" for o in outcomes) / 20
     assert results["trained"] >= results["random"] + 0.3, results
 
-    # Resuming: a larger budget continues the same log and step count.
+    # Resuming: a larger budget continues the same log and step count, without the row a kill
+    # between a row and its checkpoint would leave.
+    pd.concat([log, log.tail(1).assign(update=log["update"].iloc[-1] + 1)]).to_csv(
+        tmp_path / "run" / "log.csv", index=False)
     trainer.train(IPOConfig(**{**config.to_dict(), "episodes": 230}), tmp_path / "run", env_fns=[make])
     log2 = pd.read_csv(tmp_path / "run" / "log.csv")
     assert len(log2) > len(log) and log2["update"].tolist() == list(range(1, len(log2) + 1))

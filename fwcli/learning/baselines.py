@@ -6,7 +6,8 @@
   actions (DDPG needs continuous actions; the policy still flies the same MDP).
 All see the paper's state: the 256-d encoder latent and the two target features, and train on
 the same parallel envs until the same number of episodes as IPO's. A checkpoint (SB3's zip, our
-own file) is saved at every log row and training resumes from it; the shipped policy is the
+own file), with DQN's and DDPG's replay buffer, is saved at every log row and training resumes
+from it; the shipped policy is the
 policy network's state dict alone, with a manifest, so loading it runs no pickled code.
 """
 
@@ -22,7 +23,7 @@ import numpy as np
 from gymnasium import spaces
 
 from fwcli.env import N_ACTIONS, YAW_CHANGES_RAD
-from fwcli.learning.runs import snapshot_due
+from fwcli.learning.runs import snapshot_due, trim_log, write_atomic
 from fwcli.perception.weights import save_weights
 
 LOG_EVERY_EPISODES = 20
@@ -116,13 +117,16 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     wrap = (lambda f: (lambda: ContinuousYaw(FlatState(f())))) if name == "ddpg" else (lambda f: (lambda: FlatState(f())))
     fns = [wrap(f) for f in env_fns]
     venv = SubprocVecEnv(fns) if len(fns) > 1 else DummyVecEnv(fns)
-    ckpt = out / "checkpoint.zip"
+    ckpt, replay = out / "checkpoint.zip", out / "replay.pkl"
     log_path = out / "log.csv"
     state = {"episodes": 0, "wall_s": 0.0}
     model = make_baseline(name, venv, seed)
-    if ckpt.is_file():  # our own checkpoint; the replay buffer (DQN, DDPG) is not kept
+    off_policy = hasattr(model, "replay_buffer")
+    if ckpt.is_file():  # our own files, so unpickling them is safe
         model = type(model).load(ckpt, env=venv, device="cpu")
-        rows = list(csv.DictReader(log_path.open())) if log_path.is_file() else []
+        if off_policy and replay.is_file():
+            model.load_replay_buffer(replay)
+        rows = trim_log(log_path, "steps", model.num_timesteps)
         if rows:
             state.update(episodes=int(rows[-1]["episodes"]), wall_s=float(rows[-1]["wall_s"]))
     # An upper bound on the budget's steps (every episode at the 60-decision limit); training
@@ -159,7 +163,9 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
                     writer.writerow(row)
                 self.window = []
                 state["wall_s"] = row["wall_s"]
-                self.model.save(ckpt)
+                write_atomic(ckpt, self.model.save)
+                if off_policy:  # ~100 MB when full; without it a resumed run relearns from nothing
+                    write_atomic(replay, self.model.save_replay_buffer)
                 mark = snapshot_due(self.logged, state["episodes"])
                 self.logged = state["episodes"]
                 if mark is not None:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import csv
+import os
 from pathlib import Path
+from collections.abc import Callable
+from typing import BinaryIO
 
 PPO_DEFAULT_ENTROPY = 0.01
 SNAPSHOT_EVERY_EPISODES = 500
@@ -35,3 +39,30 @@ def snapshot_due(episodes_before: int, episodes_now: int) -> int | None:
     """The snapshot mark crossed by this update, if any."""
     k = episodes_now // SNAPSHOT_EVERY_EPISODES
     return k * SNAPSHOT_EVERY_EPISODES if k > episodes_before // SNAPSHOT_EVERY_EPISODES else None
+
+
+def write_atomic(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """Write a checkpoint through a temporary file and a rename: a kill mid-write leaves the
+    previous checkpoint whole instead of a truncated one that cannot resume."""
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("wb") as fh:
+        write(fh)
+    os.replace(tmp, path)
+
+
+def trim_log(log_path: Path, column: str, last: float) -> list[dict]:
+    """Keep the log's rows up to the checkpoint's (``column`` <= ``last``) and return them. A kill
+    between a row and its checkpoint leaves one row the checkpoint does not have; resuming
+    would log that update twice."""
+    if not log_path.is_file():
+        return []
+    with log_path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        fields, rows = reader.fieldnames, list(reader)
+    kept = [r for r in rows if float(r[column]) <= last]
+    if len(kept) < len(rows):
+        with log_path.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=fields)
+            writer.writeheader()
+            writer.writerows(kept)
+    return kept

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from fwcli.learning.runs import snapshot_due
+from fwcli.learning.runs import snapshot_due, trim_log, write_atomic
 from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, gae, update
 from fwcli.perception.weights import save_weights
 
@@ -73,6 +73,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
         opt.load_state_dict(state["opt"])
         generator.set_state(state["generator"])
         progress = Progress(int(state["updates"]), int(state["episodes"]), int(state["steps"]), float(state["wall_s"]))
+    trim_log(out / "log.csv", "update", progress.updates)
     obs, _ = envs.reset(seed=config.seed + 1000 * progress.updates)
     log_path = out / "log.csv"
     new_log = not log_path.is_file()
@@ -100,9 +101,10 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
                    "clip": stats["clip"], "sigma_mean": stats["sigma_mean"], "wall_s": round(progress.wall_s, 2)}
             writer.writerow(row)
             fh.flush()
-            torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
-                        "updates": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
-                        "wall_s": progress.wall_s}, ckpt)
+            checkpoint = {"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
+                          "updates": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
+                          "wall_s": progress.wall_s}
+            write_atomic(ckpt, lambda f: torch.save(checkpoint, f))
             if mark is not None:
                 save_weights(model, out / "snapshots" / f"policy-ep{mark}", {
                     "config": policy_config, "episodes": progress.episodes, "steps": progress.steps})
