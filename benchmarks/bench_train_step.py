@@ -69,7 +69,8 @@ def main() -> None:
     for name, t in parts.items():
         print(f"  {name:<40} {t / steps * 1e3:7.2f} ms  {t / (wall - totals['reset']):6.1%}")
     rest = wall - totals["reset"] - sum(parts.values())
-    print(f"  {'rest (reward, env bookkeeping)':<40} {rest / steps * 1e3:7.2f} ms  {rest / (wall - totals['reset']):6.1%}")
+    share = rest / (wall - totals["reset"])
+    print(f"  {'rest (reward, env bookkeeping)':<40} {rest / steps * 1e3:7.2f} ms  {share:6.1%}")
 
 
 if __name__ == "__main__":

@@ -33,8 +33,9 @@ def main(model_path: str, frames_path: str) -> None:
     with torch.no_grad():
         for s, name in enumerate(frames["scene_names"]):
             idx = np.flatnonzero(frames["scene"] == s)
-            pred = np.concatenate([net(torch.from_numpy(frames["rgb"][idx[i:i + 16]]).permute(0, 3, 1, 2).float())[:, 0].numpy()
-                                   for i in range(0, len(idx), 16)])
+            batches = (torch.from_numpy(frames["rgb"][idx[i:i + 16]]).permute(0, 3, 1, 2).float()
+                       for i in range(0, len(idx), 16))
+            pred = np.concatenate([net(b)[:, 0].numpy() for b in batches])
             true = frames["depth"][idx].astype(np.float32)
             e = depth_errors(pred, true)
             near = true < 100.0

@@ -10,6 +10,7 @@ import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -157,7 +158,7 @@ class FlightPlan:
     @property
     def route_length_m(self) -> float:
         pts = [self.start_xy, *self.waypoints]
-        return sum(math.dist(a, b) for a, b in zip(pts, pts[1:]))
+        return sum(math.dist(a, b) for a, b in pairwise(pts))
 
     @property
     def initial_heading_rad(self) -> float:

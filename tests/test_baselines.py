@@ -24,7 +24,8 @@ def test_yaw_to_action_picks_the_nearest_yaw_change():
 
 
 def test_snapshots_fall_due_once_per_mark():
-    from fwcli.learning.runs import SNAPSHOT_EVERY_EPISODES as N, snapshot_due
+    from fwcli.learning.runs import SNAPSHOT_EVERY_EPISODES as N
+    from fwcli.learning.runs import snapshot_due
 
     assert snapshot_due(0, N - 1) is None and snapshot_due(N - 1, N) == N
     assert snapshot_due(N, N + 5) is None and snapshot_due(N - 3, 2 * N + 1) == 2 * N

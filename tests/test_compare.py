@@ -52,7 +52,8 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     flown = deterministic(out / "seeds" / "valley-ipo-s1" / "episodes.csv")
     assert flown.equals(deterministic(out / "valley-ppo" / "episodes.csv"))
     # Both methods flew the same episodes: the same starts, episode by episode.
-    starts = [pd.read_csv(out / f"valley-{m}" / "episodes.csv")[["episode", "start_x_m", "start_y_m"]] for m in ("ipo", "direct")]
+    columns = ["episode", "start_x_m", "start_y_m"]
+    starts = [pd.read_csv(out / f"valley-{m}" / "episodes.csv")[columns] for m in ("ipo", "direct")]
     assert starts[0].equals(starts[1])
     md = (out / "table2.md").read_text()
     assert "ipo vs direct" in md and "McNemar" in md

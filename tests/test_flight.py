@@ -37,7 +37,8 @@ def test_every_autopilot_property_is_defined_by_the_model():
     assert fdm.load_model("x8")
     names = [*_GAIN_PROPERTIES.values(), "ap/bank-limit-rad", "ap/pitch-limit-rad",
              "ap/bank-rate-limit-rad_sec", "ap/course-cmd-rad", "ap/altitude-cmd-m",
-             "ap/airspeed-cmd-mps", "ap/engaged", "ap/bank-mode", "ap/bank-direct-rad", "ap/integrator-trigger", "ap/pitch-bias-rad",
+             "ap/airspeed-cmd-mps", "ap/engaged", "ap/bank-mode", "ap/bank-direct-rad", "ap/integrator-trigger",
+             "ap/pitch-bias-rad",
              "fcs/throttle-total-norm", "fcs/elevator-pos-rad", "fcs/aileron-pos-rad"]
     for name in names:
         fdm[name]  # raises KeyError when the XML does not define it
@@ -108,7 +109,7 @@ def test_steady_turn_radius_matches_v2_over_g_tan_phi(limit_deg):
             aircraft.step()
         s = aircraft.state()
         rows.append((s.x_m, s.y_m, s.roll_rad, math.hypot(s.v_east_mps, s.v_north_mps)))
-    x, y, bank, speed = map(np.array, zip(*rows[len(rows) // 2:]))  # steady part
+    x, y, bank, speed = map(np.array, zip(*rows[len(rows) // 2:], strict=True))  # steady part
     # Least-squares circle: x^2 + y^2 = 2 a x + 2 b y + c.
     a, b, c = np.linalg.lstsq(np.c_[2 * x, 2 * y, np.ones_like(x)], x**2 + y**2, rcond=None)[0]
     radius = math.sqrt(c + a * a + b * b)

@@ -9,8 +9,17 @@ import pandas as pd
 import pytest
 import torch
 
-from fwcli.methods.ipo import (ActorCritic, Batch, IPOConfig, entropy_weight, episode_sigma, gae, loss_terms,
-                               surrogate, update)
+from fwcli.methods.ipo import (
+    ActorCritic,
+    Batch,
+    IPOConfig,
+    entropy_weight,
+    episode_sigma,
+    gae,
+    loss_terms,
+    surrogate,
+    update,
+)
 
 
 def test_gae_matches_a_hand_computation():
@@ -97,13 +106,14 @@ class PooledDepth:
 
 
 def easy_world(tmp_path):
-    from tests.worlds import write_world
     from fwcli.world.mission import load_mission
+    from tests.worlds import write_world
 
     scene_toml, mission_toml = write_world(tmp_path, boxes=[], start=(400.0, 0.0), target=(700.0, 0.0),
                                            bounds=((-200, -600, -5), (1400, 600, 300)))
     text = mission_toml.read_text().replace("heading_jitter_deg = 3", "heading_jitter_deg = 70")
-    text = text.replace("start_offset_m = 5", "start_offset_m = 20").replace("episodes = 4", "episodes = 4\nmax_decisions = 30")
+    text = text.replace("start_offset_m = 5", "start_offset_m = 20")
+    text = text.replace("episodes = 4", "episodes = 4\nmax_decisions = 30")
     mission_toml.write_text(text)
     mission, scene = load_mission(mission_toml)
     return scene, mission
@@ -114,10 +124,10 @@ def test_a_short_training_run_learns_to_reach_the_target(tmp_path, monkeypatch):
     turns towards it succeeds; a uniform random one rarely does."""
 
     from fwcli.env import MultiWorldEnv
+    from fwcli.evaluate.episode import run_episode
     from fwcli.learning import trainer
     from fwcli.methods.policy import PolicyMethod
     from fwcli.simulation import Simulation, episode_spec
-    from fwcli.evaluate.episode import run_episode
     from fwcli.world.camera import CameraConfig
 
     torch.set_num_threads(1)

@@ -8,7 +8,16 @@ import numpy as np
 import pytest
 
 from fwcli.evaluate.episode import run_episode
-from fwcli.methods.mpp import FREE, OCCUPIED, UNKNOWN, DepthFrame, MotionPrimitivePlanner, MPPConfig, heading_rate, rollout
+from fwcli.methods.mpp import (
+    FREE,
+    OCCUPIED,
+    UNKNOWN,
+    DepthFrame,
+    MotionPrimitivePlanner,
+    MPPConfig,
+    heading_rate,
+    rollout,
+)
 from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.camera import CameraConfig
 from fwcli.world.mission import load_mission

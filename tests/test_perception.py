@@ -44,7 +44,8 @@ def test_autoencoder_and_mono_outputs_are_depth_in_range():
 
 
 def test_rgb_render_shapes_and_sky():
-    ground = trimesh.Trimesh([[-5000, -5000, 0], [5000, -5000, 0], [5000, 5000, 0], [-5000, 5000, 0]], [[0, 1, 2], [0, 2, 3]])
+    corners = [[-5000, -5000, 0], [5000, -5000, 0], [5000, 5000, 0], [-5000, 5000, 0]]
+    ground = trimesh.Trimesh(corners, [[0, 1, 2], [0, 2, 3]])
     cam = RgbCamera(ground, CameraConfig(32, 24, 90.0, 200.0))
     rgb, depth = cam.render((0.0, 0.0, 30.0))
     assert rgb.shape == (24, 32, 3) and rgb.dtype == np.uint8
@@ -107,7 +108,7 @@ def test_weights_round_trip_and_refusals(tmp_path):
     save_weights(enc, stem, {"config": enc.config.to_dict(), "seed": 0})
     other = DepthEncoder()
     load_weights(other, stem)
-    for a, b in zip(enc.state_dict().values(), other.state_dict().values()):
+    for a, b in zip(enc.state_dict().values(), other.state_dict().values(), strict=True):
         assert torch.equal(a, b)
     # A model of another shape is refused with one line.
     with pytest.raises(UserError, match="do not fit"):

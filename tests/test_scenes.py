@@ -57,7 +57,7 @@ def test_every_flight_path_is_flyable(shipped):
         heading = np.arctan2(np.gradient(pts[:, 1]), np.gradient(pts[:, 0]))
         clearances = [
             world.clearance((x, y, mission.altitude_m), body_to_scene(0.0, 0.0, h))
-            for (x, y), h in zip(pts, heading)
+            for (x, y), h in zip(pts, heading, strict=True)
         ]
         assert min(clearances) >= SWEEP_CLEARANCE_M, (p.name, min(clearances))
         assert geometry.min_turn_radius_m(p.expected_array) >= R_45_DEG, p.name
@@ -167,7 +167,8 @@ def test_bad_meshes_give_one_line_and_exit_2(tmp_path, cli, name, content, needl
         (MISSION.format(sx=40).replace("altitude_m = 40", "altitude_m = -40"), "outside"),
         (MISSION.format(sx=400), "inside an obstacle"),
         (MISSION.format(sx=-50), "outside the scene bounds"),
-        (MISSION.format(sx=40).replace("[[paths]]", "[randomisation]\npath = 'sometimes'\n[[paths]]"), "'path' must be one of"),
+        (MISSION.format(sx=40).replace("[[paths]]", "[randomisation]\npath = 'sometimes'\n[[paths]]"),
+         "'path' must be one of"),
         (MISSION.format(sx=40).replace('expected = [[40, 200], [760, 200]]', 'expected = [[40, 200]]'), "at least 2"),
     ],
 )

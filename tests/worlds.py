@@ -22,7 +22,8 @@ def write_world(folder: Path, boxes: list[tuple[tuple[float, float, float], tupl
         parts.append(b)
     trimesh.util.concatenate(parts).export(folder / f"{name}.glb")
     scene = folder / f"{name}.toml"
-    scene.write_text(f'name = "{name}"\nmesh = "{name}.glb"\n[bounds]\nmin = [{x0}, {y0}, {z0}]\nmax = [{x1}, {y1}, {z1}]\n')
+    scene.write_text(f'name = "{name}"\nmesh = "{name}.glb"\n'
+                     f'[bounds]\nmin = [{x0}, {y0}, {z0}]\nmax = [{x1}, {y1}, {z1}]\n')
     mission = folder / f"{name}-mission.toml"
     mission.write_text(
         f'name = "{name}"\nscene = "{name}.toml"\naltitude_m = {altitude}\nepisodes = {episodes}\n'

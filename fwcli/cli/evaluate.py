@@ -26,11 +26,9 @@ def evaluate(
 ) -> None:
     """Fly a method through a mission's episodes; write episodes.csv, trajectories, summary.md and plots."""
     from fwcli.evaluate.runner import RunConfig, load_world, run_evaluation
-    from fwcli.methods.registry import make_method, method_options
+    from fwcli.methods.registry import default_method, make_method, method_options
     from fwcli.report.build import build_run_report, read_run
     from fwcli.report.tables import fmt_rate, summarize
-
-    from fwcli.methods.registry import default_method
 
     method = method or default_method()
     if resume is not None:

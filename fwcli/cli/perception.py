@@ -49,7 +49,7 @@ def _train(kind: str, data: Path, held_out: Path | None, epochs: int, batch: int
     import torch
 
     from fwcli.errors import UserError
-    from fwcli.evaluate.runner import git_revision, file_sha256
+    from fwcli.evaluate.runner import file_sha256, git_revision
     from fwcli.perception import train as T
     from fwcli.perception.encoder import AutoEncoder, EncoderConfig, parameter_count
     from fwcli.perception.mono import MonoConfig, MonoDepthNet, depth_errors

@@ -25,7 +25,7 @@ def list_scenes() -> None:
     for name in shipped_scene_names():
         scene = load_scene(name)
         mission, _ = load_mission(name, scene)
-        size = " x ".join(f"{hi - lo:.0f}" for lo, hi in zip(scene.bounds_min[:2], scene.bounds_max[:2]))
+        size = " x ".join(f"{hi - lo:.0f}" for lo, hi in zip(scene.bounds_min[:2], scene.bounds_max[:2], strict=True))
         table.add_row(name, f"{len(scene.mesh.faces):,}", size, f"{mission.altitude_m:g}",
                       ", ".join(p.name for p in mission.paths))
     out_console.print(table)
@@ -42,8 +42,8 @@ def show(
     from fwcli.errors import UserError
     from fwcli.report.scene_plot import plot_depth, plot_scene_map
     from fwcli.world.camera import CameraConfig, DepthCamera
-    from fwcli.world.raycast import heightmap
     from fwcli.world.mission import load_mission
+    from fwcli.world.raycast import heightmap
     from fwcli.world.scene import load_scene
 
     the_scene = load_scene(scene)

@@ -55,9 +55,8 @@ def train(
         out_console.print(f"shipped as {shipped} (+ .json); evaluate it with --method {ship_name}")
 
 def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update):
-    from dataclasses import replace
-
     import sys
+    from dataclasses import replace
 
     from fwcli.env import RewardConfig
     from fwcli.evaluate.runner import git_revision

@@ -83,7 +83,8 @@ def episode_metrics(trajectory, expected_xy: np.ndarray) -> dict[str, float]:
     clearance_m)."""
     xy = trajectory[["x_m", "y_m"]].to_numpy()
     t = trajectory["t_s"].to_numpy()
-    rates = np.degrees(np.abs(course_rates(t, np.radians(trajectory["course_deg"].to_numpy())))) if len(t) > 1 else np.array([0.0])
+    course = np.radians(trajectory["course_deg"].to_numpy())
+    rates = np.degrees(np.abs(course_rates(t, course))) if len(t) > 1 else np.array([0.0])
     return {
         "flight_time_s": float(t[-1] - t[0]) if len(t) else 0.0,
         "path_length_m": path_length(xy),

@@ -13,7 +13,7 @@ import sys
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -63,7 +63,8 @@ _WORKER: dict = {}
 def make_simulation(config: RunConfig, scene: Scene, mission: Mission) -> Simulation:
     from fwcli.perception.sources import make_depth_source, scene_kind
 
-    return Simulation(scene, mission, CameraConfig(), depth_model=make_depth_source(config.depth_source, scene_kind(scene)))
+    depth_model = make_depth_source(config.depth_source, scene_kind(scene))
+    return Simulation(scene, mission, CameraConfig(), depth_model=depth_model)
 
 
 def _worker_init(config: RunConfig) -> None:
@@ -140,7 +141,7 @@ def manifest(config: RunConfig, scene: Scene, mission: Mission, method) -> dict:
         "camera": dataclasses.asdict(CameraConfig()),
         "rates": dataclasses.asdict(Rates(decision_period_s=mission.decision_period_s)),
         "autopilot": dataclasses.asdict(AutopilotGains()),
-        "started_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "started_at": datetime.now(UTC).isoformat(timespec="seconds"),
     }
 
 
@@ -202,7 +203,7 @@ def run_evaluation(
         _run_pool(config, mission, columns, pending, workers, run, record)
     finished = run.finalize()
     m = run.read_manifest()
-    m["finished_at"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    m["finished_at"] = datetime.now(UTC).isoformat(timespec="seconds")
     m["episodes_recorded"] = int(len(finished))
     run.write_manifest(m)
     return run
@@ -210,7 +211,7 @@ def run_evaluation(
 
 def _log_error(run: RunDir, index: int, text: str) -> None:
     with (run.path / "errors.log").open("a") as fh:
-        fh.write(f"--- episode {index} ({datetime.now(timezone.utc).isoformat(timespec='seconds')})\n{text}\n")
+        fh.write(f"--- episode {index} ({datetime.now(UTC).isoformat(timespec='seconds')})\n{text}\n")
     print(f"fwcli: episode {index} failed and is marked sim_error (see {run.path / 'errors.log'})",
           file=sys.stderr)
 

@@ -114,7 +114,9 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     out.mkdir(parents=True, exist_ok=True)
-    wrap = (lambda f: (lambda: ContinuousYaw(FlatState(f())))) if name == "ddpg" else (lambda f: (lambda: FlatState(f())))
+    def wrap(f):
+        return (lambda: ContinuousYaw(FlatState(f()))) if name == "ddpg" else (lambda: FlatState(f()))
+
     fns = [wrap(f) for f in env_fns]
     venv = SubprocVecEnv(fns) if len(fns) > 1 else DummyVecEnv(fns)
     ckpt, replay = out / "checkpoint.zip", out / "replay.pkl"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import csv
 import os
-from pathlib import Path
 from collections.abc import Callable
+from pathlib import Path
 from typing import BinaryIO
 
 PPO_DEFAULT_ENTROPY = 0.01

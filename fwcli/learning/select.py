@@ -76,7 +76,8 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
             config = RunConfig(scene=str(scene_toml), mission=str(mission_toml), method=method, episodes=episodes,
                                seed=0, method_options={"weights": str(cand.stem.resolve())})
             done = (out / "manifest.json").is_file()
-            df = pd.read_csv(run_evaluation(config, out, workers=workers, resume=done, on_episode=on_episode).episodes_csv)
+            flown = run_evaluation(config, out, workers=workers, resume=done, on_episode=on_episode)
+            df = pd.read_csv(flown.episodes_csv)
             row[kind] = int((df.outcome == "success").sum())
         row["successes"] = sum(row[k] for k in KINDS)
         row["episodes"] = episodes * len(KINDS)

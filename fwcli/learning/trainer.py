@@ -8,6 +8,7 @@ run resumes from the checkpoint and carries on with the same log and step count.
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -104,7 +105,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
             checkpoint = {"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
                           "updates": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
                           "wall_s": progress.wall_s}
-            write_atomic(ckpt, lambda f: torch.save(checkpoint, f))
+            write_atomic(ckpt, functools.partial(torch.save, checkpoint))
             if mark is not None:
                 save_weights(model, out / "snapshots" / f"policy-ep{mark}", {
                     "config": policy_config, "episodes": progress.episodes, "steps": progress.steps})
@@ -115,7 +116,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
 
     curve = pd.read_csv(log_path)[["episodes", "steps", "success_rate", "mean_return"]].to_dict("list")
     final, _ = save_weights(model, out / "policy", {
-        **(manifest or {}), "config": {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": config.hidden},
+        **(manifest or {}), "config": policy_config,
         "algorithm": config.to_dict(), "training_worlds_seeds": list(seeds), "episodes": progress.episodes,
         "steps": progress.steps, "wall_s": round(progress.wall_s, 1), "curve": curve})
     return final

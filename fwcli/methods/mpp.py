@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from itertools import pairwise
 
 import cv2
 import numpy as np
@@ -151,7 +152,7 @@ class DepthFrame:
         # Min filters compose (a box of half-size a then b is one of a + b), so each level is
         # the previous one eroded by the difference: far cheaper than each from scratch.
         levels = [d]
-        for prev, h in zip(self.HALF_SIZES, self.HALF_SIZES[1:]):
+        for prev, h in pairwise(self.HALF_SIZES):
             k = 2 * (h - prev) + 1
             levels.append(cv2.erode(levels[-1], np.ones((k, k), np.uint8), borderType=cv2.BORDER_REPLICATE))
         self.levels = np.stack(levels)
@@ -298,7 +299,7 @@ class MotionPrimitivePlanner:
         all_status, all_clearance = self._status(points.reshape(k * n, 4), obs)
         all_status, all_clearance = all_status.reshape(k, n), all_clearance.reshape(k, n)
         scored = []
-        for bank, pts, status, clearance in zip(banks, points, all_status, all_clearance):
+        for bank, pts, status, clearance in zip(banks, points, all_status, all_clearance, strict=True):
             if not np.all(status == FREE):
                 continue
             if c.escape_check and not self._escape_free(pts, obs, speed, step):

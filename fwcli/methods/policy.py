@@ -97,7 +97,8 @@ def load_policy(name: str, stem: Path | None = None) -> PolicyMethod:
     stem = stem or POLICY_DIR / name
     if not beside(stem, ".json").is_file():
         have = ", ".join(shipped_policies()) or "none yet"
-        how = f"fwcli train --method {name} --ship" if name in LEARNED else "fwcli train ... --ship, or fwcli select RUN --ship"
+        how = (f"fwcli train --method {name} --ship" if name in LEARNED
+               else "fwcli train ... --ship, or fwcli select RUN --ship")
         raise UserError(f"no trained '{name}' policy is shipped (shipped: {have}); make one with '{how}'")
     manifest = read_manifest(stem)
     cfg = manifest["config"]

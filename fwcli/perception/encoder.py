@@ -67,7 +67,7 @@ class DepthEncoder(nn.Module):
         c = config
         self.stem = nn.Sequential(conv_bn(1, c.widths[0], 3, stride=2), nn.ReLU6())
         stages, cin = [], c.widths[0]
-        for width, depth in zip(c.widths, c.depths):
+        for width, depth in zip(c.widths, c.depths, strict=True):
             stages.append(nn.Sequential(conv_bn(cin, width, 3, stride=2),
                                         *[StarBlock(width, c.mlp_ratio) for _ in range(depth)]))
             cin = width

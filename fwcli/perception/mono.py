@@ -52,7 +52,7 @@ class MonoDepthNet(nn.Module):
         for stage in self.down:
             x = stage(x)
             skips.append(x)
-        for stage, skip in zip(self.up, reversed(skips[:-1])):
+        for stage, skip in zip(self.up, reversed(skips[:-1]), strict=True):
             x = nn.functional.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
             x = stage(torch.cat([x, skip], 1))
         x = nn.functional.interpolate(self.out(x), size=rgb.shape[-2:], mode="bilinear", align_corners=False)

@@ -26,14 +26,15 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
     trained seed's success and their spread beside the shipped policy's."""
     data = {key: read_run(path) for key, path in runs.items()}
     rows = []
-    for (m, s), (manifest, df) in data.items():
+    for (m, s), (_, df) in data.items():
         r = success_row(df)
         rows.append({"method": m, "scene": s, **{k: r[k] for k in ("episodes", "successes", "success_rate", "ci95_low",
                      "ci95_high", "path_length_ratio", "mean_abs_course_rate_deg_s", "curvature_integral_rad",
                      "min_clearance_m")}})
     table = pd.DataFrame(rows)
     table.to_csv(out / "table2.csv", index=False)
-    md = ["# Table II on our scenes", "", "Success % with Wilson 95% intervals, the same episodes for every method.", ""]
+    md = ["# Table II on our scenes", "",
+          "Success % with Wilson 95% intervals, the same episodes for every method.", ""]
     md.append(markdown_table(["method", *scenes], [
         [m, *[fmt_rate(int(table[(table.method == m) & (table.scene == s)].successes.iloc[0]),
                        int(table[(table.method == m) & (table.scene == s)].episodes.iloc[0])) for s in scenes]]
@@ -47,15 +48,16 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
     for other in methods[1:]:
         for s in scenes:
             t = mcnemar(data[(first, s)][1], data[(other, s)][1])
-            tests.append([f"{first} vs {other}", s, t["paired"], t["only_first"], t["only_second"], f"{t['p_value']:.3g}"])
+            tests.append([f"{first} vs {other}", s, t["paired"], t["only_first"], t["only_second"],
+                          f"{t['p_value']:.3g}"])
     if tests:
         md += ["", "Paired exact McNemar tests (episodes where only one of the two succeeded):", "",
                markdown_table(["comparison", "scene", "paired episodes", f"only {first}", "only other", "p"], tests)]
     md += ["", "Smoothness and path length (means over successful episodes; clearance: minimum over all):", "",
            markdown_table(["method", "scene", "path length ratio", "mean abs course rate (deg/s)",
                            "curvature integral (rad)", "min clearance (m)"],
-                          [[r.method, r.scene, r.path_length_ratio, r.mean_abs_course_rate_deg_s, r.curvature_integral_rad,
-                            r.min_clearance_m] for r in table.itertuples()])]
+                          [[r.method, r.scene, r.path_length_ratio, r.mean_abs_course_rate_deg_s,
+                            r.curvature_integral_rad, r.min_clearance_m] for r in table.itertuples()])]
     written = [out / "table2.md", out / "table2.csv"]
     if seed_runs:
         spread = seed_table(seed_runs, methods, scenes)
@@ -93,13 +95,14 @@ def plot_pair(runs, data, a: str, b: str, scenes: list[str], out_png: Path) -> P
             run_dir = runs[(m, s)]
             smap = load_scene_map(run_dir)
             draw_map(ax, smap["z"], tuple(smap["extent"]), float(smap["altitude_m"]))
-            for name, e in smap["paths"].items():
+            for e in smap["paths"].values():
                 ax.plot(e[:, 0], e[:, 1], "k--", lw=1.0)
             df = data[(m, s)][1]
             for row in df.itertuples():
                 t = _trajectory(run_dir, row.episode)
                 if t is not None:
-                    ax.plot(t.x_m, t.y_m, color="tab:green" if row.outcome == "success" else "tab:red", lw=0.5, alpha=0.5)
+                    colour = "tab:green" if row.outcome == "success" else "tab:red"
+                    ax.plot(t.x_m, t.y_m, color=colour, lw=0.5, alpha=0.5)
             k = int((df.outcome == "success").sum())
             ax.set_title(f"{m} on {s}: {fmt_rate(k, len(df))} % success")
     fig.savefig(out_png, dpi=90)

@@ -22,7 +22,7 @@ def plot_flight(
     fig, axes = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
     ax = axes[0, 0]
     ax.plot(trajectory.x_m, trajectory.y_m, lw=1.5, label="flown")
-    wx, wy = zip(*waypoints)
+    wx, wy = zip(*waypoints, strict=True)
     ax.plot(wx, wy, "o--", color="tab:red", ms=6, lw=0.8, label="waypoints")
     ax.plot(trajectory.x_m.iloc[0], trajectory.y_m.iloc[0], "k^", label="start")
     if capture_radius_m:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from itertools import cycle
 from pathlib import Path
 
 import matplotlib
@@ -36,7 +37,7 @@ def plot_trajectories(run_dir: Path, episodes: pd.DataFrame, title: str) -> Path
     width, height = extent[1] - extent[0], extent[3] - extent[2]
     fig, ax = plt.subplots(figsize=(12, max(4.0, 12 * height / width)), constrained_layout=True)
     draw_map(ax, m["z"], extent, float(m["altitude_m"]))
-    for colour, (name, expected) in zip(PATH_COLOURS, m["paths"].items()):
+    for colour, (name, expected) in zip(cycle(PATH_COLOURS), m["paths"].items()):
         ax.plot(expected[:, 0], expected[:, 1], "--", color=colour, lw=1.5, label=f"{name} expected")
         target = m[f"target_{name}"]
         ax.add_patch(plt.Circle(target, float(m["goal_radius_m"]), fill=False, color=colour, lw=1.0))

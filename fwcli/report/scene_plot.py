@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from itertools import cycle
 from pathlib import Path
 
 import matplotlib
@@ -25,7 +26,7 @@ def draw_map(ax, z: np.ndarray, extent, altitude_m: float | None = None) -> None
 
 
 def draw_paths(ax, paths, goal_radius_m: float | None = None) -> None:
-    for colour, p in zip(PATH_COLOURS, paths):
+    for colour, p in zip(cycle(PATH_COLOURS), paths):
         e = p.expected_array
         ax.plot(e[:, 0], e[:, 1], "--", color=colour, lw=1.2, label=f"{p.name} (expected)")
         ax.plot(*p.start_xy, "^", color=colour, ms=8)

@@ -24,12 +24,13 @@ def plot_curve(curve: dict[str, list[float]], out_png: Path, title: str) -> Path
     return out_png
 
 
-def plot_perception(rgb, depth, estimate, reconstruction, out_png: Path, title: str, max_range_m: float = 200.0) -> Path:
+def plot_perception(rgb, depth, estimate, reconstruction, out_png: Path, title: str,
+                    max_range_m: float = 200.0) -> Path:
     fig, axes = plt.subplots(1, 4, figsize=(16, 4.4), constrained_layout=True)
     axes[0].imshow(rgb)
     axes[0].set_title("rendered RGB")
-    for ax, img, name in zip(axes[1:], (depth, estimate, reconstruction),
-                             ("true depth (ray cast)", "monocular estimate", "autoencoder reconstruction")):
+    names = ("true depth (ray cast)", "monocular estimate", "autoencoder reconstruction")
+    for ax, img, name in zip(axes[1:], (depth, estimate, reconstruction), names, strict=True):
         im = ax.imshow(img, cmap="viridis_r", vmin=0, vmax=max_range_m)
         ax.set_title(name)
     fig.colorbar(im, ax=axes[1:], label="depth (m)", shrink=0.85)
@@ -54,7 +55,7 @@ def plot_reward_curves(logs: dict[str, Path], out_png: Path, title: str) -> Path
         groups.setdefault(label.split("#")[0], []).append(pd.read_csv(path))
     for label, frames in groups.items():
         grid = np.linspace(0, min(f["episodes"].max() for f in frames), 50)
-        for ax, col in zip(axes, ("mean_return", "success_rate")):
+        for ax, col in zip(axes, ("mean_return", "success_rate"), strict=True):
             ys = np.array([np.interp(grid, f["episodes"], f[col].rolling(5, min_periods=1).mean()) for f in frames])
             (line,) = ax.plot(grid, ys.mean(0), label=f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})")
             if len(frames) > 1:  # the band in its line's colour (fill_between would take the next one)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 import trimesh
@@ -205,7 +206,7 @@ def line_cruising(seed: int = 0) -> GeneratedScene:
         outward = -1 if lane_offset < 0 else 1  # towards the hills, in the lane's left-normal sense
         kinds = ["pole", "ridge", "pole"][:n_obstacles] if name != "far-left" else ["ridge", "pole", "ridge"]
         obstacles = []
-        for s, kind in zip(_spread(rng, n_obstacles, lane_len, 24.0), kinds):
+        for s, kind in zip(_spread(rng, n_obstacles, lane_len, 24.0), kinds, strict=False):
             if kind == "ridge":
                 # A spur ridge from the nearer hills: its flank crosses the lane at flight level.
                 ob = Obstacle(s, outward, 45.0, 24.0)
@@ -236,7 +237,7 @@ def line_cruising(seed: int = 0) -> GeneratedScene:
         parts.append(geo.box((x, y, h0 + 22.5 - 2), (3.0, 3.0, 49.0)))
         parts.append(geo.box((x, y, h0 + 42.0), (1.0, 12.0, 1.0)))
         tops.append((x, y, h0 + 41.5))
-    for (x0, y0, z0), (x1, y1, z1) in zip(tops, tops[1:]):
+    for (x0, y0, z0), (x1, y1, z1) in pairwise(tops):
         sag = rng.uniform(6.0, 10.0)
         for dy in (-5.0, 5.0):
             pts = geo.catenary(np.array([x0, y0 + dy, z0]), np.array([x1, y1 + dy, z1]), sag)
@@ -287,7 +288,7 @@ def valley(seed: int = 0) -> GeneratedScene:
     centreline = np.column_stack([cx, centre_y(cx)])
     lane_len = float(geo.arc_length(centreline)[-1])
     cells = np.linspace(0.0, lane_len, 5)
-    for s0, s1 in zip(cells[:-1], cells[1:]):
+    for s0, s1 in pairwise(cells):
         # One pillar per quarter of the canyon, against a wall: its inner face is ~28 m from
         # the centreline, which stays clear.
         ob = Obstacle(rng.uniform(s0 + 60.0, s1 - 60.0), int(rng.choice([-1, 1])), 38.0, 0.0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import trimesh
@@ -39,7 +40,7 @@ def tube(points: np.ndarray, radius_m: float, sections: int = 6) -> list[trimesh
     """A thin tube (a cable) along a polyline, one cylinder per segment."""
     return [
         trimesh.creation.cylinder(radius=radius_m, segment=[p, q], sections=sections)
-        for p, q in zip(points[:-1], points[1:])
+        for p, q in pairwise(points)
     ]
 
 

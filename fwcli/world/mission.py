@@ -111,7 +111,8 @@ def parse_mission(path: Path) -> Mission:
         )
         r.finish()
         if rand.path not in PATH_CHOICES:
-            raise UserError(f"{path} [randomisation]: 'path' must be one of {', '.join(PATH_CHOICES)}, got '{rand.path}'")
+            choices = ", ".join(PATH_CHOICES)
+            raise UserError(f"{path} [randomisation]: 'path' must be one of {choices}, got '{rand.path}'")
     else:
         rand = Randomisation()
     mission = Mission(

@@ -92,7 +92,8 @@ def load_mesh(path: Path, units: str = "m") -> trimesh.Trimesh:
         raise UserError(f"{path}: every triangle is degenerate (zero area)")
     extent = float(np.max(mesh.extents))
     if not MIN_EXTENT_M <= extent <= MAX_EXTENT_M:
-        hint = "millimetres or centimetres? set units = \"mm\"" if extent < MIN_EXTENT_M else "kilometres or a wrong scale?"
+        hint = ("millimetres or centimetres? set units = \"mm\"" if extent < MIN_EXTENT_M
+                else "kilometres or a wrong scale?")
         raise UserError(
             f"{path}: the mesh spans {extent:.3g} m, outside {MIN_EXTENT_M:g}..{MAX_EXTENT_M:g} m "
             f"for a fixed-wing scene ({hint})"
@@ -135,7 +136,7 @@ def _load_scene_toml(path: Path) -> Scene:
     b = t.table("bounds")
     lo, hi = b.point("min", dims=3), b.point("max", dims=3)
     b.finish()
-    if not all(a < c for a, c in zip(lo, hi)):
+    if not all(a < c for a, c in zip(lo, hi, strict=True)):
         raise UserError(f"{path} [bounds]: every 'min' coordinate must be below 'max'")
     g = t.table("geo") if t.has("geo") else None
     if g is not None:
