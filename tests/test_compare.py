@@ -30,6 +30,7 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     import shutil
 
     from fwcli.methods.policy import POLICY_DIR
+    from fwcli.perception.weights import read_manifest
 
     # Training runs: seed 0 holds the shipped IPO weights, "seed 1" the shipped PPO's (other
     # weights, so it must be flown; it must then fly exactly as PPO does).
@@ -40,6 +41,8 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
             training / run / "log.csv", index=False)
         for suffix in (".pt", ".json") if weights else ():
             shutil.copy(POLICY_DIR / f"{weights}{suffix}", training / run / f"policy{suffix}")
+    (training / "ipo-s1" / "selection.csv").write_text(
+        "checkpoint,training_episodes,successes,selected\nep500,500,3,True\nfinal,1000,2,False\n")
     out = tmp_path / "cmp"
     r = cli("compare", "--scenes", "valley", "--methods", "ipo,direct,ppo", "--episodes", "2", "--out", str(out),
             "--training", str(training))
@@ -57,6 +60,14 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     assert starts[0].equals(starts[1])
     md = (out / "table2.md").read_text()
     assert "ipo vs direct" in md and "McNemar" in md
+    # The training table restates each finished run's manifest (the run without one is left out).
+    cost = pd.read_csv(out / "training.csv").set_index("run")
+    assert cost.index.tolist() == ["ipo-s0", "ipo-s1"]
+    for run, weights, flies in (("ipo-s0", "ipo", "final (no selection)"), ("ipo-s1", "ppo", "ep500")):
+        m = read_manifest(POLICY_DIR / weights)
+        assert cost.loc[run, "env_steps"] == m["steps"] and cost.loc[run, "flies"] == flies
+        assert cost.loc[run, "s_per_1000_episodes"] == round(m["wall_s"] / m["episodes"] * 1000)
+    assert "| ipo-s1 |" in (out / "training.md").read_text()
     for png in ("ipo_vs_direct.png", "ipo_vs_ppo.png", "training_curves.png", "training_ipo_vs_ppo.png"):
         assert (out / png).stat().st_size > 10_000, png
     # A second call resumes the finished runs instead of flying them again.

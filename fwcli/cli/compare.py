@@ -52,7 +52,7 @@ def compare(
                                                          seed, workers, depth_source)
     written = write_comparison(runs, method_list, scene_list, out, seed_runs)
     if training is not None:
-        written += _training_plots(training, out)
+        written += _training_reports(training, out)
     out_console.print((out / "table2.md").read_text())
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
 
@@ -86,17 +86,21 @@ def _seed_runs(training: Path, methods: list[str], scenes: list[str], runs: dict
     return found
 
 
-def _training_plots(training: Path, out: Path) -> list[Path]:
-    """Reward curves of every training run (named TAG-sSEED; seeds of a tag are banded), and the
-    paper's ablation alone: IPO against PPO with entropy weights 0.01 and 0.001."""
+def _training_reports(training: Path, out: Path) -> list[Path]:
+    """Every finished training run's cost and flown checkpoint (training.md / .csv); reward curves
+    of every run (named TAG-sSEED; seeds of a tag are banded), and the paper's ablation alone:
+    IPO against PPO with entropy weights 0.01 and 0.001."""
     from fwcli.learning.runs import training_runs
+    from fwcli.report.compare import write_training_table
     from fwcli.report.training_plot import plot_reward_curves
 
-    logs = {f"{tag}#{seed}": run_dir / "log.csv" for tag, seed, run_dir in training_runs(training)}
+    found = training_runs(training)
+    logs = {f"{tag}#{seed}": run_dir / "log.csv" for tag, seed, run_dir in found}
     if not logs:
         return []
     title = "training on worlds of seeds 1-3 (mean, min-max over seeds)"
-    written = [plot_reward_curves(logs, out / "training_curves.png", title)]
+    written = write_training_table(found, out)
+    written.append(plot_reward_curves(logs, out / "training_curves.png", title))
     ablation = {k: v for k, v in logs.items() if k.split("#")[0] in ("ipo", "ppo-ent0.01", "ppo-ent0.001")}
     if ablation:
         written.append(plot_reward_curves(ablation, out / "training_ipo_vs_ppo.png", "IPO against PPO: " + title))

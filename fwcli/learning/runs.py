@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -33,6 +34,20 @@ def training_runs(folder: Path) -> list[tuple[str, int, Path]]:
         if seed.isdigit():
             runs.append((tag, int(seed), log.parent))
     return runs
+
+
+def run_cost(run_dir: Path) -> dict:
+    """A finished run's size and cost (from its policy manifest) and the policy it is flown as:
+    the checkpoint `fwcli select` chose, or the final one when none was chosen."""
+    m = json.loads((run_dir / "policy.json").read_text())
+    flies = "final (no selection)"
+    if (run_dir / "selection.csv").is_file():
+        with (run_dir / "selection.csv").open(newline="") as fh:
+            flies = next(r["checkpoint"] for r in csv.DictReader(fh) if r["selected"] == "True")
+    episodes, steps, wall_s = int(m["episodes"]), int(m["steps"]), float(m["wall_s"])
+    return {"episodes": episodes, "env_steps": steps, "wall_s": round(wall_s),
+            "s_per_1000_episodes": round(1000 * wall_s / episodes), "steps_per_s": round(steps / wall_s),
+            "flies": flies}
 
 
 def snapshot_due(episodes_before: int, episodes_now: int) -> int | None:
