@@ -127,3 +127,23 @@ def plot_pair(runs, data, a: str, b: str, scenes: list[str], out_png: Path) -> P
     fig.savefig(out_png, dpi=90)
     plt.close(fig)
     return out_png
+
+
+def training_reports(training: Path, out: Path) -> list[Path]:
+    """Every finished training run's cost and flown checkpoint (training.md / .csv); reward curves
+    of every run (named TAG-sSEED; seeds of a tag are banded), and the paper's ablation alone:
+    IPO against PPO with entropy weights 0.01 and 0.001."""
+    from fwcli.learning.runs import training_runs
+    from fwcli.report.training_plot import plot_reward_curves
+
+    found = training_runs(training)
+    logs = {f"{tag}#{seed}": run_dir / "log.csv" for tag, seed, run_dir in found}
+    if not logs:
+        return []
+    title = "training on worlds of seeds 1-3 (mean, min-max over seeds)"
+    written = write_training_table(found, out)
+    written.append(plot_reward_curves(logs, out / "training_curves.png", title))
+    ablation = {k: v for k, v in logs.items() if k.split("#")[0] in ("ipo", "ppo-ent0.01", "ppo-ent0.001")}
+    if ablation:
+        written.append(plot_reward_curves(ablation, out / "training_ipo_vs_ppo.png", "IPO against PPO: " + title))
+    return written

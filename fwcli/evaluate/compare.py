@@ -1,0 +1,68 @@
+"""The flights behind ``fwcli compare``: every method on every scene on the same episodes, and
+every trained seed of a compared method on those episodes too. Finished runs are resumed, not
+flown again, so a compare can be stopped and rerun, or extended by a method or a seed."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from fwcli.evaluate.runner import RunConfig, run_evaluation
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """What every run of a compare shares: the episodes (count and seed) and the depth source."""
+
+    scenes: list[str]
+    methods: list[str]
+    out: Path
+    episodes: int = 100
+    seed: int = 0
+    workers: int = 1
+    depth_source: str = "oracle"
+
+    def config(self, scene: str, method: str, weights: Path | None = None) -> RunConfig:
+        options = {} if weights is None else {"weights": str(weights)}
+        return RunConfig(scene=scene, mission=None, method=method, episodes=self.episodes, seed=self.seed,
+                         method_options=options, depth_source=self.depth_source)
+
+
+def _fly(config: RunConfig, run_dir: Path, workers: int, log: Callable[[str], None], what: str) -> None:
+    done = (run_dir / "manifest.json").is_file()
+    log(f"{'resuming' if done else 'running'} {what}")
+    run_evaluation(config, run_dir, workers=workers, resume=done)
+
+
+def fly_methods(c: Comparison, log: Callable[[str], None] = print) -> dict[tuple[str, str], Path]:
+    """{(method, scene): run directory} of every method's shipped policy on every scene."""
+    runs = {}
+    for scene in c.scenes:
+        for m in c.methods:
+            runs[(m, scene)] = c.out / f"{scene}-{m}"
+            _fly(c.config(scene, m), runs[(m, scene)], c.workers, log, f"{m} on {scene}")
+    return runs
+
+
+def fly_seeds(c: Comparison, training: Path, runs: dict, log: Callable[[str], None] = print) -> dict:
+    """{(method, scene): [(training seed, run dir)]}: every trained seed of a compared method on
+    the same episodes. The seed whose weights are the shipped ones reuses the main run."""
+    from fwcli.learning.runs import method_of, training_runs
+    from fwcli.methods.policy import POLICY_DIR
+    from fwcli.perception.weights import read_manifest
+
+    found: dict = {}
+    for tag, train_seed, run_dir in training_runs(training):
+        method = method_of(tag)
+        if method not in c.methods or not (run_dir / "policy.json").is_file():
+            continue
+        # A seed's policy: the checkpoint chosen on validation worlds if there is one (fwcli select).
+        stem = (run_dir / ("selected" if (run_dir / "selected.json").is_file() else "policy")).resolve()
+        same = read_manifest(stem)["weights_sha256"] == read_manifest(POLICY_DIR / method)["weights_sha256"]
+        for scene in c.scenes:
+            target = runs[(method, scene)] if same else c.out / "seeds" / f"{scene}-{tag}-s{train_seed}"
+            if not same:
+                _fly(c.config(scene, method, stem), target, c.workers, log, f"{tag} seed {train_seed} on {scene}")
+            found.setdefault((method, scene), []).append((train_seed, target))
+    return found
