@@ -12,18 +12,20 @@ from fwcli.cli.common import err_console, out_console
 
 def compare(
     scenes: Annotated[str, typer.Option(help="Comma-separated scenes.")] = "city,line-cruising,valley",
-    methods: Annotated[str, typer.Option(help="Comma-separated methods (the first is compared with each other one).")] = "ipo,mpp",
-    episodes: Annotated[int, typer.Option(min=1)] = 100,
-    seed: Annotated[int, typer.Option(min=0)] = 0,
-    workers: Annotated[int, typer.Option(min=1)] = 1,
+    methods: Annotated[str, typer.Option(help="Comma-separated methods (the first is compared with each other one); shipped variants such as ppo-ent0.001 too.")] = "ipo,ppo,trpo,a3c,dqn,ddpg,mpp",
+    episodes: Annotated[int, typer.Option(help="Episodes per method and scene, the same ones for every method.", min=1)] = 100,
+    seed: Annotated[int, typer.Option(help="Seed of the episodes' randomisation.", min=0)] = 0,
+    workers: Annotated[int, typer.Option(help="Worker processes (episodes are the same for any number).", min=1)] = 1,
     depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy or mono.")] = "oracle",
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
-    training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, and every seed's policy of a compared method flown on the same episodes (spread over seeds).", file_okay=False)] = None,
+    training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds).", file_okay=False)] = None,
 ) -> None:
     """Every method on every scene, the same episodes: the paper's Table II.
 
     Writes table2.md / .csv (success % with Wilson intervals), paired McNemar tests of the first
-    method against the others, smoothness and path-length metrics, and trajectory plots."""
+    method against the others, smoothness and path-length metrics, and trajectory plots. The
+    defaults fly the paper's six methods and the planner, 2100 episodes; finished runs are
+    resumed, so adding a method or a seed flies only what is new."""
     from fwcli.errors import UserError
     from fwcli.evaluate.compare import Comparison, fly_methods, fly_seeds
     from fwcli.methods.registry import make_method
