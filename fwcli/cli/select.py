@@ -13,7 +13,7 @@ from fwcli.cli.common import out_console, progress
 def select(
     run: Annotated[Path, typer.Argument(help="A training run directory (runs/train/TAG-sSEED).", file_okay=False)],
     episodes: Annotated[int, typer.Option(help="Episodes per validation world and checkpoint.", min=1)] = 30,
-    workers: Annotated[int, typer.Option(min=1)] = 1,
+    workers: Annotated[int, typer.Option(help="Worker processes (the same episodes for any number).", min=1)] = 1,
     worlds: Annotated[Path, typer.Option(help="Where the validation worlds are generated (once).", file_okay=False)] = Path("runs/validation"),
     ship: Annotated[bool, typer.Option(help="Ship the selected policy (fwcli/models/policies/NAME) with its manifest.")] = False,
 ) -> None:

@@ -15,11 +15,11 @@ TRAINABLE = ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg")
 def train(
     method: Annotated[str, typer.Option(help="ipo (the paper's), ppo (ours with sigma and the adaptive weight off), trpo, a3c, dqn, ddpg.")] = "ipo",
     episodes: Annotated[int, typer.Option(help="Training budget in episodes (the paper's 3000).", min=1)] = 3000,
-    seed: Annotated[int, typer.Option(min=0)] = 0,
+    seed: Annotated[int, typer.Option(help="Seed of the networks' initialisation, the exploration and the episode order (the training worlds are the same for every seed).", min=0)] = 0,
     entropy: Annotated[float | None, typer.Option(help="ppo: the fixed entropy weight (0.01 or 0.001 in the paper's ablation).")] = None,
     distance_only: Annotated[bool, typer.Option(help="The reward ablation: distance term only (C3 = 1, C4 = 0), terminal terms kept.")] = False,
     envs: Annotated[int, typer.Option(help="Parallel environments (one process each).", min=1)] = 2,
-    out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/METHOD-sSEED); an existing one is resumed.")] = None,
+    out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
     ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
 ) -> None:
     """Train a policy on worlds of other seeds than the shipped scenes.
