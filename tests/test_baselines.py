@@ -31,6 +31,27 @@ def test_snapshots_fall_due_once_per_mark():
     assert snapshot_due(N, N + 5) is None and snapshot_due(N - 3, 2 * N + 1) == 2 * N
 
 
+def test_a_failed_checkpoint_write_keeps_the_old_one_and_trim_drops_later_rows(tmp_path):
+    from fwcli.learning.runs import trim_log, write_atomic
+
+    ckpt = tmp_path / "checkpoint.zip"
+    write_atomic(ckpt, lambda fh: fh.write(b"first"))
+
+    def dies_midway(fh):
+        fh.write(b"sec")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_atomic(ckpt, dies_midway)
+    assert ckpt.read_bytes() == b"first" and [p.name for p in tmp_path.iterdir()] == ["checkpoint.zip"]
+
+    log = tmp_path / "log.csv"
+    log.write_text("update,steps\n1,100\n2,200\n3,300\n")
+    assert [r["update"] for r in trim_log(log, "update", 2)] == ["1", "2"]
+    assert log.read_text() == "update,steps\n1,100\n2,200\n"
+    assert trim_log(tmp_path / "none.csv", "update", 2) == []
+
+
 @pytest.mark.parametrize("name", ["trpo", "a3c", "dqn", "ddpg"])
 def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, monkeypatch):
     from fwcli.env import MultiWorldEnv

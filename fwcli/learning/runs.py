@@ -60,9 +60,12 @@ def write_atomic(path: Path, write: Callable[[BinaryIO], None]) -> None:
     """Write a checkpoint through a temporary file and a rename: a kill mid-write leaves the
     previous checkpoint whole instead of a truncated one that cannot resume."""
     tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as fh:
-        write(fh)
-    os.replace(tmp, path)
+    try:
+        with tmp.open("wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def trim_log(log_path: Path, column: str, last: float) -> list[dict]:
