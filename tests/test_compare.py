@@ -37,7 +37,8 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     training = tmp_path / "train"
     for run, ret, weights in (("ipo-s0", 10.0, "ipo"), ("ipo-s1", 20.0, "ppo"), ("ppo-ent0.001-s0", 5.0, None)):
         (training / run).mkdir(parents=True)
-        pd.DataFrame({"episodes": [20, 40], "success_rate": [0.1, 0.2], "mean_return": [ret, ret + 1]}).to_csv(
+        pd.DataFrame({"episodes": [300, 600, 900], "successes": [30, 60, 10], "batch_episodes": [300, 300, 300],
+                      "success_rate": [0.1, 0.2, 1 / 30], "mean_return": [ret, ret + 1, ret]}).to_csv(
             training / run / "log.csv", index=False)
         for suffix in (".pt", ".json") if weights else ():
             shutil.copy(POLICY_DIR / f"{weights}{suffix}", training / run / f"policy{suffix}")
@@ -67,6 +68,8 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
         m = read_manifest(POLICY_DIR / weights)
         assert cost.loc[run, "env_steps"] == m["steps"] and cost.loc[run, "flies"] == flies
         assert cost.loc[run, "s_per_1000_episodes"] == round(m["wall_s"] / m["episodes"] * 1000)
+    # Late success: the rows within the last 500 episodes (600 and 900): 70 of 600.
+    assert cost["late_success_pct"].tolist() == [round(100 * 70 / 600, 1)] * 2
     assert "| ipo-s1 |" in (out / "training.md").read_text()
     for png in ("ipo_vs_direct.png", "ipo_vs_ppo.png", "training_curves.png", "training_ipo_vs_ppo.png"):
         assert (out / png).stat().st_size > 10_000, png

@@ -13,6 +13,8 @@ PPO_DEFAULT_ENTROPY = 0.01
 SNAPSHOT_EVERY_EPISODES = 500
 """Policies are also saved every this many episodes (snapshots/policy-epN), so a checkpoint can
 be chosen on validation worlds after training."""
+LATE_EPISODES = 500
+"""Training success is reported over the last this many episodes of a run."""
 
 
 def run_tag(method: str, entropy: float | None = None, distance_only: bool = False) -> str:
@@ -45,9 +47,15 @@ def run_cost(run_dir: Path) -> dict:
         with (run_dir / "selection.csv").open(newline="") as fh:
             flies = next(r["checkpoint"] for r in csv.DictReader(fh) if r["selected"] == "True")
     episodes, steps, wall_s = int(m["episodes"]), int(m["steps"]), float(m["wall_s"])
+    # Success on the training worlds late in training, over whole log rows (IPO logs per update,
+    # the baselines every 20 episodes), so every method is measured over about the same span.
+    with (run_dir / "log.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    last = [r for r in rows if int(r["episodes"]) > int(rows[-1]["episodes"]) - LATE_EPISODES]
+    late = sum(int(r["successes"]) for r in last) / sum(int(r["batch_episodes"]) for r in last)
     return {"episodes": episodes, "env_steps": steps, "wall_s": round(wall_s),
             "s_per_1000_episodes": round(1000 * wall_s / episodes), "steps_per_s": round(steps / wall_s),
-            "flies": flies}
+            "late_success_pct": round(100 * late, 1), "flies": flies}
 
 
 def snapshot_due(episodes_before: int, episodes_now: int) -> int | None:

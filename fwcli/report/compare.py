@@ -77,14 +77,15 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
 def write_training_table(runs: list[tuple[str, int, Path]], out: Path) -> list[Path]:
     """training.csv / .md: episodes, env steps and wall time of every finished training run
     (TAG, seed, run directory), and the checkpoint each is flown as."""
-    from fwcli.learning.runs import run_cost
+    from fwcli.learning.runs import LATE_EPISODES, run_cost
 
     rows = [{"run": d.name, **run_cost(d)} for _, _, d in runs if (d / "policy.json").is_file()]
     if not rows:
         return []
     table = pd.DataFrame(rows)
     table.to_csv(out / "training.csv", index=False)
-    header = ["run", "episodes", "env steps", "wall time (s)", "s per 1000 episodes", "steps/s", "flies"]
+    header = ["run", "episodes", "env steps", "wall time (s)", "s per 1000 episodes", "steps/s",
+              f"training success, last {LATE_EPISODES} episodes (%)", "flies"]
     (out / "training.md").write_text("\n".join([
         "# Training cost", "",
         "From each run's manifest (policy.json); `flies`: the checkpoint fwcli select chose on the "
