@@ -61,7 +61,8 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     assert starts[0].equals(starts[1])
     md = (out / "table2.md").read_text()
     assert "ipo vs direct" in md and "McNemar" in md
-    # The training table restates each finished run's manifest (the run without one is left out).
+    # The training table restates each finished run's manifest (the run without one, still
+    # training, is left out).
     cost = pd.read_csv(out / "training.csv").set_index("run")
     assert cost.index.tolist() == ["ipo-s0", "ipo-s1"]
     for run, weights, flies in (("ipo-s0", "ipo", "final (no selection)"), ("ipo-s1", "ppo", "ep500")):

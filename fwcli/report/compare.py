@@ -75,11 +75,11 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
 
 
 def write_training_table(runs: list[tuple[str, int, Path]], out: Path) -> list[Path]:
-    """training.csv / .md: episodes, env steps and wall time of every finished training run
-    (TAG, seed, run directory), and the checkpoint each is flown as."""
+    """training.csv / .md: episodes, env steps and wall time of finished training runs (TAG,
+    seed, run directory), and the checkpoint each is flown as."""
     from fwcli.learning.runs import LATE_EPISODES, run_cost
 
-    rows = [{"run": d.name, **run_cost(d)} for _, _, d in runs if (d / "policy.json").is_file()]
+    rows = [{"run": d.name, **run_cost(d)} for _, _, d in runs]
     if not rows:
         return []
     table = pd.DataFrame(rows)
@@ -132,12 +132,13 @@ def plot_pair(runs, data, a: str, b: str, scenes: list[str], out_png: Path) -> P
 
 def training_reports(training: Path, out: Path) -> list[Path]:
     """Every finished training run's cost and flown checkpoint (training.md / .csv); reward curves
-    of every run (named TAG-sSEED; seeds of a tag are banded), and the paper's ablation alone:
+    of those runs (named TAG-sSEED; seeds of a tag are banded), and the paper's ablation alone:
     IPO against PPO with entropy weights 0.01 and 0.001."""
     from fwcli.learning.runs import training_runs
     from fwcli.report.training_plot import plot_reward_curves
 
-    found = training_runs(training)
+    # Finished runs only: a run still training would pull its method's mean curve short.
+    found = [r for r in training_runs(training) if (r[2] / "policy.json").is_file()]
     logs = {f"{tag}#{seed}": run_dir / "log.csv" for tag, seed, run_dir in found}
     if not logs:
         return []
