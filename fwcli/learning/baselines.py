@@ -129,9 +129,10 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
         model = type(model).load(ckpt, env=venv, device="cpu")
         if off_policy and replay.is_file():
             model.load_replay_buffer(replay)
-        rows = trim_log(log_path, "steps", model.num_timesteps)
-        if rows:
-            state.update(episodes=int(rows[-1]["episodes"]), wall_s=float(rows[-1]["wall_s"]))
+    # The log continues from the checkpoint (or starts again without one).
+    rows = trim_log(log_path, "steps", model.num_timesteps)
+    if rows:
+        state.update(episodes=int(rows[-1]["episodes"]), wall_s=float(rows[-1]["wall_s"]))
     # An upper bound on the budget's steps (every episode at the 60-decision limit); training
     # stops at the episode budget long before. DQN's exploration schedule is a fraction of it.
     budget_steps = episodes * 60

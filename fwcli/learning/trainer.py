@@ -74,7 +74,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
         opt.load_state_dict(state["opt"])
         generator.set_state(state["generator"])
         progress = Progress(int(state["updates"]), int(state["episodes"]), int(state["steps"]), float(state["wall_s"]))
-    trim_log(out / "log.csv", "update", progress.updates)
+    trim_log(out / "log.csv", "update", progress.updates)  # the log continues from the checkpoint
     obs, _ = envs.reset(seed=config.seed + 1000 * progress.updates)
     log_path = out / "log.csv"
     new_log = not log_path.is_file()

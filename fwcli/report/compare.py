@@ -75,8 +75,8 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
 
 
 def write_training_table(runs: list[tuple[str, int, Path]], out: Path) -> list[Path]:
-    """training.csv / .md: episodes, env steps and wall time of finished training runs (TAG,
-    seed, run directory), and the checkpoint each is flown as."""
+    """training.csv / .md: episodes, env steps, wall time and late training success of finished
+    training runs (TAG, seed, run directory), and the checkpoint each is flown as."""
     from fwcli.learning.runs import LATE_EPISODES, run_cost
 
     rows = [{"run": d.name, **run_cost(d)} for _, _, d in runs]
@@ -88,8 +88,9 @@ def write_training_table(runs: list[tuple[str, int, Path]], out: Path) -> list[P
               f"training success, last {LATE_EPISODES} episodes (%)", "flies"]
     (out / "training.md").write_text("\n".join([
         "# Training cost", "",
-        "From each run's manifest (policy.json); `flies`: the checkpoint fwcli select chose on the "
-        "validation worlds, or the final policy.", "",
+        f"From each run's manifest (policy.json) and log.csv. Training success: on the training "
+        f"worlds, over the last {LATE_EPISODES} episodes. `flies`: the checkpoint fwcli select chose "
+        "on the validation worlds, or the final policy.", "",
         markdown_table(header, table.values.tolist()), ""]))
     return [out / "training.csv", out / "training.md"]
 
