@@ -48,14 +48,14 @@ def fly_methods(c: Comparison, log: Callable[[str], None] = print) -> dict[tuple
 def fly_seeds(c: Comparison, training: Path, runs: dict, log: Callable[[str], None] = print) -> dict:
     """{(method, scene): [(training seed, run dir)]}: every trained seed of a compared method on
     the same episodes. The seed whose weights are the shipped ones reuses the main run."""
-    from fwcli.learning.runs import method_of, training_runs
+    from fwcli.learning.runs import finished_runs, method_of
     from fwcli.methods.policy import POLICY_DIR
     from fwcli.perception.weights import read_manifest
 
     found: dict = {}
-    for tag, train_seed, run_dir in training_runs(training):
+    for tag, train_seed, run_dir in finished_runs(training):
         method = method_of(tag)
-        if method not in c.methods or not (run_dir / "policy.json").is_file():
+        if method not in c.methods:
             continue
         # A seed's policy: the checkpoint chosen on validation worlds if there is one (fwcli select).
         stem = (run_dir / ("selected" if (run_dir / "selected.json").is_file() else "policy")).resolve()

@@ -38,6 +38,11 @@ def training_runs(folder: Path) -> list[tuple[str, int, Path]]:
     return runs
 
 
+def finished_runs(folder: Path) -> list[tuple[str, int, Path]]:
+    """The training runs in ``folder`` that have written their final policy."""
+    return [r for r in training_runs(folder) if (r[2] / "policy.json").is_file()]
+
+
 def run_cost(run_dir: Path) -> dict:
     """A finished run's size and cost (from its policy manifest) and the policy it is flown as:
     the checkpoint `fwcli select` chose, or the final one when none was chosen."""

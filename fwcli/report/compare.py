@@ -135,11 +135,11 @@ def training_reports(training: Path, out: Path) -> list[Path]:
     """Every finished training run's cost and flown checkpoint (training.md / .csv); reward curves
     of those runs (named TAG-sSEED; seeds of a tag are banded), and the paper's ablation alone:
     IPO against PPO with entropy weights 0.01 and 0.001."""
-    from fwcli.learning.runs import training_runs
+    from fwcli.learning.runs import finished_runs
     from fwcli.report.training_plot import plot_reward_curves
 
     # Finished runs only: a run still training would pull its method's mean curve short.
-    found = [r for r in training_runs(training) if (r[2] / "policy.json").is_file()]
+    found = finished_runs(training)
     logs = {f"{tag}#{seed}": run_dir / "log.csv" for tag, seed, run_dir in found}
     if not logs:
         return []
