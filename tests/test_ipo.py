@@ -61,6 +61,20 @@ def test_entropy_weight_follows_the_batch():
     assert entropy_weight(IPOConfig(entropy_mode="fixed", entropy_coef=0.01), 0, 4, 0.0) == 0.01
 
 
+def test_train_options_pick_the_configuration(cli, tmp_path):
+    from fwcli.cli.train import ipo_config
+
+    assert ipo_config("ipo", 100, 1, None) == IPOConfig(episodes=100, seed=1)  # Table I
+    scaled = ipo_config("ipo", 100, 1, 0.03)  # w2 scales the adaptive weight; IPO stays IPO
+    assert (scaled.entropy_coef, scaled.entropy_mode, scaled.use_sigma) == (0.03, "success", True)
+    for entropy, weight in ((None, 0.01), (0.001, 0.001)):
+        ppo = ipo_config("ppo", 100, 1, entropy)
+        assert (ppo.entropy_coef, ppo.entropy_mode, ppo.use_sigma) == (weight, "fixed", False)
+    r = cli("train", "--method", "trpo", "--entropy", "0.1", "--out", str(tmp_path / "run"))
+    assert r.code == 2 and "--entropy applies to --method ipo or ppo only" in r.err
+    assert not (tmp_path / "run").exists()
+
+
 def test_surrogate_reduces_to_ppo_with_sigma_one_and_clips():
     rho = torch.tensor([0.5, 1.0, 1.6])
     adv = torch.tensor([1.0, 1.0, 1.0])

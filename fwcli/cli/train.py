@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from fwcli.cli.common import out_console, progress
+
+if TYPE_CHECKING:  # torch is imported only when training starts
+    from fwcli.methods.ipo import IPOConfig
 
 TRAINABLE = ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg")
 
@@ -16,7 +20,7 @@ def train(
     method: Annotated[str, typer.Option(help="ipo (the paper's), ppo (ours with sigma and the adaptive weight off), trpo, a3c, dqn, ddpg.")] = "ipo",
     episodes: Annotated[int, typer.Option(help="Training budget in episodes (the paper's 3000).", min=1)] = 3000,
     seed: Annotated[int, typer.Option(help="Seed of the networks' initialisation, the exploration and the episode order (the training worlds are the same for every seed).", min=0)] = 0,
-    entropy: Annotated[float | None, typer.Option(help="ppo: the fixed entropy weight (0.01 or 0.001 in the paper's ablation).")] = None,
+    entropy: Annotated[float | None, typer.Option(help="ppo: the fixed entropy weight (default 0.01; 0.001 in the paper's ablation). ipo: w2, the scale of the adaptive weight (default 0.1, Table I).", min=0.0)] = None,
     distance_only: Annotated[bool, typer.Option(help="The reward ablation: distance term only (C3 = 1, C4 = 0), terminal terms kept.")] = False,
     envs: Annotated[int, typer.Option(help="Parallel environments (one process each).", min=1)] = 2,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
@@ -32,8 +36,8 @@ def train(
 
     if method not in TRAINABLE:
         raise UserError(f"unknown method '{method}' (choose from {', '.join(TRAINABLE)})")
-    if entropy is not None and method != "ppo":
-        raise UserError("--entropy applies to --method ppo only")
+    if entropy is not None and method not in ("ipo", "ppo"):
+        raise UserError("--entropy applies to --method ipo or ppo only")
     tag = run_tag(method, entropy, distance_only)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
@@ -54,15 +58,27 @@ def train(
         shipped = ship_policy(final.with_suffix(""), ship_name, png)
         out_console.print(f"shipped as {shipped} (+ .json); evaluate it with --method {ship_name}")
 
+
+def ipo_config(method: str, episodes: int, seed: int, entropy: float | None) -> IPOConfig:
+    """IPO's configuration (Table I), or PPO's: IPO with sigma and the adaptive weight off.
+    ``entropy`` is PPO's fixed weight, or the scale w2 of IPO's adaptive one."""
+    from fwcli.learning.runs import PPO_DEFAULT_ENTROPY
+    from fwcli.methods.ipo import IPOConfig
+
+    if method == "ppo":
+        return IPOConfig(episodes=episodes, seed=seed, use_sigma=False, entropy_mode="fixed",
+                         entropy_coef=PPO_DEFAULT_ENTROPY if entropy is None else entropy)
+    config = IPOConfig(episodes=episodes, seed=seed)
+    return config if entropy is None else replace(config, entropy_coef=entropy)
+
+
 def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update):
     import sys
-    from dataclasses import replace
 
     from fwcli.env import RewardConfig
     from fwcli.evaluate.runner import git_revision
     from fwcli.learning.trainer import make_env
     from fwcli.learning.worlds import TRAIN_SEEDS
-    from fwcli.methods.ipo import IPOConfig
 
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
     manifest = {"command": " ".join(["fwcli", *sys.argv[1:]]), "seed": seed, "git_revision": git_revision(),
@@ -71,10 +87,7 @@ def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update)
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train as train_ipo
 
-        config = IPOConfig(episodes=episodes, seed=seed)
-        if method == "ppo":
-            config = replace(config, use_sigma=False, entropy_mode="fixed",
-                             entropy_coef=0.01 if entropy is None else entropy)
+        config = ipo_config(method, episodes, seed, entropy)
         return train_ipo(config, run, env_fns=env_fns, on_update=on_update, manifest=manifest)
     from fwcli.learning.baselines import train_baseline
 
