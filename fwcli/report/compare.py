@@ -133,8 +133,8 @@ def plot_pair(runs, data, a: str, b: str, scenes: list[str], out_png: Path) -> P
 
 def training_reports(training: Path, out: Path) -> list[Path]:
     """Every finished training run's cost and flown checkpoint (training.md / .csv); reward curves
-    of those runs (named TAG-sSEED; seeds of a tag are banded), and the paper's ablation alone:
-    IPO against PPO with entropy weights 0.01 and 0.001."""
+    of those runs (named TAG-sSEED; seeds of a tag are banded), and the entropy ablation alone:
+    IPO against PPO with entropy weights 0.01 and 0.001 (the paper's), and IPO at other w2."""
     from fwcli.learning.runs import finished_runs
     from fwcli.report.training_plot import plot_reward_curves
 
@@ -146,7 +146,7 @@ def training_reports(training: Path, out: Path) -> list[Path]:
     title = "training on worlds of seeds 1-3 (mean, min-max over seeds)"
     written = write_training_table(found, out)
     written.append(plot_reward_curves(logs, out / "training_curves.png", title))
-    ablation = {k: v for k, v in logs.items() if k.split("#")[0] in ("ipo", "ppo-ent0.01", "ppo-ent0.001")}
+    ablation = {k: v for k, v in logs.items() if k.split("#")[0] == "ipo" or k.startswith(("ppo-ent", "ipo-ent"))}
     if ablation:
         written.append(plot_reward_curves(ablation, out / "training_ipo_vs_ppo.png", "IPO against PPO: " + title))
     return written
