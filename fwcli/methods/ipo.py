@@ -65,8 +65,6 @@ class IPOConfig:
         return asdict(self)
 
 
-PPO_ENTROPY_001 = dict(use_sigma=False, entropy_mode="fixed", entropy_coef=0.01)
-PPO_ENTROPY_0001 = dict(use_sigma=False, entropy_mode="fixed", entropy_coef=0.001)
 
 
 class ActorCritic(nn.Module):
