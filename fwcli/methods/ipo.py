@@ -65,8 +65,6 @@ class IPOConfig:
         return asdict(self)
 
 
-
-
 class ActorCritic(nn.Module):
     """Separate MLPs for the policy (8 logits) and the value, over the flat state."""
 
