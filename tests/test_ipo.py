@@ -62,13 +62,13 @@ def test_entropy_weight_follows_the_batch():
 
 
 def test_train_options_pick_the_configuration(cli, tmp_path):
-    from fwcli.cli.train import ipo_config
+    from fwcli.learning.trainer import method_config
 
-    assert ipo_config("ipo", 100, 1, None) == IPOConfig(episodes=100, seed=1)  # Table I
-    scaled = ipo_config("ipo", 100, 1, 0.03)  # w2 scales the adaptive weight; IPO stays IPO
+    assert method_config("ipo", 100, 1, None) == IPOConfig(episodes=100, seed=1)  # Table I
+    scaled = method_config("ipo", 100, 1, 0.03)  # w2 scales the adaptive weight; IPO stays IPO
     assert (scaled.entropy_coef, scaled.entropy_mode, scaled.use_sigma) == (0.03, "success", True)
     for entropy, weight in ((None, 0.01), (0.001, 0.001)):
-        ppo = ipo_config("ppo", 100, 1, entropy)
+        ppo = method_config("ppo", 100, 1, entropy)
         assert (ppo.entropy_coef, ppo.entropy_mode, ppo.use_sigma) == (weight, "fixed", False)
     r = cli("train", "--method", "trpo", "--entropy", "0.1", "--out", str(tmp_path / "run"))
     assert r.code == 2 and "--entropy applies to --method ipo or ppo only" in r.err

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 
 from fwcli.cli.common import out_console, progress
-
-if TYPE_CHECKING:  # torch is imported only when training starts
-    from fwcli.methods.ipo import IPOConfig
 
 TRAINABLE = ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg")
 
@@ -59,25 +55,12 @@ def train(
         out_console.print(f"shipped as {shipped} (+ .json); evaluate it with --method {ship_name}")
 
 
-def ipo_config(method: str, episodes: int, seed: int, entropy: float | None) -> IPOConfig:
-    """IPO's configuration (Table I), or PPO's: IPO with sigma and the adaptive weight off.
-    ``entropy`` is PPO's fixed weight, or the scale w2 of IPO's adaptive one."""
-    from fwcli.learning.runs import PPO_DEFAULT_ENTROPY
-    from fwcli.methods.ipo import IPOConfig
-
-    if method == "ppo":
-        return IPOConfig(episodes=episodes, seed=seed, use_sigma=False, entropy_mode="fixed",
-                         entropy_coef=PPO_DEFAULT_ENTROPY if entropy is None else entropy)
-    config = IPOConfig(episodes=episodes, seed=seed)
-    return config if entropy is None else replace(config, entropy_coef=entropy)
-
-
 def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update):
     import sys
 
     from fwcli.env import RewardConfig
     from fwcli.evaluate.runner import git_revision
-    from fwcli.learning.trainer import make_env
+    from fwcli.learning.trainer import make_env, method_config
     from fwcli.learning.worlds import TRAIN_SEEDS
 
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
@@ -87,7 +70,7 @@ def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update)
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train as train_ipo
 
-        config = ipo_config(method, episodes, seed, entropy)
+        config = method_config(method, episodes, seed, entropy)
         return train_ipo(config, run, env_fns=env_fns, on_update=on_update, manifest=manifest)
     from fwcli.learning.baselines import train_baseline
 

@@ -12,19 +12,29 @@ import functools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
 
-from fwcli.learning.runs import snapshot_due, trim_log, write_atomic
+from fwcli.learning.runs import PPO_DEFAULT_ENTROPY, snapshot_due, trim_log, write_atomic
 from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, gae, update
 from fwcli.perception.weights import save_weights
 
 LOG_FIELDS = ["update", "episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return",
               "entropy_weight", "entropy", "value", "clip", "sigma_mean", "wall_s"]
+
+
+def method_config(method: str, episodes: int, seed: int, entropy: float | None) -> IPOConfig:
+    """IPO's configuration (Table I), or PPO's: IPO with sigma and the adaptive weight off.
+    ``entropy`` is PPO's fixed weight, or the scale w2 of IPO's adaptive one."""
+    if method == "ppo":
+        return IPOConfig(episodes=episodes, seed=seed, use_sigma=False, entropy_mode="fixed",
+                         entropy_coef=PPO_DEFAULT_ENTROPY if entropy is None else entropy)
+    config = IPOConfig(episodes=episodes, seed=seed)
+    return config if entropy is None else replace(config, entropy_coef=entropy)
 
 
 def flat_state(obs: dict) -> np.ndarray:
