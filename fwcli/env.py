@@ -1,6 +1,7 @@
 """The paper's MDP as a Gymnasium environment, ``fwcli/FixedWingAvoid-v0``.
 
-State: the depth map (or its encoder latent) and the target features [d / d_max, bearing / pi].
+State: the depth map and the target features [d / d_max, bearing / pi], or with an encoder the
+policy state of ``fwcli.mdp`` (the latent and those features in one vector).
 Actions (8): a waypoint ``waypoint_distance_m`` ahead at a yaw change of 0, +-pi/6, +-pi/4 or
 +-pi/3 from the current course, or keep flying to the previous waypoint. Reward (paper, with
 the distance in metres; DESIGN.md explains why): r = r_target + r_collision + r_dis + r_track.
@@ -16,17 +17,24 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from fwcli.simulation import EpisodeSpec, Observation, Simulation, Waypoint, episode_spec
+from fwcli.mdp import (
+    D_MAX_M,
+    MAX_DISTANCE_FEATURE,
+    N_ACTIONS,
+    EpisodeSpec,
+    Observation,
+    Waypoint,
+    action_to_waypoint,
+    policy_state,
+    state_bounds,
+    target_features,
+)
+from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.camera import CameraConfig
 from fwcli.world.mission import Mission, load_mission
 from fwcli.world.scene import Scene, load_scene
 
 ENV_ID = "fwcli/FixedWingAvoid-v0"
-# Yaw changes of actions 0..6; action 7 keeps the previous waypoint.
-YAW_CHANGES_RAD = (0.0, math.pi / 6, -math.pi / 6, math.pi / 4, -math.pi / 4, math.pi / 3, -math.pi / 3)
-KEEP_WAYPOINT = 7
-N_ACTIONS = 8
-MAX_DISTANCE_FEATURE = 4.0
 
 
 @dataclass(frozen=True)
@@ -43,7 +51,6 @@ class RewardConfig:
     """C4: times the cosine between target and UAV bearings from the take-off point."""
     distance_units: str = "metres"
     """'metres' (default) or 'normalised' (d / d_max, the paper's other reading)."""
-    d_max_m: float = 1300.0
 
     def __post_init__(self) -> None:
         if self.distance_units not in ("metres", "normalised"):
@@ -75,22 +82,6 @@ def r_track(target_rel: tuple[float, float], ego_rel: tuple[float, float], c4: f
     return c4 * (target_rel[0] * ego_rel[0] + target_rel[1] * ego_rel[1]) / (nt * ne)
 
 
-def action_to_waypoint(action: int, obs: Observation, previous: Waypoint | None, distance_m: float) -> Waypoint:
-    """The waypoint an action asks for, from the current position and course."""
-    if action == KEEP_WAYPOINT and previous is not None:
-        return previous
-    yaw = YAW_CHANGES_RAD[action] if action != KEEP_WAYPOINT else 0.0
-    h = obs.course_rad + yaw
-    x, y, _ = obs.position
-    return Waypoint(x + distance_m * math.cos(h), y + distance_m * math.sin(h))
-
-
-def target_features(obs: Observation, d_max_m: float) -> np.ndarray:
-    """[d / d_max, bearing / pi] as float32."""
-    return np.array([min(obs.distance_m / d_max_m, MAX_DISTANCE_FEATURE), obs.bearing_rad / math.pi],
-                    dtype=np.float32)
-
-
 class FixedWingAvoidEnv(gym.Env):
     """Obstacle avoidance for the X8 in one scene and mission.
 
@@ -98,8 +89,8 @@ class FixedWingAvoidEnv(gym.Env):
     ----------
     scene : a shipped scene's name, a scene TOML or mesh path, or a loaded ``Scene``
     mission : a mission name or path, or a loaded ``Mission`` (default: the scene's own)
-    encoder : optional callable (H, W) depth -> (K,) latent; the observation then carries
-        ``latent`` instead of ``depth``
+    encoder : optional callable (H, W) depth -> (K,) latent; the observation is then the
+        learned methods' state, ``fwcli.mdp.policy_state`` (K + 2,), instead of the depth dict
     """
 
     metadata = {"render_modes": []}
@@ -126,30 +117,29 @@ class FixedWingAvoidEnv(gym.Env):
         self.encoder = encoder
         self.sim = Simulation(the_scene, the_mission, camera,
                               depth_model=make_depth_source(depth_source, scene_kind(the_scene)))
-        target_space = spaces.Box(low=np.array([0.0, -1.0], dtype=np.float32),
-                                  high=np.array([MAX_DISTANCE_FEATURE, 1.0], dtype=np.float32))
         if encoder is None:
+            target_space = spaces.Box(low=np.array([0.0, -1.0], dtype=np.float32),
+                                      high=np.array([MAX_DISTANCE_FEATURE, 1.0], dtype=np.float32))
             image = spaces.Box(0.0, camera.max_range_m, (1, camera.height_px, camera.width_px), np.float32)
             self.observation_space = spaces.Dict({"depth": image, "target": target_space})
         else:
-            latent = spaces.Box(-np.inf, np.inf, (encoder.latent_dim,), np.float32)
-            self.observation_space = spaces.Dict({"latent": latent, "target": target_space})
+            # The learned methods' state, as one vector (fwcli.mdp.policy_state).
+            self.observation_space = spaces.Box(*state_bounds(encoder.latent_dim), dtype=np.float32)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self._obs: Observation | None = None
         self._waypoint: Waypoint | None = None
         self._decisions = 0
         self._origin = (0.0, 0.0)
 
-    def _observation(self, obs: Observation) -> dict[str, np.ndarray]:
-        target = target_features(obs, self.reward_config.d_max_m)
+    def _observation(self, obs: Observation) -> dict[str, np.ndarray] | np.ndarray:
         if self.encoder is None:
             # Pixels without an estimate (NaN, from the noisy source) read 0.
-            return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target}
-        return {"latent": self.encoder(obs.depth), "target": target}
+            return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target_features(obs)}
+        return policy_state(self.encoder(obs.depth), obs)
 
     def _distance(self, obs: Observation) -> float:
         d = obs.distance_m
-        return d / self.reward_config.d_max_m if self.reward_config.distance_units == "normalised" else d
+        return d / D_MAX_M if self.reward_config.distance_units == "normalised" else d
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

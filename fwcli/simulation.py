@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import zlib
-from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -17,72 +16,14 @@ import pandas as pd
 from fwcli.errors import SimError
 from fwcli.flight import X8, AutopilotGains, FlightState, Rates
 from fwcli.flight.guidance import course_to
+from fwcli.mdp import Bank, Command, EpisodeSpec, Observation, Waypoint
 from fwcli.world.camera import CameraConfig, DepthCamera
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
 
-OUTCOMES = ("success", "collision", "out_of_bounds", "timeout", "sim_error")
-
 TRAJECTORY_COLUMNS = ["t_s", "x_m", "y_m", "z_m", "airspeed_mps", "bank_deg", "course_deg", "clearance_m"]
-
-
-@dataclass(frozen=True)
-class EpisodeSpec:
-    """Everything random about one episode, fixed before it starts."""
-
-    index: int
-    path: str
-    start_xy: tuple[float, float]
-    heading_rad: float
-    target_xy: tuple[float, float]
-    seed: int = 0
-
-
-@dataclass(frozen=True)
-class Waypoint:
-    """Fly towards a point (pure pursuit on course)."""
-
-    x_m: float
-    y_m: float
-
-
-@dataclass(frozen=True)
-class Bank:
-    """Fly a constant bank, positive right wing down."""
-
-    bank_rad: float
-
-
-Command = Waypoint | Bank
-
-
-@dataclass(frozen=True)
-class Observation:
-    """What a method may see: the depth image, its own state and the goal. Never the scene."""
-
-    depth: np.ndarray = field(repr=False)
-    """(H, W) float32 z-depth, metres."""
-    t_s: float
-    position: tuple[float, float, float]
-    course_rad: float
-    heading_rad: float
-    bank_rad: float
-    pitch_rad: float
-    airspeed_mps: float
-    target_xy: tuple[float, float]
-    goal_radius_m: float
-
-    @property
-    def distance_m(self) -> float:
-        return math.dist(self.position[:2], self.target_xy)
-
-    @property
-    def bearing_rad(self) -> float:
-        """Bearing of the target relative to the course, (-pi, pi], CCW positive."""
-        b = course_to(self.position[0], self.position[1], *self.target_xy) - self.course_rad
-        return math.atan2(math.sin(b), math.cos(b))
 
 
 def episode_spec(mission: Mission, index: int, seed: int) -> EpisodeSpec:

@@ -13,8 +13,8 @@ from tests.test_ipo import PooledDepth, easy_world
 
 
 def test_yaw_to_action_picks_the_nearest_yaw_change():
-    from fwcli.env import YAW_CHANGES_RAD
     from fwcli.learning.baselines import yaw_to_action
+    from fwcli.mdp import YAW_CHANGES_RAD
 
     for a, yaw in enumerate(YAW_CHANGES_RAD):
         assert yaw_to_action(yaw / (math.pi / 3)) == a
@@ -120,9 +120,9 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, mo
 def make_vec(make, name):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from fwcli.learning.baselines import ContinuousYaw, FlatState
+    from fwcli.learning.baselines import ContinuousYaw
 
-    return DummyVecEnv([lambda: ContinuousYaw(FlatState(make())) if name == "ddpg" else FlatState(make())])
+    return DummyVecEnv([lambda: ContinuousYaw(make()) if name == "ddpg" else make()])
 
 
 def test_a_baseline_policy_with_tampered_weights_is_refused(tmp_path):

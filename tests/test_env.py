@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import fwcli.env as fenv
-from fwcli.env import FixedWingAvoidEnv, RewardConfig, action_to_waypoint
-from fwcli.simulation import EpisodeSpec, Waypoint
+from fwcli.env import FixedWingAvoidEnv, RewardConfig
+from fwcli.mdp import EpisodeSpec, Waypoint, action_to_waypoint
 from tests.worlds import write_world
 
 
@@ -96,7 +96,7 @@ def test_normalised_distance_option_scales_r_dis(world):
 
 
 def test_actions_turn_the_waypoint_by_the_paper_yaw_changes():
-    from fwcli.simulation import Observation
+    from fwcli.mdp import Observation
 
     obs = Observation(np.zeros((2, 2), np.float32), 0.0, (100.0, 50.0, 40.0), math.radians(30), math.radians(30),
                       0.0, 0.0, 30.0, (1000.0, 0.0), 30.0)
@@ -120,3 +120,38 @@ def test_same_seed_same_episode(world):
     for act in (1, 2, 0):
         ra, rb = a.step(act), b.step(act)
         assert ra[1] == rb[1]
+
+
+def test_the_env_state_is_the_state_a_policy_flies_with(world):
+    """One policy input: the env's observation with an encoder equals fwcli.mdp.policy_state of
+    the same depth and pose, which is what PolicyMethod feeds its actor."""
+    from fwcli.mdp import D_MAX_M, policy_state
+    from fwcli.methods.policy import PolicyMethod
+    from tests.test_ipo import PooledDepth
+
+    scene, mission = world
+    env = FixedWingAvoidEnv(str(scene), str(mission), encoder=PooledDepth())
+    spec = EpisodeSpec(index=0, path="a", start_xy=(40.0, 0.0), heading_rad=0.3, target_xy=(400.0, 0.0))
+    state, _ = env.reset(options={"spec": spec})
+    assert env.observation_space.contains(state) and state.shape == (PooledDepth.latent_dim + 2,)
+    obs = env.sim.observe()
+    np.testing.assert_array_equal(state, policy_state(PooledDepth()(obs.depth), obs))
+    # The target features by hand: 360 m away over d_max, bearing -0.3 rad over pi.
+    assert state[-2:] == pytest.approx([360.0 / D_MAX_M, -0.3 / math.pi], abs=2e-3)
+
+    seen = []
+
+    class Recorder:
+        def pi(self, s):
+            import torch
+
+            seen.append(s.numpy().copy())
+            return torch.zeros(8)
+
+        def eval(self):
+            return self
+
+    method = PolicyMethod("probe", Recorder(), PooledDepth())
+    method.reset(env.mission, spec)
+    method.act(obs)
+    np.testing.assert_array_equal(seen[0], state)

@@ -172,7 +172,7 @@ def test_a_short_training_run_learns_to_reach_the_target(tmp_path, monkeypatch):
 
     class Uniform(PolicyMethod):
         def act(self, obs):
-            from fwcli.env import action_to_waypoint
+            from fwcli.mdp import action_to_waypoint
             self._waypoint = action_to_waypoint(int(self._rng.integers(8)), obs, self._waypoint, self._distance)
             return self._waypoint
 

@@ -67,7 +67,7 @@ def test_points_outside_the_field_of_view_are_unknown():
 
 def test_empty_sky_accepts_every_primitive_inside_the_field_of_view():
     planner = MotionPrimitivePlanner(MPPConfig(), CAM)
-    from fwcli.simulation import EpisodeSpec, Observation
+    from fwcli.mdp import EpisodeSpec, Observation
 
     spec = EpisodeSpec(0, "a", (0.0, 0.0), 0.0, (2000.0, 0.0))
     planner.reset(None, spec)

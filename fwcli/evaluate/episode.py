@@ -9,14 +9,16 @@ from dataclasses import dataclass
 import pandas as pd
 
 from fwcli.evaluate.metrics import METRIC_COLUMNS, episode_metrics, percentile
-from fwcli.simulation import Bank, EpisodeSpec, Simulation, Waypoint
+from fwcli.mdp import Bank, EpisodeSpec, Waypoint
+from fwcli.methods.base import Method
+from fwcli.simulation import Simulation
 
 TIMING_PREFIX = "time_"
 BASE_COLUMNS = ("episode", "path", "seed", "outcome", "start_x_m", "start_y_m", "start_heading_deg", "decisions")
 TIMING_COLUMNS = (f"{TIMING_PREFIX}decision_p50_ms", f"{TIMING_PREFIX}decision_p95_ms", f"{TIMING_PREFIX}episode_s")
 
 
-def episode_columns(method) -> list[str]:
+def episode_columns(method: Method) -> list[str]:
     """The columns of episodes.csv for a method, in order."""
     return [*BASE_COLUMNS, *METRIC_COLUMNS, *method.stat_names, *TIMING_COLUMNS]
 
@@ -29,7 +31,7 @@ class EpisodeRecord:
     decisions: pd.DataFrame
 
 
-def run_episode(sim: Simulation, method, spec: EpisodeSpec, seed: int) -> EpisodeRecord:
+def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int) -> EpisodeRecord:
     """Fly ``method`` through ``spec`` until success, failure or the mission's time limit."""
     mission = sim.mission
     t_start = time.perf_counter()

@@ -22,8 +22,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from fwcli.env import N_ACTIONS, YAW_CHANGES_RAD
 from fwcli.learning.runs import snapshot_due, trim_log, write_atomic
+from fwcli.mdp import N_ACTIONS, YAW_CHANGES_RAD
 from fwcli.perception.weights import save_weights
 
 LOG_EVERY_EPISODES = 20
@@ -38,18 +38,6 @@ def yaw_to_action(value: float) -> int:
     """DDPG's output in [-1, 1] (a yaw change of value * pi/3) -> the nearest yaw action."""
     yaw = float(np.clip(value, -1.0, 1.0)) * math.pi / 3
     return int(np.argmin(np.abs(_YAWS - yaw)))
-
-
-class FlatState(gym.ObservationWrapper):
-    """Dict(latent, target) -> one float32 vector, the state every method sees."""
-
-    def __init__(self, env: gym.Env):
-        super().__init__(env)
-        k = env.observation_space["latent"].shape[0]
-        self.observation_space = spaces.Box(-np.inf, np.inf, (k + 2,), np.float32)
-
-    def observation(self, obs):
-        return np.concatenate([obs["latent"], obs["target"]]).astype(np.float32)
 
 
 class ContinuousYaw(gym.ActionWrapper):
@@ -116,7 +104,7 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     out.mkdir(parents=True, exist_ok=True)
 
     def wrap(f):
-        return (lambda: ContinuousYaw(FlatState(f()))) if name == "ddpg" else (lambda: FlatState(f()))
+        return (lambda: ContinuousYaw(f())) if name == "ddpg" else f
 
     fns = [wrap(f) for f in env_fns]
     venv = SubprocVecEnv(fns) if len(fns) > 1 else DummyVecEnv(fns)

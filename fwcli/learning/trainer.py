@@ -37,11 +37,6 @@ def method_config(method: str, episodes: int, seed: int, entropy: float | None) 
     return config if entropy is None else replace(config, entropy_coef=entropy)
 
 
-def flat_state(obs: dict) -> np.ndarray:
-    """(..., K + 2): the encoder latent and the target features, the paper's state."""
-    return np.concatenate([obs["latent"], obs["target"]], axis=-1).astype(np.float32)
-
-
 def make_env(worlds_seeds: tuple[int, ...], index: int, reward=None) -> Callable[[], gym.Env]:
     """A thunk for one training env process: all training worlds, the shipped encoder."""
     def thunk() -> gym.Env:
@@ -71,7 +66,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
     env_fns = env_fns or [make_env(seeds, i) for i in range(n_envs)]
     envs = gym.vector.AsyncVectorEnv(env_fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP) \
         if len(env_fns) > 1 else gym.vector.SyncVectorEnv(env_fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
-    state_dim = envs.single_observation_space["latent"].shape[0] + 2
+    state_dim = envs.single_observation_space.shape[0]
     model = ActorCritic(state_dim, envs.single_action_space.n, config.hidden)
     policy_config = {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": config.hidden}
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
@@ -141,7 +136,7 @@ def collect(envs, model: ActorCritic, obs: dict, config: IPOConfig, episode_ids:
            ("state", "action", "logp", "reward", "value", "next_value", "terminated", "end", "episode")}
     successes = episodes = 0
     done_returns: list[float] = []
-    state = flat_state(obs)
+    state = obs
     for t in range(per_env):
         with torch.no_grad():
             s = torch.from_numpy(state)
@@ -150,14 +145,14 @@ def collect(envs, model: ActorCritic, obs: dict, config: IPOConfig, episode_ids:
             logp = dist.log_prob(action)
             value = model.value(s)
         obs, reward, terminated, truncated, info = envs.step(action.numpy())
-        next_state = flat_state(obs)
+        next_state = obs
         done = terminated | truncated
         # With same-step autoreset, obs holds the new episode's first state where done; the
         # ended episode's last state is in final_obs (needed to bootstrap a timeout).
         boot_state = next_state.copy()
         if done.any() and "final_obs" in info:
             for i in np.flatnonzero(done):
-                boot_state[i] = flat_state(info["final_obs"][i])
+                boot_state[i] = info["final_obs"][i]
         with torch.no_grad():
             next_value = model.value(torch.from_numpy(boot_state)).numpy()
         for i in range(n_envs):

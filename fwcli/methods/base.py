@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-from fwcli.simulation import Command, EpisodeSpec, Observation, Waypoint
-from fwcli.world.mission import Mission
+from fwcli.mdp import Command, EpisodeSpec, Observation, Waypoint
+
+if TYPE_CHECKING:  # only for annotations: a method needs no simulator to be imported
+    from fwcli.world.mission import Mission
 
 
 class Method(Protocol):

@@ -15,7 +15,7 @@ from itertools import pairwise
 import cv2
 import numpy as np
 
-from fwcli.simulation import Bank, Command, EpisodeSpec, Observation
+from fwcli.mdp import Bank, Command, EpisodeSpec, Observation
 from fwcli.world.camera import CameraConfig
 from fwcli.world.frames import body_to_scene
 from fwcli.world.mission import Mission

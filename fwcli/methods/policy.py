@@ -11,12 +11,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fwcli.env import action_to_waypoint, target_features
 from fwcli.errors import UserError
+from fwcli.mdp import Command, EpisodeSpec, Observation, action_to_waypoint, policy_state
 from fwcli.methods.ipo import ActorCritic
 from fwcli.methods.registry import LEARNED
 from fwcli.perception.weights import MODELS_DIR, beside, load_weights, read_manifest
-from fwcli.simulation import Command, EpisodeSpec, Observation
 from fwcli.world.mission import Mission
 
 POLICY_DIR = MODELS_DIR / "policies"
@@ -28,11 +27,10 @@ class PolicyMethod:
     decision_period_s: float | None = None
     stat_names: tuple[str, ...] = ()
 
-    def __init__(self, name: str, model: ActorCritic, encoder, d_max_m: float = 1300.0):
+    def __init__(self, name: str, model: ActorCritic, encoder):
         self.name = name
         self.model = model.eval()
         self.encoder = encoder
-        self.d_max_m = d_max_m
         self.provenance: dict = {}
         """Which weights fly (path, hash, the command and seed that trained them), for manifests."""
 
@@ -41,7 +39,7 @@ class PolicyMethod:
         self._distance = mission.waypoint_distance_m
 
     def act(self, obs: Observation) -> Command:
-        state = np.concatenate([self.encoder(obs.depth), target_features(obs, self.d_max_m)]).astype(np.float32)
+        state = policy_state(self.encoder(obs.depth), obs)
         self._waypoint = action_to_waypoint(self.action(state), obs, self._waypoint, self._distance)
         return self._waypoint
 

@@ -9,7 +9,7 @@ import pandas as pd
 from scipy.stats import binomtest
 
 from fwcli.evaluate.metrics import wilson_interval
-from fwcli.simulation import OUTCOMES
+from fwcli.mdp import OUTCOMES
 
 # Metrics summarised over successful episodes (a crash's path length says little).
 SUCCESS_METRICS = ("flight_time_s", "path_length_ratio", "cross_track_rms_m", "mean_abs_course_rate_deg_s",

@@ -1,0 +1,114 @@
+"""What a method sees and returns: the observation, the commands, the paper's actions and state.
+
+A light module with no simulator in it, so a method (ours or a user's) can be written against it
+alone. The policy input is built here and only here (``policy_state``), for training and for
+flight alike, so the two cannot drift.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+OUTCOMES = ("success", "collision", "out_of_bounds", "timeout", "sim_error")
+"""How an episode ends; the first is the only success."""
+
+# Yaw changes of actions 0..6; action 7 keeps the previous waypoint (the paper's 8 actions).
+YAW_CHANGES_RAD = (0.0, math.pi / 6, -math.pi / 6, math.pi / 4, -math.pi / 4, math.pi / 3, -math.pi / 3)
+KEEP_WAYPOINT = 7
+N_ACTIONS = 8
+
+D_MAX_M = 1300.0
+"""d_max: the target distance is fed to policies as d / d_max (the paper's normalisation)."""
+MAX_DISTANCE_FEATURE = 4.0
+"""d / d_max is capped here, so a target far beyond d_max does not leave the state's range."""
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """Everything random about one episode, fixed before it starts."""
+
+    index: int
+    path: str
+    start_xy: tuple[float, float]
+    heading_rad: float
+    target_xy: tuple[float, float]
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """Fly towards a point (pure pursuit on course)."""
+
+    x_m: float
+    y_m: float
+
+
+@dataclass(frozen=True)
+class Bank:
+    """Fly a constant bank, positive right wing down."""
+
+    bank_rad: float
+
+
+Command = Waypoint | Bank
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a method may see: the depth image, its own state and the goal. Never the scene."""
+
+    depth: np.ndarray = field(repr=False)
+    """(H, W) float32 z-depth, metres; NaN where a depth source has no estimate."""
+    t_s: float
+    position: tuple[float, float, float]
+    course_rad: float
+    heading_rad: float
+    bank_rad: float
+    pitch_rad: float
+    airspeed_mps: float
+    target_xy: tuple[float, float]
+    goal_radius_m: float
+
+    @property
+    def distance_m(self) -> float:
+        return math.dist(self.position[:2], self.target_xy)
+
+    @property
+    def bearing_rad(self) -> float:
+        """Bearing of the target relative to the course, (-pi, pi], CCW positive."""
+        x, y, _ = self.position
+        b = math.atan2(self.target_xy[1] - y, self.target_xy[0] - x) - self.course_rad
+        return math.atan2(math.sin(b), math.cos(b))
+
+
+def action_to_waypoint(action: int, obs: Observation, previous: Waypoint | None, distance_m: float) -> Waypoint:
+    """The waypoint an action asks for: ``distance_m`` ahead at the action's yaw change from the
+    current course, or the previous waypoint (action 7; straight ahead when there is none)."""
+    if action == KEEP_WAYPOINT and previous is not None:
+        return previous
+    yaw = YAW_CHANGES_RAD[action] if action != KEEP_WAYPOINT else 0.0
+    h = obs.course_rad + yaw
+    x, y, _ = obs.position
+    return Waypoint(x + distance_m * math.cos(h), y + distance_m * math.sin(h))
+
+
+def target_features(obs: Observation) -> np.ndarray:
+    """(2,) float32: [d / d_max (capped), bearing / pi]."""
+    return np.array([min(obs.distance_m / D_MAX_M, MAX_DISTANCE_FEATURE), obs.bearing_rad / math.pi],
+                    dtype=np.float32)
+
+
+def policy_state(latent: np.ndarray, obs: Observation) -> np.ndarray:
+    """(K + 2,) float32: the paper's state [f, d, alpha], the encoder latent of the current depth
+    map and the target features; what every learned method is trained on and flies with."""
+    return np.concatenate([np.asarray(latent, dtype=np.float32), target_features(obs)])
+
+
+def state_bounds(latent_dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of ``policy_state`` (unbounded latent, bounded target features)."""
+    lo = np.concatenate([np.full(latent_dim, -np.inf), [0.0, -1.0]]).astype(np.float32)
+    hi = np.concatenate([np.full(latent_dim, np.inf), [MAX_DISTANCE_FEATURE, 1.0]]).astype(np.float32)
+    return lo, hi
