@@ -13,8 +13,8 @@ from tests.test_ipo import PooledDepth, easy_world
 
 
 def test_yaw_to_action_picks_the_nearest_yaw_change():
-    from fwcli.learning.baselines import yaw_to_action
     from fwcli.mdp import YAW_CHANGES_RAD
+    from fwcli.methods.sb3 import yaw_to_action
 
     for a, yaw in enumerate(YAW_CHANGES_RAD):
         assert yaw_to_action(yaw / (math.pi / 3)) == a
@@ -103,7 +103,7 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, mo
 
     # The shipped form (policy weights alone, rebuilt from the spaces) acts as the trained model
     # does: SB3's own loader on the final checkpoint (our file, so unpickling it is safe here).
-    from fwcli.learning.baselines import make_baseline, yaw_to_action
+    from fwcli.methods.sb3 import make_baseline, yaw_to_action
 
     method = load_policy(name, pt.with_suffix(""))
     method.encoder = PooledDepth()

@@ -21,3 +21,11 @@ def progress(*extra_columns: TextColumn) -> Progress:
         console=err_console,
         transient=False,
     )
+
+
+def method_help() -> str:
+    """--method's help: every method's name, from the method table."""
+    from fwcli.methods.registry import default_method, method_names
+
+    return (f"What flies (default {default_method()}): {', '.join(method_names())}. "
+            "'fwcli methods' says what each is.")

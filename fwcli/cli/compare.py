@@ -8,11 +8,15 @@ from typing import Annotated
 import typer
 
 from fwcli.cli.common import err_console, out_console
+from fwcli.methods.registry import method_names, trainable_methods
+
+# The paper's Table II: its six learned methods, and the planner.
+DEFAULT_METHODS = ",".join([*trainable_methods(), "mpp"])
 
 
 def compare(
     scenes: Annotated[str, typer.Option(help="Comma-separated scenes.")] = "city,line-cruising,valley",
-    methods: Annotated[str, typer.Option(help="Comma-separated methods (the first is compared with each other one); shipped variants such as ppo-ent0.001 too.")] = "ipo,ppo,trpo,a3c,dqn,ddpg,mpp",
+    methods: Annotated[str, typer.Option(help=f"Comma-separated methods, the first compared with each other one; any of {', '.join(method_names())} ('fwcli methods' says what each is).")] = DEFAULT_METHODS,
     episodes: Annotated[int, typer.Option(help="Episodes per method and scene, the same ones for every method.", min=1)] = 100,
     seed: Annotated[int, typer.Option(help="Seed of the episodes' randomisation.", min=0)] = 0,
     workers: Annotated[int, typer.Option(help="Worker processes (episodes are the same for any number).", min=1)] = 1,

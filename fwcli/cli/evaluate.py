@@ -8,12 +8,12 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import err_console, out_console, progress
+from fwcli.cli.common import err_console, method_help, out_console, progress
 
 
 def evaluate(
     scene: Annotated[str, typer.Option(help="A shipped scene (city, line-cruising, valley) or a scene .toml / mesh path.")] = "valley",
-    method: Annotated[str | None, typer.Option(help="What flies: ipo (default when shipped), ppo, trpo, a3c, dqn, ddpg, mpp (the motion-primitive planner), direct, or a shipped variant such as ipo-distonly.")] = None,
+    method: Annotated[str | None, typer.Option(help=method_help())] = None,
     mission: Annotated[Path | None, typer.Option(help="A mission TOML (default: the scene's own).", dir_okay=False)] = None,
     episodes: Annotated[int | None, typer.Option(help="Episodes to run (default: the mission's, 100).", min=1)] = None,
     seed: Annotated[int, typer.Option(help="Seed of the episodes' randomisation.", min=0)] = 0,

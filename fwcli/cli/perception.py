@@ -147,10 +147,11 @@ def show(
     import torch
 
     from fwcli.errors import UserError
+    from fwcli.models import MODELS_DIR
     from fwcli.perception.encoder import AutoEncoder, EncoderConfig
     from fwcli.perception.models import ENCODER_STEM, load_mono
     from fwcli.perception.mono import depth_errors
-    from fwcli.perception.weights import MODELS_DIR, load_weights, read_manifest
+    from fwcli.perception.weights import load_weights, read_manifest
     from fwcli.report.training_plot import plot_perception
     from fwcli.world.mission import load_mission
     from fwcli.world.render import RgbCamera

@@ -8,12 +8,13 @@ from typing import Annotated
 import typer
 
 from fwcli.cli.common import out_console, progress
+from fwcli.methods.registry import entry, trainable_methods
 
-TRAINABLE = ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg")
+TRAINABLE = trainable_methods()
 
 
 def train(
-    method: Annotated[str, typer.Option(help="ipo (the paper's), ppo (ours with sigma and the adaptive weight off), trpo, a3c, dqn, ddpg.")] = "ipo",
+    method: Annotated[str, typer.Option(help="; ".join(f"{m}: {entry(m).help}" for m in TRAINABLE) + ".")] = "ipo",
     episodes: Annotated[int, typer.Option(help="Training budget in episodes (the paper's 3000).", min=1)] = 3000,
     seed: Annotated[int, typer.Option(help="Seed of the networks' initialisation, the exploration and the episode order (the training worlds are the same for every seed).", min=0)] = 0,
     entropy: Annotated[float | None, typer.Option(help="ppo: the fixed entropy weight (default 0.01; 0.001 in the paper's ablation). ipo: w2, the scale of the adaptive weight (default 0.1, Table I).", min=0.0)] = None,

@@ -49,7 +49,7 @@ def fly_seeds(c: Comparison, training: Path, runs: dict, log: Callable[[str], No
     """{(method, scene): [(training seed, run dir)]}: every trained seed of a compared method on
     the same episodes. The seed whose weights are the shipped ones reuses the main run."""
     from fwcli.learning.runs import finished_runs, method_of
-    from fwcli.methods.policy import POLICY_DIR
+    from fwcli.models import POLICY_DIR
     from fwcli.perception.weights import read_manifest
 
     found: dict = {}

@@ -22,6 +22,7 @@ from fwcli import __version__
 from fwcli.errors import UserError
 from fwcli.evaluate.episode import EpisodeRecord, episode_columns, run_episode
 from fwcli.evaluate.rundir import RunDir
+from fwcli.methods.base import Method
 from fwcli.methods.registry import make_method
 from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.camera import CameraConfig
@@ -112,7 +113,7 @@ def file_sha256(path: Path | None) -> str | None:
     return hashlib.sha256(path.read_bytes()).hexdigest() if path and path.is_file() else None
 
 
-def manifest(config: RunConfig, scene: Scene, mission: Mission, method) -> dict:
+def manifest(config: RunConfig, scene: Scene, mission: Mission, method: Method) -> dict:
     import fcl
     import gymnasium
     import jsbsim

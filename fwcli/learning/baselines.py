@@ -8,13 +8,12 @@ All see the paper's state: the 256-d encoder latent and the two target features,
 the same parallel envs until the same number of episodes as IPO's. A checkpoint (SB3's zip, our
 own file), with DQN's and DDPG's replay buffer, is saved at every log row and training resumes
 from it; the shipped policy is the policy network's state dict alone, with a manifest, so
-loading it runs no pickled code.
+loading it runs no pickled code (``fwcli.methods.sb3``, where the algorithms are configured).
 """
 
 from __future__ import annotations
 
 import csv
-import math
 import time
 from pathlib import Path
 
@@ -23,21 +22,12 @@ import numpy as np
 from gymnasium import spaces
 
 from fwcli.learning.runs import snapshot_due, trim_log, write_atomic
-from fwcli.mdp import N_ACTIONS, YAW_CHANGES_RAD
+from fwcli.mdp import N_ACTIONS
+from fwcli.methods.sb3 import make_baseline, yaw_to_action
 from fwcli.perception.weights import save_weights
 
 LOG_EVERY_EPISODES = 20
-HIDDEN = 256
 LOG_FIELDS = ["episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return", "wall_s"]
-
-
-_YAWS = np.array(YAW_CHANGES_RAD)
-
-
-def yaw_to_action(value: float) -> int:
-    """DDPG's output in [-1, 1] (a yaw change of value * pi/3) -> the nearest yaw action."""
-    yaw = float(np.clip(value, -1.0, 1.0)) * math.pi / 3
-    return int(np.argmin(np.abs(_YAWS - yaw)))
 
 
 class ContinuousYaw(gym.ActionWrapper):
@@ -49,50 +39,6 @@ class ContinuousYaw(gym.ActionWrapper):
 
     def action(self, action):
         return yaw_to_action(action[0])
-
-
-class SpacesOnly(gym.Env):
-    """An env with the training spaces and nothing else: SB3 builds its policy from it when a
-    shipped policy is loaded (no scene, no simulator)."""
-
-    def __init__(self, name: str, state_dim: int):
-        self.observation_space = spaces.Box(-np.inf, np.inf, (state_dim,), np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32) if name == "ddpg" else spaces.Discrete(N_ACTIONS)
-
-    def reset(self, *, seed=None, options=None):
-        raise RuntimeError("SpacesOnly is never stepped")
-
-    def step(self, action):
-        raise RuntimeError("SpacesOnly is never stepped")
-
-
-def make_baseline(name: str, env, seed: int, lr: float = 3e-4, gamma: float = 0.95, buffer_size: int = 50_000):
-    """The SB3 algorithm with our settings (the paper's lr and gamma)."""
-    from sb3_contrib import TRPO
-    from stable_baselines3 import A2C, DDPG, DQN
-    from stable_baselines3.common.noise import NormalActionNoise
-
-    # Two hidden layers of 256, as IPO's actor and critic, so every method has the same capacity
-    # (SB3's defaults differ by algorithm: 64-64 on-policy, 400-300 for DDPG).
-    common = dict(seed=seed, gamma=gamma, verbose=0, device="cpu", learning_rate=lr,
-                  policy_kwargs={"net_arch": [HIDDEN, HIDDEN]})
-    n_envs = getattr(env, "num_envs", 1)
-    if name == "trpo":  # 1024 steps per env: the paper's batch of 2048 on two envs
-        return TRPO("MlpPolicy", env, n_steps=max(2048 // n_envs, 64), batch_size=256, **common)
-    if name == "a3c":
-        return A2C("MlpPolicy", env, n_steps=16, **common)
-    if name == "dqn":
-        # epsilon from 1 to 0.05 over 15% of the steps passed to learn() (an upper bound on the
-        # budget's steps, so ~30% of training); the target net follows every 1000 steps.
-        return DQN("MlpPolicy", env, buffer_size=buffer_size, learning_starts=1000, target_update_interval=1000,
-                   exploration_fraction=0.15, **common)
-    if name == "ddpg":
-        # SB3's DDPG explores with no noise by default; a Gaussian of 0.3 (a third of the range)
-        # explores the yaw changes.
-        noise = NormalActionNoise(np.zeros(1), np.full(1, 0.3))
-        return DDPG("MlpPolicy", env, buffer_size=buffer_size, learning_starts=1000, action_noise=noise,
-                    gradient_steps=-1, **common)
-    raise ValueError(f"unknown baseline '{name}'")
 
 
 def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_update=None,
@@ -184,15 +130,3 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
         "steps": int(model.num_timesteps), "wall_s": state["wall_s"], "curve": curve})
     return pt
 
-
-def load_baseline(name: str, stem: Path, manifest: dict):
-    """The SB3 policy of a shipped baseline: built from the spaces, weights loaded safely."""
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    from fwcli.perception.weights import load_weights
-
-    cfg = manifest["config"]
-    model = make_baseline(name, DummyVecEnv([lambda: SpacesOnly(name, cfg["state_dim"])]), seed=0, buffer_size=1)
-    load_weights(model.policy, stem, manifest)
-    model.policy.set_training_mode(False)
-    return model.policy

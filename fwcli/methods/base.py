@@ -1,10 +1,12 @@
-"""The Method protocol and the simplest method that satisfies it."""
+"""The Method protocol, the simplest method that satisfies it, and what learned methods share."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Protocol
 
-from fwcli.mdp import Command, EpisodeSpec, Observation, Waypoint
+import numpy as np
+
+from fwcli.mdp import Command, EpisodeSpec, Observation, Waypoint, action_to_waypoint, policy_state
 
 if TYPE_CHECKING:  # only for annotations: a method needs no simulator to be imported
     from fwcli.world.mission import Mission
@@ -40,6 +42,35 @@ class Direct:
 
     def act(self, obs: Observation) -> Command:
         return Waypoint(*self._target)
+
+    def episode_stats(self) -> dict[str, float]:
+        return {}
+
+
+class LearnedMethod:
+    """A policy over the paper's state and actions: depth -> encoder latent -> ``policy_state``
+    -> one of the 8 actions -> waypoint. Subclasses say only how a state becomes an action."""
+
+    decision_period_s: float | None = None
+    stat_names: tuple[str, ...] = ()
+
+    def __init__(self, name: str, encoder):
+        self.name = name
+        self.encoder = encoder
+        self.provenance: dict = {}
+        """Which weights fly (path, hash, the command and seed that trained them), for manifests."""
+
+    def reset(self, mission: Mission, spec: EpisodeSpec) -> None:
+        self._waypoint = None
+        self._distance = mission.waypoint_distance_m
+
+    def act(self, obs: Observation) -> Command:
+        state = policy_state(self.encoder(obs.depth), obs)
+        self._waypoint = action_to_waypoint(self.action(state), obs, self._waypoint, self._distance)
+        return self._waypoint
+
+    def action(self, state: np.ndarray) -> int:
+        raise NotImplementedError
 
     def episode_stats(self) -> dict[str, float]:
         return {}

@@ -1,39 +1,90 @@
-"""Method names for the CLI and the evaluator, and how each is built."""
+"""The method table: every name ``--method`` takes, what it is, and how it is built.
+
+Adding a method is one class and one ``register`` line; the CLI's choices and help, the list of
+trainable methods, ``fwcli methods`` and the shipped variants (policies such as ``ipo-distonly``,
+which fly as methods of their own) all come from this table.
+"""
 
 from __future__ import annotations
 
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fwcli.config import read_toml
 from fwcli.errors import UserError
-from fwcli.world.camera import CameraConfig
+from fwcli.methods.base import Method
+from fwcli.models import POLICY_DIR
 
-METHODS = {
-    "ipo": "the paper's inverse PPO policy (trained by fwcli train, shipped)",
-    "ppo": "PPO, our code with sigma and the adaptive entropy weight off (shipped when trained)",
-    "trpo": "TRPO, sb3-contrib (shipped when trained)",
-    "a3c": "A2C over parallel envs: the synchronous variant of A3C (shipped when trained)",
-    "dqn": "DQN, Stable-Baselines3 (shipped when trained)",
-    "ddpg": "DDPG on a continuous yaw change mapped to the actions (shipped when trained)",
-    "mpp": "the sampling-based motion-primitive planner (Paranjape et al. 2015)",
-    "direct": "fly straight at the target, ignoring the camera (a floor to beat)",
-}
-LEARNED = ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg")
-"""Trained methods; shipped variants (e.g. 'ipo-distonly', the reward ablation) are methods too."""
+if TYPE_CHECKING:  # the table is read by the CLI's help: it stays free of the heavy imports
+    from fwcli.world.camera import CameraConfig
+
+Factory = Callable[[dict[str, Any], "CameraConfig"], Method]
 
 
-def known_methods() -> list[str]:
-    from fwcli.methods.policy import shipped_policies
+@dataclass(frozen=True)
+class MethodEntry:
+    name: str
+    factory: Factory
+    help: str
+    kind: str
+    """'learned', 'planner' or 'reference' (a floor or a ceiling, not a competitor)."""
+    trainable: bool = False
+    """``fwcli train --method NAME`` makes it."""
 
-    return list(METHODS) + [p for p in shipped_policies() if p not in METHODS]
+
+_TABLE: dict[str, MethodEntry] = {}
+
+
+def register(name: str, factory: Factory, help: str, *, kind: str = "planner", trainable: bool = False) -> None:
+    """Add a method; ``factory(options, camera)`` builds it, ``options`` from --method-config."""
+    if name in _TABLE:
+        raise ValueError(f"method '{name}' is registered already")
+    _TABLE[name] = MethodEntry(name, factory, help, kind, trainable)
+
+
+def unregister(name: str) -> None:
+    _TABLE.pop(name, None)
+
+
+def policy_manifest(name: str) -> dict | None:
+    """The manifest of the shipped policy ``name``, or None when none is shipped."""
+    path = POLICY_DIR / f"{name}.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def shipped_variants() -> list[str]:
+    """Shipped policies that are not a registered method's own weights (e.g. 'ipo-distonly',
+    the reward ablation): each flies as a learned method of its own."""
+    return [p.stem for p in sorted(POLICY_DIR.glob("*.json")) if p.stem not in _TABLE] if POLICY_DIR.is_dir() else []
+
+
+def entries() -> list[MethodEntry]:
+    """Every method, registered ones first (in registration order), then the shipped variants."""
+    variants = [MethodEntry(n, _learned(n), _variant_help(n), "learned") for n in shipped_variants()]
+    return [*_TABLE.values(), *variants]
+
+
+def method_names() -> list[str]:
+    return [e.name for e in entries()]
+
+
+def trainable_methods() -> list[str]:
+    return [e.name for e in _TABLE.values() if e.trainable]
+
+
+def entry(name: str) -> MethodEntry:
+    for e in entries():
+        if e.name == name:
+            return e
+    raise UserError(f"unknown method '{name}' (choose from {', '.join(method_names())}; 'fwcli methods' lists them)")
 
 
 def default_method() -> str:
     """The trained IPO policy when it is shipped, else the planner."""
-    from fwcli.methods.policy import shipped_policies
-
-    return "ipo" if "ipo" in shipped_policies() else "mpp"
+    return "ipo" if (POLICY_DIR / "ipo.json").is_file() else "mpp"
 
 
 def method_options(path: Path | None) -> dict[str, Any]:
@@ -41,31 +92,67 @@ def method_options(path: Path | None) -> dict[str, Any]:
     return {} if path is None else dict(read_toml(path))
 
 
-def make_method(name: str, camera: CameraConfig = CameraConfig(), options: dict[str, Any] | None = None):
+def make_method(name: str, camera: CameraConfig | None = None, options: dict[str, Any] | None = None) -> Method:
     """Build a method by name; ``options`` override its config's defaults."""
-    options = options or {}
-    if name == "mpp":
-        from fwcli.methods.mpp import MotionPrimitivePlanner, MPPConfig
+    from fwcli.world.camera import CameraConfig
 
-        try:
-            config = MPPConfig.from_dict(options)
-        except (TypeError, ValueError) as exc:
-            raise UserError(f"planner config: {exc}") from None
-        return MotionPrimitivePlanner(config, camera)
-    if name == "direct":
-        from fwcli.methods.base import Direct
+    return entry(name).factory(dict(options or {}), camera or CameraConfig())
 
-        if options:
-            raise UserError("method 'direct' takes no parameters")
-        return Direct()
-    if name in LEARNED or name in known_methods():
+
+# -- the built-in methods ----------------------------------------------------------------------
+
+
+def _planner(options: dict[str, Any], camera: CameraConfig) -> Method:
+    from fwcli.methods.mpp import MotionPrimitivePlanner, MPPConfig
+
+    try:
+        config = MPPConfig.from_dict(options)
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"planner config: {exc}") from None
+    return MotionPrimitivePlanner(config, camera)
+
+
+def _direct(options: dict[str, Any], camera: CameraConfig) -> Method:
+    from fwcli.methods.base import Direct
+
+    if options:
+        raise UserError("method 'direct' takes no parameters")
+    return Direct()
+
+
+def _learned(name: str) -> Factory:
+    """A trained policy's factory. One option: which weights fly (default: the shipped ones;
+    e.g. a training run's policy, another seed's)."""
+
+    def factory(options: dict[str, Any], camera: CameraConfig) -> Method:
         from fwcli.methods.policy import load_policy
 
-        # One option: which weights fly (a training run's policy, e.g. another seed's).
         if set(options) - {"weights"}:
             raise UserError(f"method '{name}' takes one parameter, 'weights' (a policy file; default: the shipped one)")
         weights = None if options.get("weights") is None else Path(options["weights"])
         if weights is not None and weights.suffix in (".pt", ".json"):
             weights = weights.with_suffix("")
+        trainable = name in _TABLE and _TABLE[name].trainable
+        if trainable:
+            return load_policy(name, weights, f"fwcli train --method {name} --ship")
         return load_policy(name, weights)
-    raise UserError(f"unknown method '{name}' (choose from {', '.join(known_methods())})")
+
+    return factory
+
+
+def _variant_help(name: str) -> str:
+    base = name.split("-")[0]
+    return f"a shipped variant of {base}" if base in _TABLE else "a shipped policy"
+
+
+for _name, _help in (
+    ("ipo", "the paper's inverse PPO policy (trained by fwcli train, shipped)"),
+    ("ppo", "PPO, our code with sigma and the adaptive entropy weight off"),
+    ("trpo", "TRPO, sb3-contrib"),
+    ("a3c", "A2C over parallel envs: the synchronous variant of A3C"),
+    ("dqn", "DQN, Stable-Baselines3"),
+    ("ddpg", "DDPG on a continuous yaw change mapped to the actions"),
+):
+    register(_name, _learned(_name), _help, kind="learned", trainable=True)
+register("mpp", _planner, "the sampling-based motion-primitive planner (Paranjape et al. 2015)", kind="planner")
+register("direct", _direct, "fly straight at the target, ignoring the camera (a floor to beat)", kind="reference")

@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from fwcli.models import MODELS_DIR
 from fwcli.perception.encoder import DepthEncoder, EncoderConfig
 from fwcli.perception.mono import MonoConfig, MonoDepthNet
-from fwcli.perception.weights import MODELS_DIR, load_weights, read_manifest
+from fwcli.perception.weights import load_weights, read_manifest
 
 ENCODER_STEM = MODELS_DIR / "encoder"
 MONO_STEM = MODELS_DIR / "mono_depth"

@@ -16,8 +16,6 @@ import torch
 
 from fwcli.errors import UserError
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
-
 
 def beside(stem: Path, ext: str) -> Path:
     """``stem`` + ``ext``. Not with_suffix, which would cut a dotted name ('ppo-ent0.001')."""

@@ -1,0 +1,27 @@
+"""``fwcli methods``: every method --method takes, what it is, and how a shipped policy was made."""
+
+from __future__ import annotations
+
+from fwcli.cli.common import out_console
+
+
+def methods() -> None:
+    """List every method and shipped policy: name, kind, what it is, and for a trained policy the
+    command and seed that made it (from its manifest)."""
+    from rich.table import Table
+
+    from fwcli.methods.registry import entries, policy_manifest
+
+    t = Table(title="methods (--method NAME)")
+    for col in ("name", "kind", "what it is", "trained by", "seed"):
+        t.add_column(col, overflow="fold")
+    for e in entries():
+        m = policy_manifest(e.name) if e.kind == "learned" else None
+        if e.kind != "learned":
+            trained, seed = "-", "-"
+        elif m is None:
+            trained, seed = f"not shipped (fwcli train --method {e.name} --ship)", "-"
+        else:
+            trained, seed = m.get("command") or "unknown", str(m.get("seed", "?"))
+        t.add_row(e.name, e.kind, e.help, trained, seed)
+    out_console.print(t)

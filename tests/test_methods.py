@@ -1,0 +1,69 @@
+"""The method table: a new method is one class and one register line, and every command sees it."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from fwcli.mdp import Command, EpisodeSpec, Observation, Waypoint
+from tests.worlds import write_world
+
+
+class Northward:
+    """A toy method: fly to a point 500 m north of the target, so it never succeeds straight on."""
+
+    name = "northward"
+    decision_period_s: float | None = None
+    stat_names = ("toy_decisions",)
+
+    def reset(self, mission, spec: EpisodeSpec) -> None:
+        self._target = spec.target_xy
+        self.decisions = 0
+
+    def act(self, obs: Observation) -> Command:
+        self.decisions += 1
+        return Waypoint(self._target[0], self._target[1] + 500.0)
+
+    def episode_stats(self) -> dict[str, float]:
+        return {"toy_decisions": float(self.decisions)}
+
+
+@pytest.fixture
+def toy():
+    from fwcli.methods import registry
+
+    registry.register("northward", lambda options, camera: Northward(), "a toy for the tests", kind="reference")
+    yield "northward"
+    registry.unregister("northward")
+
+
+def test_a_registered_method_flies_through_evaluate_and_compare(cli, tmp_path, toy):
+    scene, mission = write_world(tmp_path, boxes=[], episodes=2)
+    r = cli("methods")
+    assert r.code == 0 and "northward" in r.out and "a toy for the tests" in r.out
+    out = tmp_path / "run"
+    r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", toy, "--out", str(out))
+    assert r.code == 0, r.err
+    df = pd.read_csv(out / "episodes.csv")
+    assert len(df) == 2 and (df.outcome != "success").all()
+    # Its own per-episode numbers reach episodes.csv: one decision a second until the episode ended.
+    assert (df.toy_decisions == df.decisions).all() and (df.decisions >= 1).all()
+    r = cli("compare", "--scenes", "valley", "--methods", f"direct,{toy}", "--episodes", "2",
+            "--out", str(tmp_path / "cmp"))
+    assert r.code == 0, r.err
+    table = pd.read_csv(tmp_path / "cmp" / "table2.csv")
+    assert table.method.tolist() == ["direct", toy]
+    assert f"direct vs {toy}" in (tmp_path / "cmp" / "table2.md").read_text()
+
+
+def test_the_table_drives_the_cli_choices(cli):
+    from fwcli.methods.registry import entries, method_names, trainable_methods
+
+    assert trainable_methods() == ["ipo", "ppo", "trpo", "a3c", "dqn", "ddpg"]
+    names = method_names()
+    assert {"mpp", "direct", "ipo-distonly"} <= set(names) and len(names) == len(set(names))
+    assert all(e.kind in ("learned", "planner", "reference") for e in entries())
+    r = cli("train", "--method", "mpp", "--episodes", "1")
+    assert r.code == 2 and "choose from ipo, ppo, trpo, a3c, dqn, ddpg" in r.err
+    r = cli("evaluate", "--method", "teleport")
+    assert r.code == 2 and "unknown method 'teleport'" in r.err and "fwcli methods" in r.err
