@@ -105,8 +105,6 @@ class FixedWingAvoidEnv(gym.Env):
         depth_source: str = "oracle",
     ):
         super().__init__()
-        from fwcli.perception.sources import make_depth_source, scene_kind
-
         the_scene = scene if isinstance(scene, Scene) else load_scene(scene)
         if isinstance(mission, Mission):
             the_mission = mission
@@ -115,8 +113,7 @@ class FixedWingAvoidEnv(gym.Env):
         self.mission = the_mission
         self.reward_config = reward
         self.encoder = encoder
-        self.sim = Simulation(the_scene, the_mission, camera,
-                              depth_model=make_depth_source(depth_source, scene_kind(the_scene)))
+        self.sim = Simulation(the_scene, the_mission, camera, depth_source=depth_source)
         if encoder is None:
             target_space = spaces.Box(low=np.array([0.0, -1.0], dtype=np.float32),
                                       high=np.array([MAX_DISTANCE_FEATURE, 1.0], dtype=np.float32))
@@ -200,11 +197,7 @@ class MultiWorldEnv(FixedWingAvoidEnv):
             raise ValueError("MultiWorldEnv needs at least one (scene, mission)")
         scene, mission = worlds[0]
         super().__init__(scene, mission, reward, camera, encoder, depth_source)
-        from fwcli.perception.sources import make_depth_source, scene_kind
-
-        self._sims = [self.sim] + [
-            Simulation(s, m, camera, depth_model=make_depth_source(depth_source, scene_kind(s))) for s, m in worlds[1:]
-        ]
+        self._sims = [self.sim] + [Simulation(s, m, camera, depth_source=depth_source) for s, m in worlds[1:]]
         self._missions = [mission] + [m for _, m in worlds[1:]]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

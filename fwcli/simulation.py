@@ -17,10 +17,12 @@ from fwcli.errors import SimError
 from fwcli.flight import X8, AutopilotGains, FlightState, Rates
 from fwcli.flight.guidance import course_to
 from fwcli.mdp import Bank, Command, EpisodeSpec, Observation, Waypoint
+from fwcli.perception.sources import make_depth_source, scene_kind
 from fwcli.world.camera import CameraConfig, DepthCamera
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
 from fwcli.world.mission import Mission
+from fwcli.world.render import RgbCamera
 from fwcli.world.scene import Scene
 
 TRAJECTORY_COLUMNS = ["t_s", "x_m", "y_m", "z_m", "airspeed_mps", "bank_deg", "course_deg", "clearance_m"]
@@ -60,7 +62,7 @@ class Simulation:
         camera: CameraConfig = CameraConfig(),
         rates: Rates | None = None,
         gains: AutopilotGains = AutopilotGains(),
-        depth_model=None,
+        depth_source: str = "oracle",
     ):
         self.scene = scene
         self.mission = mission
@@ -68,8 +70,10 @@ class Simulation:
         self.gains = gains
         self.camera = DepthCamera(scene.mesh, camera)
         self.collision = CollisionWorld(scene.mesh)
-        self.depth_model = depth_model
-        """Optional: turns the ray-cast depth into an estimate (noise model, learned depth)."""
+        self.depth_source = make_depth_source(depth_source)
+        """Turns the ray-cast depth into the estimate a method sees (None: the oracle)."""
+        self._rgb_camera: RgbCamera | None = None
+        self._depth_rng = np.random.default_rng(0)
         self.aircraft: X8 | None = None
         self.spec: EpisodeSpec | None = None
         self._rows: list[list[float]] = []
@@ -81,9 +85,8 @@ class Simulation:
 
     def reset(self, spec: EpisodeSpec) -> Observation:
         self.spec = spec
-        if hasattr(self.depth_model, "reseed"):
-            # Noise is a function of the episode too, so it is the same for any worker count.
-            self.depth_model.reseed([spec.seed, spec.index])
+        # A depth source's draws are a function of the episode, so the same for any worker count.
+        self._depth_rng = np.random.default_rng([spec.seed, spec.index])
         x, y = spec.start_xy
         self.aircraft = X8(x, y, self.mission.altitude_m, spec.heading_rad, self.mission.airspeed_mps,
                            self.scene.geo, self.rates, self.gains)
@@ -104,15 +107,23 @@ class Simulation:
 
     def observe(self) -> Observation:
         s = self._state
-        depth = self.camera.render(s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
-        if self.depth_model is not None:
-            depth = self.depth_model(depth, self)
+        pose = (s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
+        depth = self.camera.render(*pose)
+        if self.depth_source is not None:
+            depth = self.depth_source(depth, pose, self._depth_rng, lambda: self._rgb(pose))
         return Observation(
             depth=depth, t_s=s.t_s, position=s.position, course_rad=s.course_rad,
             heading_rad=s.heading_rad, bank_rad=s.roll_rad,
             pitch_rad=s.pitch_rad, airspeed_mps=s.airspeed_mps, target_xy=self.spec.target_xy,
             goal_radius_m=self.mission.goal_radius_m,
         )
+
+    def _rgb(self, pose) -> np.ndarray:
+        """The colour frame at ``pose``, over the depth camera's own rays and Embree scene."""
+        if self._rgb_camera is None:
+            self._rgb_camera = RgbCamera(self.scene.mesh, self.camera.config, kind=scene_kind(self.scene),
+                                         depth_camera=self.camera)
+        return self._rgb_camera.render(*pose)[0]
 
     def advance(self, duration_s: float, command: Command) -> str | None:
         """Fly ``command`` for ``duration_s`` (whole guidance periods). Returns the outcome if

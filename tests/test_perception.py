@@ -72,11 +72,11 @@ def test_training_reduces_the_loss_on_a_tiny_set():
 
 def test_error_model_statistics_match_its_parameters():
     config = NoiseConfig(scale_sigma=0.2, blur_px=0.0, dropout=0.1, blob_px=4)
-    noisy = NoisyDepth(config, seed=1)
+    noisy, rng = NoisyDepth(config), np.random.default_rng(1)
     depth = np.full((224, 224), 50.0, np.float32)
     scales, dropped = [], []
     for _ in range(400):
-        out = noisy(depth)
+        out = noisy(depth, None, rng)
         valid = np.isfinite(out)
         dropped.append(1.0 - valid.mean())
         scales.append(np.log(out[valid].mean() / 50.0))
@@ -88,7 +88,7 @@ def test_error_model_statistics_match_its_parameters():
 def test_error_model_blur_spreads_an_edge():
     depth = np.full((64, 64), 100.0, np.float32)
     depth[:, 32:] = 20.0
-    out = NoisyDepth(NoiseConfig(scale_sigma=0.0, blur_px=2.0, dropout=0.0), seed=0)(depth)
+    out = NoisyDepth(NoiseConfig(scale_sigma=0.0, blur_px=2.0, dropout=0.0))(depth, None, np.random.default_rng(0))
     assert out[10, 31] < 100.0 - 5 and out[10, 32] > 20.0 + 5
     assert out[10, 5] == pytest.approx(100.0, abs=1e-3)
 
@@ -184,3 +184,28 @@ def test_the_shipped_mono_depth_net_estimates_a_rendered_frame():
         est = load_mono()(torch.from_numpy(rgb).permute(2, 0, 1)[None].float())[0, 0].numpy()
     errors = depth_errors(est, depth)
     assert est.shape == depth.shape and errors["abs_rel"] < 0.3 and errors["delta_1.25"] > 0.7
+
+
+def test_a_simulation_builds_its_depth_source_and_feeds_it_the_pose_and_the_episode_seed():
+    """The sources see the depth, the pose, the episode's generator and the RGB frame, never the
+    simulation: 'mono' infers from the frame at the UAV's pose, 'noisy' draws from [seed, index]."""
+    from fwcli.mdp import EpisodeSpec
+    from fwcli.perception.models import load_mono
+    from fwcli.simulation import Simulation
+    from fwcli.world.mission import load_mission
+
+    mission, scene = load_mission("valley")
+    p = mission.paths[0]
+    spec = EpisodeSpec(index=3, path=p.name, start_xy=p.start_xy, heading_rad=math.radians(p.heading_deg),
+                       target_xy=p.target_xy, seed=7)
+    oracle = Simulation(scene, mission).reset(spec)
+    s = Simulation(scene, mission, depth_source="mono").reset(spec)
+    rgb, depth = RgbCamera(scene.mesh, kind="valley").render(s.position, s.bank_rad, s.pitch_rad, s.heading_rad)
+    np.testing.assert_array_equal(oracle.depth, depth)
+    with torch.no_grad():
+        est = load_mono()(torch.from_numpy(rgb).permute(2, 0, 1)[None].float())[0, 0].numpy()
+    np.testing.assert_allclose(s.depth, est, rtol=1e-5)
+    noisy = Simulation(scene, mission, depth_source="noisy").reset(spec)
+    by_hand = NoisyDepth()(oracle.depth, None, np.random.default_rng([7, 3]))
+    np.testing.assert_array_equal(np.isnan(noisy.depth), np.isnan(by_hand))
+    np.testing.assert_allclose(noisy.depth, by_hand, equal_nan=True)

@@ -33,15 +33,14 @@ def compare(
     from fwcli.errors import UserError
     from fwcli.evaluate.compare import Comparison, fly_methods, fly_seeds
     from fwcli.methods.registry import make_method
-    from fwcli.perception.sources import DEPTH_SOURCES
+    from fwcli.perception.sources import check_depth_source
     from fwcli.report.compare import training_reports, write_comparison
 
     scene_list = [s.strip() for s in scenes.split(",") if s.strip()]
     method_list = [m.strip() for m in methods.split(",") if m.strip()]
     if not scene_list or not method_list:
         raise UserError("--scenes and --methods each need at least one name")
-    if depth_source not in DEPTH_SOURCES:
-        raise UserError(f"unknown depth source '{depth_source}' (choose from {', '.join(DEPTH_SOURCES)})")
+    check_depth_source(depth_source)
     for m in method_list:
         make_method(m)  # an unknown method, or one without shipped weights, is refused before any work
     c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source)

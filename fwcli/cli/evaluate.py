@@ -39,11 +39,9 @@ def evaluate(
         if weights is not None:
             options["weights"] = str(weights.resolve())
         make_method(method, options=options)  # refuse bad names and parameters before any work
-        from fwcli.errors import UserError
-        from fwcli.perception.sources import DEPTH_SOURCES
+        from fwcli.perception.sources import check_depth_source
 
-        if depth_source not in DEPTH_SOURCES:
-            raise UserError(f"unknown depth source '{depth_source}' (choose from {', '.join(DEPTH_SOURCES)})")
+        check_depth_source(depth_source)
         config = RunConfig(scene=scene, mission=str(mission) if mission else None, method=method,
                            episodes=1, seed=seed, method_options=options, depth_source=depth_source)
         _, the_mission = load_world(config)

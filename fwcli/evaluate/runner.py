@@ -62,10 +62,7 @@ _WORKER: dict = {}
 
 
 def make_simulation(config: RunConfig, scene: Scene, mission: Mission) -> Simulation:
-    from fwcli.perception.sources import make_depth_source, scene_kind
-
-    depth_model = make_depth_source(config.depth_source, scene_kind(scene))
-    return Simulation(scene, mission, CameraConfig(), depth_model=depth_model)
+    return Simulation(scene, mission, CameraConfig(), depth_source=config.depth_source)
 
 
 def _worker_init(config: RunConfig) -> None:

@@ -1,4 +1,4 @@
-"""A small monocular depth network (RGB -> metric depth), and the depth sources of the env.
+"""A small monocular depth network (RGB -> metric depth), and the depth source that uses it.
 
 The network is a compact U-Net: five strided conv stages down to 7 x 7, then upsampling with skip
 connections. It predicts log depth (metric: the camera, altitude band and haze are fixed, so
@@ -70,22 +70,12 @@ def depth_errors(pred: np.ndarray, true: np.ndarray, max_range_m: float = 200.0)
 
 
 class MonoDepth:
-    """Depth source 'mono': render the RGB frame from the simulator's pose, infer depth."""
+    """Depth source 'mono': infer depth from the RGB frame rendered at the camera's pose."""
 
-    def __init__(self, net: MonoDepthNet, kind: str = "generic"):
+    def __init__(self, net: MonoDepthNet):
         self.net = net.eval()
-        self.kind = kind
-        self._camera = None
-        self._mesh_id = None
 
-    def __call__(self, _depth: np.ndarray, sim) -> np.ndarray:
-        from fwcli.world.render import RgbCamera
-
-        if self._mesh_id != id(sim.scene.mesh):
-            self._camera = RgbCamera(sim.scene.mesh, sim.camera.config, kind=self.kind)
-            self._mesh_id = id(sim.scene.mesh)
-        s = sim.state
-        rgb, _ = self._camera.render(s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
+    def __call__(self, _depth: np.ndarray, _pose, _rng, rgb) -> np.ndarray:
         with torch.no_grad():
-            x = torch.from_numpy(rgb).permute(2, 0, 1)[None].float()
+            x = torch.from_numpy(rgb()).permute(2, 0, 1)[None].float()
             return self.net(x)[0, 0].numpy().astype(np.float32)

@@ -33,25 +33,22 @@ class NoiseConfig:
 
 
 class NoisyDepth:
-    """Turns ray-cast depth into a noisy estimate; seeded per episode for reproducibility."""
+    """Depth source 'noisy': ray-cast depth through the error model. The draws come from the
+    generator it is given (the episode's own), so noise is the same for any worker count."""
 
-    def __init__(self, config: NoiseConfig = NoiseConfig(), seed: int = 0):
+    def __init__(self, config: NoiseConfig = NoiseConfig()):
         self.config = config
-        self.rng = np.random.default_rng(seed)
 
-    def reseed(self, seed) -> None:
-        self.rng = np.random.default_rng(seed)
-
-    def __call__(self, depth: np.ndarray, _sim=None) -> np.ndarray:
+    def __call__(self, depth: np.ndarray, _pose, rng: np.random.Generator, _rgb=None) -> np.ndarray:
         c = self.config
-        out = depth.astype(np.float32) * np.float32(np.exp(self.rng.normal(0.0, c.scale_sigma)))
+        out = depth.astype(np.float32) * np.float32(np.exp(rng.normal(0.0, c.scale_sigma)))
         if c.blur_px > 0:
             out = cv2.GaussianBlur(out, (0, 0), c.blur_px, borderType=cv2.BORDER_REPLICATE)
         out = np.minimum(out, c.max_range_m)
         if c.dropout > 0:
             h, w = out.shape
             gh, gw = -(-h // c.blob_px), -(-w // c.blob_px)
-            blobs = self.rng.random((gh, gw)) < c.dropout
+            blobs = rng.random((gh, gw)) < c.dropout
             mask = np.kron(blobs, np.ones((c.blob_px, c.blob_px), bool))[:h, :w]
             out[mask] = np.nan
         return out

@@ -1,6 +1,16 @@
-"""Depth sources for the env and the evaluator: oracle, noisy, mono."""
+"""Depth sources: what turns the ray-cast depth into the depth a method sees (oracle, noisy, mono).
+
+A source is called once per observation with the ray-cast depth, the camera pose, the episode's
+own seeded generator and a renderer of the RGB frame at that pose; it never sees the simulation.
+``fwcli.simulation.Simulation`` builds the one it is asked for by name.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
 
 from fwcli.errors import UserError
 
@@ -10,11 +20,26 @@ DEPTH_SOURCES = {
     "mono": "our network's estimate from the rendered RGB frame",
 }
 
+Pose = tuple[tuple[float, float, float], float, float, float]
+"""(position, roll, pitch, heading) of the camera, scene frame, radians."""
 
-def make_depth_source(name: str, scene_kind: str = "generic"):
-    """A callable (depth, sim) -> depth, or None for the oracle."""
-    if name == "oracle":
-        return None
+
+class DepthSource(Protocol):
+    def __call__(self, depth: np.ndarray, pose: Pose, rng: np.random.Generator,
+                 rgb: Callable[[], np.ndarray]) -> np.ndarray:
+        """(H, W) float32 depth in metres (NaN: no estimate) from the ray-cast ``depth``;
+        ``rgb()`` renders the (H, W, 3) uint8 colour frame at ``pose`` when a source needs it."""
+        ...
+
+
+def check_depth_source(name: str) -> None:
+    if name not in DEPTH_SOURCES:
+        raise UserError(f"unknown depth source '{name}' (choose from {', '.join(DEPTH_SOURCES)})")
+
+
+def make_depth_source(name: str) -> DepthSource | None:
+    """The source called ``name``, or None for the oracle (the ray-cast depth as it is)."""
+    check_depth_source(name)
     if name == "noisy":
         from fwcli.perception.noise import NoisyDepth
 
@@ -26,9 +51,8 @@ def make_depth_source(name: str, scene_kind: str = "generic"):
         from fwcli.perception.mono import MonoDepth
 
         torch.set_num_threads(1)  # one worker per core (see fwcli.methods.policy.load_policy)
-
-        return MonoDepth(load_mono(), scene_kind)
-    raise UserError(f"unknown depth source '{name}' (choose from {', '.join(DEPTH_SOURCES)})")
+        return MonoDepth(load_mono())
+    return None
 
 
 def scene_kind(scene) -> str:

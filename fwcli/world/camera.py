@@ -12,10 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
-from embreex import rtcore_scene
-from embreex.mesh_construction import TriangleMesh
 
 from fwcli.world.frames import body_to_scene
+from fwcli.world.raycast import RayCaster
 
 
 @dataclass(frozen=True)
@@ -68,11 +67,8 @@ class DepthCamera:
 
     def __init__(self, mesh: trimesh.Trimesh, config: CameraConfig = CameraConfig()):
         self.config = config
-        self._scene = rtcore_scene.EmbreeScene()
-        # Embree holds references into these arrays: keep them alive with the scene.
-        self._vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float32)
-        self._faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
-        TriangleMesh(self._scene, self._vertices, self._faces)
+        self._caster = RayCaster(mesh)
+        self._scene = self._caster.scene
         self._rays_body = config.pixel_rays_body()
         n = len(self._rays_body)
         self._origins = np.empty((n, 3), dtype=np.float32)

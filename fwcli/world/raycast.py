@@ -2,31 +2,35 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import trimesh
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
-from fwcli.world.scene import Scene
+if TYPE_CHECKING:
+    from fwcli.world.scene import Scene
 
 UP = np.array([0.0, 0.0, 1.0], dtype=np.float32)
 
 
 class RayCaster:
-    """An Embree scene of one mesh for batched first-hit queries."""
+    """The Embree scene of one mesh (the one place it is set up: the cameras cast through it
+    too) for batched first-hit queries."""
 
     def __init__(self, mesh: trimesh.Trimesh):
-        self._scene = rtcore_scene.EmbreeScene()
+        self.scene = rtcore_scene.EmbreeScene()
         # Embree keeps pointers into these arrays: they live as long as the caster.
         self._vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float32)
         self._faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
-        TriangleMesh(self._scene, self._vertices, self._faces)
-        self._normals = np.asarray(mesh.face_normals, dtype=np.float64)
+        TriangleMesh(self.scene, self._vertices, self._faces)
+        self._mesh = mesh
 
     def first_hit(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(distance along the ray, face index or -1) of the first hit of each ray."""
-        hits = self._scene.run(np.ascontiguousarray(origins, dtype=np.float32),
-                               np.ascontiguousarray(directions, dtype=np.float32), output=1)
+        hits = self.scene.run(np.ascontiguousarray(origins, dtype=np.float32),
+                              np.ascontiguousarray(directions, dtype=np.float32), output=1)
         return hits["tfar"], hits["primID"]
 
     def inside(self, points: np.ndarray) -> np.ndarray:
@@ -37,7 +41,7 @@ class RayCaster:
         _, face = self.first_hit(points, np.tile(UP, (len(points), 1)))
         hit = face >= 0
         out = np.zeros(len(points), dtype=bool)
-        out[hit] = self._normals[face[hit], 2] > 0.0
+        out[hit] = np.asarray(self._mesh.face_normals)[face[hit], 2] > 0.0
         return out
 
 

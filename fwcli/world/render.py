@@ -51,8 +51,9 @@ class RgbCamera:
     """Renders (H, W, 3) uint8 colour images and the matching depth from any pose."""
 
     def __init__(self, mesh: trimesh.Trimesh, config: CameraConfig = CameraConfig(), kind: str = "generic",
-                 seed: int = 0):
-        self.depth_camera = DepthCamera(mesh, config)
+                 seed: int = 0, depth_camera: DepthCamera | None = None):
+        # A depth camera of the same mesh and config may be shared (its Embree scene is the costly part).
+        self.depth_camera = depth_camera or DepthCamera(mesh, config)
         self.config = config
         self._colours = face_colours(mesh, kind, seed)
         self._normals = np.asarray(mesh.face_normals, dtype=np.float32)
