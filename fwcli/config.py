@@ -7,6 +7,7 @@ and what to change, so the CLI can print it as one line.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -104,6 +105,21 @@ class Table:
 
 
 _REQUIRED = object()
+
+
+def check_output_dir(path: Path, what: str = "output directory") -> None:
+    """Refuse, before any work, a path that cannot become a directory: a broken symlink, an
+    existing file, or a file where one of its parent folders should be."""
+    if path.is_symlink() and not path.exists():
+        raise UserError(f"{what} {path} is a broken symlink (to {path.readlink()})")
+    for p in (path, *path.parents):
+        if p.exists():
+            if not p.is_dir():
+                where = "exists and is not a directory" if p == path else f"cannot be made: {p} is a file"
+                raise UserError(f"{what} {path} {where}")
+            if not os.access(p, os.W_OK | os.X_OK):
+                raise UserError(f"{what} {path} cannot be written: no write permission in {p}")
+            return
 
 
 def _unit(unit: str) -> str:

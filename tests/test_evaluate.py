@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -161,7 +162,8 @@ def test_a_run_directory_that_cannot_be_one_is_refused(world, tmp_path, cli):
     broken.symlink_to(tmp_path / "gone")
     a_file = tmp_path / "file"
     a_file.write_text("kept")
-    for out, needle in ((broken, "broken symlink"), (a_file, "not a directory")):
+    for out, needle in ((broken, "broken symlink"), (a_file, "not a directory"),
+                        (a_file / "run", f"{a_file} is a file"), (a_file / "a" / "b", f"{a_file} is a file")):
         r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "direct",
                 "--episodes", "1", "--out", str(out))
         lines = r.err.strip().splitlines()
@@ -182,3 +184,58 @@ def test_the_shipped_valley_runs_end_to_end(cli, tmp_path):
     r = cli("evaluate", "--scene", "valley", "--method", "mpp", "--episodes", "2", "--out", str(tmp_path / "v"))
     assert r.code == 0, r.err
     assert len(pd.read_csv(tmp_path / "v" / "episodes.csv")) == 2
+
+
+def test_a_mission_flies_over_its_own_scene_and_a_contradicting_scene_is_refused(world, tmp_path, cli):
+    """The mission names its scene: without --scene it is that scene (not the default valley);
+    a --scene that is another scene is refused in one line, before anything flies."""
+    scene, mission = world
+    out = tmp_path / "own"
+    r = cli("evaluate", "--mission", str(mission), "--method", "direct", "--episodes", "1", "--out", str(out))
+    assert r.code == 0, r.err
+    assert json.loads((out / "manifest.json").read_text())["scene"]["name"] == "test"
+    r = cli("evaluate", "--scene", "valley", "--mission", str(mission), "--method", "direct", "--out",
+            str(tmp_path / "clash"))
+    lines = r.err.strip().splitlines()
+    assert r.code == 2 and len(lines) == 1 and "is not the scene mission" in lines[0], r.err
+    assert not (tmp_path / "clash").exists()
+
+
+def test_resume_refuses_other_settings_and_extends_to_more_episodes(world, tmp_path, cli):
+    scene, mission = world
+    out = tmp_path / "run"
+    assert cli("evaluate", "--mission", str(mission), "--method", "direct", "--episodes", "2",
+               "--out", str(out)).code == 0
+    first = deterministic_part(out / "episodes.csv")
+    for flags in (("--method", "mpp"), ("--scene", str(scene)), ("--seed", "3")):
+        r = cli("evaluate", "--resume", str(out), *flags)
+        assert r.code == 2 and flags[0] in r.err and len(r.err.strip().splitlines()) == 1, r.err
+    assert cli("evaluate", "--resume", str(out), "--episodes", "1").code == 2  # a run only grows
+    r = cli("evaluate", "--resume", str(out), "--episodes", "3")
+    assert r.code == 0, r.err
+    grown = deterministic_part(out / "episodes.csv")
+    # The first two episodes are kept as they were; the third is the one a 3-episode run flies.
+    pd.testing.assert_frame_equal(grown.iloc[:2], first)
+    fresh = tmp_path / "fresh"
+    assert cli("evaluate", "--mission", str(mission), "--method", "direct", "--episodes", "3",
+               "--out", str(fresh)).code == 0
+    pd.testing.assert_frame_equal(grown, deterministic_part(fresh / "episodes.csv"))
+    assert json.loads((out / "manifest.json").read_text())["config"]["episodes"] == 3
+
+
+def test_ctrl_c_says_what_was_kept_and_how_to_resume(world, tmp_path):
+    scene, mission = world
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "fwcli", "evaluate", "--mission", str(mission), "--method",
+                             "direct", "--episodes", "500", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (out / "episodes.csv").is_file():
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    last = err.strip().splitlines()[-1]
+    kept = len(pd.read_csv(out / "episodes.csv"))
+    assert last == (f"fwcli: interrupted; kept {kept} finished episodes in {out}; "
+                    f"finish them with: fwcli evaluate --resume {out}"), err

@@ -207,3 +207,22 @@ def test_every_shipped_policy_loads_and_flies_an_episode():
         rec = run_episode(sim, load_policy(name), episode_spec(mission, 0, 0), 0)
         assert rec.row["outcome"] in ("success", "collision", "out_of_bounds", "timeout")
         assert rec.row["decisions"] >= 1
+
+
+def test_training_stops_at_the_asked_episode_count_with_a_short_last_batch(tmp_path):
+    """--episodes 10 trains 10 episodes, not a whole 2048-step batch of them (with one env, no
+    two episodes end on the same step, so the count is exact)."""
+    from fwcli.env import MultiWorldEnv
+    from fwcli.learning import trainer
+    from fwcli.perception.weights import read_manifest
+    from fwcli.world.camera import CameraConfig
+
+    scene, mission = easy_world(tmp_path)
+    camera = CameraConfig(16, 16, 90.0, 200.0)
+    config = IPOConfig(batch_steps=2048, minibatch=64, episodes=10, seed=0, hidden=32)
+    trainer.train(config, tmp_path / "run",
+                  env_fns=[lambda: MultiWorldEnv([(scene, mission)], camera=camera, encoder=PooledDepth())])
+    log = pd.read_csv(tmp_path / "run" / "log.csv")
+    manifest = read_manifest(tmp_path / "run" / "policy")
+    assert log["episodes"].tolist() == [10] and manifest["episodes"] == 10
+    assert manifest["steps"] == log["steps"].iloc[-1] < 2048

@@ -209,3 +209,10 @@ def test_a_simulation_builds_its_depth_source_and_feeds_it_the_pose_and_the_epis
     by_hand = NoisyDepth()(oracle.depth, None, np.random.default_rng([7, 3]))
     np.testing.assert_array_equal(np.isnan(noisy.depth), np.isnan(by_hand))
     np.testing.assert_allclose(noisy.depth, by_hand, equal_nan=True)
+
+
+def test_perception_show_names_the_file_it_wrote(cli, tmp_path):
+    r = cli("perception", "show", "--scene", "valley", "--out", str(tmp_path / "frame"))
+    assert r.code == 0, r.err
+    assert (tmp_path / "frame.png").is_file() and r.out.strip() == f"wrote {tmp_path / 'frame.png'}"
+    assert "abs_rel" in r.err and "{" not in r.err

@@ -48,6 +48,11 @@ _register()
 
 def run(argv: list[str] | None = None) -> int:
     """Run the CLI on ``argv`` and return the exit code (the console script's body)."""
+    from fwcli.cli.common import on_interrupt
+    from fwcli.provenance import set_command
+
+    set_command(["fwcli", *(sys.argv[1:] if argv is None else argv)])
+    on_interrupt(None)
     command = typer.main.get_command(app)
     try:
         result = command.main(args=argv, prog_name="fwcli", standalone_mode=False)
@@ -61,9 +66,13 @@ def run(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"fwcli: error: {exc}", file=sys.stderr)
         return 2
-    except click.exceptions.Abort:
-        print("fwcli: interrupted", file=sys.stderr)
-        return 130
+    except click.exceptions.Abort:  # EOF at a prompt
+        print("fwcli: aborted", file=sys.stderr)
+        return 1
+    if result == 130:  # typer's answer to Ctrl-C (KeyboardInterrupt becomes Exit(130))
+        from fwcli.cli.common import interrupt_message
+
+        print(interrupt_message(), file=sys.stderr)
     return result if isinstance(result, int) else 0
 
 

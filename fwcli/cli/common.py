@@ -1,6 +1,8 @@
-"""What the commands share: the stderr console and progress bars."""
+"""What the commands share: the consoles, progress bars, the outcome table, the Ctrl-C message."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -29,3 +31,36 @@ def method_help() -> str:
 
     return (f"What flies (default {default_method()}): {', '.join(method_names())}. "
             "'fwcli methods' says what each is.")
+
+
+_interrupt_hint: Callable[[], str] | None = None
+
+
+def on_interrupt(hint: Callable[[], str] | None) -> None:
+    """What to say if the user presses Ctrl-C from now on: what was kept, where, and the command
+    that carries on (computed then, so it counts what finished)."""
+    global _interrupt_hint
+    _interrupt_hint = hint
+
+
+def interrupt_message() -> str:
+    return "fwcli: interrupted" + (f"; {_interrupt_hint()}" if _interrupt_hint is not None else "")
+
+
+def outcome_table(df, title: str):
+    """The terminal's outcome table: the columns of summary.md, in its order, the success cells
+    kept whole in an 80-column terminal."""
+    from rich.table import Table
+
+    from fwcli.mdp import OUTCOMES
+    from fwcli.report.tables import fmt_rate, summarize
+
+    t = Table(title=title)
+    t.add_column("path", no_wrap=True)
+    t.add_column("n", justify="right")
+    t.add_column("success % [95% CI]", no_wrap=True)
+    for outcome in OUTCOMES[1:]:
+        t.add_column(outcome.replace("_", " "), justify="right", overflow="fold")
+    for r in summarize(df).itertuples():
+        t.add_row(r.path, str(r.episodes), fmt_rate(r.successes, r.episodes), *[str(getattr(r, o)) for o in OUTCOMES[1:]])
+    return t

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import err_console, out_console
+from fwcli.cli.common import err_console, on_interrupt, out_console
 from fwcli.methods.registry import method_names, trainable_methods
 
 # The paper's Table II: its six learned methods, and the planner.
@@ -15,7 +15,7 @@ DEFAULT_METHODS = ",".join([*trainable_methods(), "mpp"])
 
 
 def compare(
-    scenes: Annotated[str, typer.Option(help="Comma-separated scenes.")] = "city,line-cruising,valley",
+    scenes: Annotated[str, typer.Option(help="Comma-separated scenes: shipped names, scene .toml / mesh paths, or mission .toml files (each flown over its own scene).")] = "city,line-cruising,valley",
     methods: Annotated[str, typer.Option(help=f"Comma-separated methods, the first compared with each other one; any of {', '.join(method_names())} ('fwcli methods' says what each is).")] = DEFAULT_METHODS,
     episodes: Annotated[int, typer.Option(help="Episodes per method and scene, the same ones for every method.", min=1)] = 100,
     seed: Annotated[int, typer.Option(help="Seed of the episodes' randomisation.", min=0)] = 0,
@@ -30,20 +30,23 @@ def compare(
     method against the others, smoothness and path-length metrics, and trajectory plots. The
     defaults fly the paper's six methods and the planner, 2100 episodes; finished runs are
     resumed, so adding a method or a seed flies only what is new."""
+    from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.evaluate.compare import Comparison, fly_methods, fly_seeds
-    from fwcli.methods.registry import make_method
-    from fwcli.perception.sources import check_depth_source
+    from fwcli.provenance import command
     from fwcli.report.compare import training_reports, write_comparison
 
     scene_list = [s.strip() for s in scenes.split(",") if s.strip()]
     method_list = [m.strip() for m in methods.split(",") if m.strip()]
     if not scene_list or not method_list:
         raise UserError("--scenes and --methods each need at least one name")
-    check_depth_source(depth_source)
-    for m in method_list:
-        make_method(m)  # an unknown method, or one without shipped weights, is refused before any work
+    if len(set(method_list)) < len(method_list) or len(set(scene_list)) < len(scene_list):
+        raise UserError("--scenes and --methods must not name the same one twice")
+    check_output_dir(out, "--out")
     c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source)
+    with err_console.status("checking scenes, missions and methods"):
+        c.check()  # everything is refused before anything flies
+    on_interrupt(lambda: f"finished runs are kept under {out}; the same command carries on from them: {command()}")
     runs = fly_methods(c, log=err_console.print)
     seed_runs = None if training is None else fly_seeds(c, training, runs, log=err_console.print)
     written = write_comparison(runs, method_list, scene_list, out, seed_runs)

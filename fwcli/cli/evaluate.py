@@ -8,55 +8,60 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import err_console, method_help, out_console, progress
+from fwcli.cli.common import err_console, method_help, on_interrupt, out_console, outcome_table, progress
 
 
 def evaluate(
-    scene: Annotated[str, typer.Option(help="A shipped scene (city, line-cruising, valley) or a scene .toml / mesh path.")] = "valley",
+    scene: Annotated[str | None, typer.Option(help="A shipped scene (city, line-cruising, valley) or a scene .toml / mesh path (default: the mission's own scene, else valley).")] = None,
     method: Annotated[str | None, typer.Option(help=method_help())] = None,
-    mission: Annotated[Path | None, typer.Option(help="A mission TOML (default: the scene's own).", dir_okay=False)] = None,
-    episodes: Annotated[int | None, typer.Option(help="Episodes to run (default: the mission's, 100).", min=1)] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the episodes' randomisation.", min=0)] = 0,
+    mission: Annotated[Path | None, typer.Option(help="A mission TOML; it flies over the scene its 'scene' key names (default: the scene's own mission).", dir_okay=False)] = None,
+    episodes: Annotated[int | None, typer.Option(help="Episodes to run (default: the mission's, 100); with --resume, a larger count extends the run.", min=1)] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed of the episodes' randomisation (default 0).", min=0)] = None,
     workers: Annotated[int, typer.Option(help="Worker processes (episodes are the same for any number).", min=1)] = 1,
     out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/SCENE-METHOD-sSEED).")] = None,
-    resume: Annotated[Path | None, typer.Option(help="Finish a killed run in this directory; its manifest decides the rest.", file_okay=False)] = None,
+    resume: Annotated[Path | None, typer.Option(help="Finish a killed run in this directory; its manifest decides everything else.", file_okay=False)] = None,
     method_config: Annotated[Path | None, typer.Option(help="TOML of method parameters (e.g. the planner's).", dir_okay=False)] = None,
     weights: Annotated[Path | None, typer.Option(help="A learned method's policy file to fly instead of the shipped one (e.g. runs/train/ipo-s1/policy.pt).", dir_okay=False)] = None,
-    depth_source: Annotated[str, typer.Option(help="Depth the method sees: oracle (ray cast), noisy (error model) or mono (our network on the RGB frame).")] = "oracle",
+    depth_source: Annotated[str | None, typer.Option(help="Depth the method sees: oracle (ray cast, the default), noisy (error model) or mono (our network on the RGB frame).")] = None,
 ) -> None:
     """Fly a method through a mission's episodes; write episodes.csv, trajectories, summary.md and plots."""
-    from fwcli.evaluate.runner import RunConfig, load_world, run_evaluation
-    from fwcli.methods.registry import default_method, make_method, method_options
+    from fwcli.config import check_output_dir
+    from fwcli.errors import UserError
+    from fwcli.evaluate.rundir import RunDir
+    from fwcli.evaluate.runner import default_run_dir, plan_run, run_evaluation
+    from fwcli.methods.registry import default_method, method_options
     from fwcli.report.build import build_run_report, read_run
-    from fwcli.report.tables import fmt_rate, summarize
 
-    method = method or default_method()
     if resume is not None:
-        run_dir = resume
-        config = None
+        given = {"--scene": scene, "--method": method, "--mission": mission, "--seed": seed, "--out": out,
+                 "--method-config": method_config, "--weights": weights, "--depth-source": depth_source}
+        clash = [flag for flag, value in given.items() if value is not None]
+        if clash:
+            raise UserError(f"--resume takes the run's own settings from its manifest; drop {', '.join(clash)} "
+                            "(only --episodes, to extend the run, and --workers may change)")
+        run_dir, config = resume, None
     else:
         options = method_options(method_config)
         if weights is not None:
             options["weights"] = str(weights.resolve())
-        make_method(method, options=options)  # refuse bad names and parameters before any work
-        from fwcli.perception.sources import check_depth_source
-
-        check_depth_source(depth_source)
-        config = RunConfig(scene=scene, mission=str(mission) if mission else None, method=method,
-                           episodes=1, seed=seed, method_options=options, depth_source=depth_source)
-        _, the_mission = load_world(config)
-        config = RunConfig(scene=scene, mission=config.mission, method=method,
-                           episodes=episodes or the_mission.episodes, seed=seed, method_options=options,
-                           depth_source=depth_source)
-        suffix = "" if depth_source == "oracle" else f"-{depth_source}"
-        run_dir = out or Path("runs") / f"{Path(scene).stem}-{method}{suffix}-s{seed}"
-    from fwcli.evaluate.rundir import RunDir
-
-    RunDir(run_dir).check()
-    counts = {"done": 0, "success": 0}
+        config = plan_run(scene, str(mission) if mission else None, method or default_method(), episodes,
+                          seed or 0, options, depth_source or "oracle")
+        run_dir = out or default_run_dir(config)
+    check_output_dir(run_dir, "run directory")
+    run = RunDir(run_dir)
+    done = read_run(run_dir)[1] if resume is not None and run.header() is not None else None
+    counts = {"done": 0 if done is None else len(done), "success": 0 if done is None else int((done.outcome == "success").sum())}
+    on_interrupt(lambda: f"kept {len(run.done())} finished episodes in {run_dir}; "
+                         f"finish them with: fwcli evaluate --resume {run_dir}")
     t0 = time.perf_counter()
     with progress() as bar:
-        task = bar.add_task("episodes", total=None, status="")
+        if config is not None:
+            total = config.episodes
+        elif run.manifest_path.is_file():
+            total = episodes or run.read_manifest()["config"]["episodes"]
+        else:
+            total = None
+        task = bar.add_task("episodes", total=total, completed=counts["done"])
 
         def on_episode(row: dict) -> None:
             counts["done"] += 1
@@ -65,25 +70,11 @@ def evaluate(
             bar.update(task, advance=1, description=(
                 f"episodes (success {counts['success']}/{counts['done']}, {per_min:.1f}/min)"))
 
-        if config is not None:
-            bar.update(task, total=config.episodes)
-        else:
-            manifest = RunDir(run_dir).read_manifest() if (run_dir / "manifest.json").is_file() else None
-            if manifest is not None:
-                done = len(RunDir(run_dir).done())
-                bar.update(task, total=manifest["config"]["episodes"], completed=done)
-        run = run_evaluation(config, run_dir, workers=workers, resume=resume is not None, on_episode=on_episode)
-    paths = build_run_report(run.path)
-    manifest, df = read_run(run.path)
-    table = summarize(df)
-    from rich.table import Table
-
-    t = Table(title=f"{manifest['config']['method']} on {manifest['scene']['name']} ({len(df)} episodes)")
-    for col in ("path", "success % [95% CI]", "collision", "timeout", "out_of_bounds", "sim_error"):
-        t.add_column(col)
-    for r in table.itertuples():
-        t.add_row(r.path, fmt_rate(r.successes, r.episodes), str(r.collision), str(r.timeout),
-                  str(r.out_of_bounds), str(r.sim_error))
-    out_console.print(t)
-    out_console.print(f"run directory: {run.path} ({', '.join(p.name for p in paths)})")
+        flown = run_evaluation(config, run_dir, workers=workers, resume=resume is not None, on_episode=on_episode,
+                               extend_to=episodes if resume else None)
+    paths = build_run_report(flown.path)
+    manifest, df = read_run(flown.path)
+    label = manifest["config"].get("label") or manifest["config"]["method"]
+    out_console.print(outcome_table(df, f"{label} on {manifest['scene']['name']} ({len(df)} episodes)"))
+    out_console.print(f"run directory: {flown.path} ({', '.join(p.name for p in paths)})")
     err_console.print(f"[dim]{time.perf_counter() - t0:.1f} s[/]")

@@ -72,8 +72,8 @@ def build(
         help="Root for scenes/ and missions/ (default: this checkout, i.e. regenerate in place).")] = None,
 ) -> None:
     """(Re)generate a scene and its mission from the seeded generator."""
+    from fwcli.provenance import project_root
     from fwcli.world.build import build as build_scene
-    from fwcli.world.scene import project_root
 
     root = out or project_root()
     with err_console.status(f"generating {kind} (seed {seed})"):

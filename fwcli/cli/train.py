@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import out_console, progress
+from fwcli.cli.common import on_interrupt, out_console, progress
 from fwcli.methods.registry import entry, trainable_methods
 
 TRAINABLE = trainable_methods()
@@ -27,8 +27,12 @@ def train(
 
     Writes log.csv (every update), a checkpoint to resume from, policy snapshots every 500
     episodes (for fwcli select), the final weights and reward_curve.png."""
+    from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of, run_tag
+    from fwcli.learning.train import train_method
+    from fwcli.perception.weights import read_manifest
+    from fwcli.provenance import command
     from fwcli.report.training_plot import plot_reward_curves
 
     if method not in TRAINABLE:
@@ -38,6 +42,8 @@ def train(
     tag = run_tag(method, entropy, distance_only)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
+    check_output_dir(run, "training run directory")
+    on_interrupt(lambda: f"the last checkpoint is kept in {run}; the same command carries on from it: {command()}")
     with progress() as bar:
         task = bar.add_task(f"training {tag}", total=episodes)
 
@@ -46,33 +52,14 @@ def train(
                 f"training {tag} (success {row['success_rate']:.0%}, return {row['mean_return']:.1f}"
                 + (f", entropy w {row['entropy_weight']:.3f})" if "entropy_weight" in row else ")")))
 
-        final = _run(method, episodes, seed, entropy, distance_only, envs, run, on_update)
+        final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
+    trained = read_manifest(final.with_suffix(""))
+    out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "
+                      "the last update ends with the episode that reaches the budget)")
     out_console.print(f"wrote {final}, {run / 'log.csv'}, {png}")
     if ship:
         from fwcli.methods.policy import ship_policy
 
         shipped = ship_policy(final.with_suffix(""), ship_name, png)
         out_console.print(f"shipped as {shipped} (+ .json); evaluate it with --method {ship_name}")
-
-
-def _run(method, episodes, seed, entropy, distance_only, n_envs, run, on_update):
-    import sys
-
-    from fwcli.env import RewardConfig
-    from fwcli.evaluate.runner import git_revision
-    from fwcli.learning.trainer import make_env, method_config
-    from fwcli.learning.worlds import TRAIN_SEEDS
-
-    reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
-    manifest = {"command": " ".join(["fwcli", *sys.argv[1:]]), "seed": seed, "git_revision": git_revision(),
-                "reward": "distance-only" if distance_only else "full", "training_worlds_seeds": list(TRAIN_SEEDS)}
-    env_fns = [make_env(TRAIN_SEEDS, i, reward) for i in range(n_envs)]
-    if method in ("ipo", "ppo"):
-        from fwcli.learning.trainer import train as train_ipo
-
-        config = method_config(method, episodes, seed, entropy)
-        return train_ipo(config, run, env_fns=env_fns, on_update=on_update, manifest=manifest)
-    from fwcli.learning.baselines import train_baseline
-
-    return train_baseline(method, env_fns, episodes, seed, run, on_update=on_update, manifest=manifest)

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from fwcli.evaluate.runner import RunConfig, run_evaluation
+from fwcli.evaluate.runner import RunConfig, load_world, run_evaluation
 
 
 @dataclass(frozen=True)
@@ -24,9 +24,30 @@ class Comparison:
     depth_source: str = "oracle"
 
     def config(self, scene: str, method: str, weights: Path | None = None) -> RunConfig:
+        """``scene``: a shipped scene, a scene TOML or mesh, or a mission TOML (over its own scene)."""
         options = {} if weights is None else {"weights": str(weights)}
-        return RunConfig(scene=scene, mission=None, method=method, episodes=self.episodes, seed=self.seed,
-                         method_options=options, depth_source=self.depth_source)
+        mission = scene if is_mission_file(scene) else None
+        return RunConfig(scene=None if mission else scene, mission=mission, method=method, episodes=self.episodes,
+                         seed=self.seed, method_options=options, depth_source=self.depth_source)
+
+    def check(self) -> None:
+        """Every scene, mission and method loads: refused in one line before anything flies."""
+        from fwcli.methods.registry import make_method
+        from fwcli.perception.sources import check_depth_source
+
+        check_depth_source(self.depth_source)
+        for m in self.methods:
+            make_method(m)  # an unknown method, or one without shipped weights
+        for s in self.scenes:
+            load_world(self.config(s, "direct"))
+
+
+def is_mission_file(ref: str) -> bool:
+    """A TOML with flight paths is a mission (a scene TOML names a mesh instead)."""
+    from fwcli.config import read_toml
+
+    path = Path(ref)
+    return path.suffix == ".toml" and path.is_file() and "paths" in read_toml(path)
 
 
 def _fly(config: RunConfig, run_dir: Path, workers: int, log: Callable[[str], None], what: str) -> None:
@@ -40,7 +61,7 @@ def fly_methods(c: Comparison, log: Callable[[str], None] = print) -> dict[tuple
     runs = {}
     for scene in c.scenes:
         for m in c.methods:
-            runs[(m, scene)] = c.out / f"{scene}-{m}"
+            runs[(m, scene)] = c.out / f"{Path(scene).stem}-{m}"
             _fly(c.config(scene, m), runs[(m, scene)], c.workers, log, f"{m} on {scene}")
     return runs
 
@@ -61,7 +82,7 @@ def fly_seeds(c: Comparison, training: Path, runs: dict, log: Callable[[str], No
         stem = (run_dir / ("selected" if (run_dir / "selected.json").is_file() else "policy")).resolve()
         same = read_manifest(stem)["weights_sha256"] == read_manifest(POLICY_DIR / method)["weights_sha256"]
         for scene in c.scenes:
-            target = runs[(method, scene)] if same else c.out / "seeds" / f"{scene}-{tag}-s{train_seed}"
+            target = runs[(method, scene)] if same else c.out / "seeds" / f"{Path(scene).stem}-{tag}-s{train_seed}"
             if not same:
                 _fly(c.config(scene, method, stem), target, c.workers, log, f"{tag} seed {train_seed} on {scene}")
             found.setdefault((method, scene), []).append((train_seed, target))

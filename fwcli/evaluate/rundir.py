@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from fwcli.errors import UserError
+from fwcli.config import check_output_dir
 from fwcli.evaluate.episode import EpisodeRecord
 
 EPISODES_CSV = "episodes.csv"
@@ -33,10 +33,7 @@ class RunDir:
 
     def check(self) -> None:
         """Refuse a path that cannot become a run directory, before any work is done."""
-        if self.path.is_symlink() and not self.path.exists():
-            raise UserError(f"run directory {self.path} is a broken symlink (to {os.readlink(self.path)})")
-        if self.path.exists() and not self.path.is_dir():
-            raise UserError(f"run directory {self.path} exists and is not a directory")
+        check_output_dir(self.path, "run directory")
 
     def create(self) -> None:
         self.trajectories.mkdir(parents=True, exist_ok=True)

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
-import hashlib
 import math
 import multiprocessing as mp
-import platform
-import subprocess
 import sys
 import traceback
 from collections.abc import Callable
@@ -18,25 +15,29 @@ from pathlib import Path
 
 import numpy as np
 
-from fwcli import __version__
 from fwcli.errors import UserError
 from fwcli.evaluate.episode import EpisodeRecord, episode_columns, run_episode
 from fwcli.evaluate.rundir import RunDir
 from fwcli.methods.base import Method
 from fwcli.methods.registry import make_method
+from fwcli.models import POLICY_DIR
+from fwcli.provenance import file_sha256, provenance
 from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.camera import CameraConfig
-from fwcli.world.mission import Mission, load_mission
+from fwcli.world.mission import Mission, load_mission, parse_mission, resolve_mission, scene_for
 from fwcli.world.raycast import heightmap
-from fwcli.world.scene import Scene, load_scene, project_root
+from fwcli.world.scene import Scene, load_scene
+
+DEFAULT_SCENE = "valley"
+"""What flies when neither a scene nor a mission is given: the main job of README.md."""
 
 
 @dataclass(frozen=True)
 class RunConfig:
     """Everything that decides a run's episodes (written to the manifest, read back on resume)."""
 
-    scene: str
-    """A shipped scene's name or the path of a scene TOML or mesh."""
+    scene: str | None
+    """A shipped scene's name or the path of a scene TOML or mesh; None: the mission's own."""
     mission: str | None
     """A mission TOML; None: the scene's own."""
     method: str
@@ -44,6 +45,8 @@ class RunConfig:
     seed: int
     method_options: dict = field(default_factory=dict)
     depth_source: str = "oracle"
+    label: str | None = None
+    """How reports name the run; None: the method (a --weights run names its weights)."""
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
@@ -51,9 +54,50 @@ class RunConfig:
 
 
 def load_world(config: RunConfig) -> tuple[Scene, Mission]:
-    scene = load_scene(config.scene)
-    mission, _ = load_mission(config.mission or scene.name, scene)
+    """The run's scene and mission: a mission flies over the scene its own ``scene`` key names,
+    unless a scene is given, which must then be that scene."""
+    if config.mission is None:
+        scene = load_scene(config.scene or DEFAULT_SCENE)
+        mission, _ = load_mission(scene.name, scene)
+        return scene, mission
+    own = scene_for(parse_mission(resolve_mission(config.mission)))
+    scene = own
+    if config.scene is not None:
+        scene = load_scene(config.scene)
+        if scene.sha256 != own.sha256:
+            raise UserError(f"--scene {config.scene} is not the scene mission {config.mission} names "
+                            f"('{own.name}', {own.mesh_path}); drop --scene, or point the mission's 'scene' key at it")
+    mission, _ = load_mission(config.mission, scene)
     return scene, mission
+
+
+def plan_run(scene: str | None, mission: str | None, method: str, episodes: int | None, seed: int,
+             options: dict, depth_source: str = "oracle") -> RunConfig:
+    """Check everything a run needs before any work, and fill in what the mission decides."""
+    from fwcli.perception.sources import check_depth_source
+
+    method_obj = make_method(method, options=options)  # bad names and parameters fail here
+    check_depth_source(depth_source)
+    config = RunConfig(scene=scene, mission=mission, method=method, episodes=episodes or 1, seed=seed,
+                       method_options=options, depth_source=depth_source, label=weights_label(method_obj))
+    _, the_mission = load_world(config)
+    return dataclasses.replace(config, episodes=episodes or the_mission.episodes)
+
+
+def weights_label(method: Method) -> str | None:
+    """'ipo [ppo-ent0.01-s0/policy]' for a method flying weights other than its shipped ones."""
+    weights = (getattr(method, "provenance", None) or {}).get("weights")
+    if weights is None:
+        return None
+    path = Path(weights)
+    return None if path.parent.resolve() == POLICY_DIR.resolve() else f"{method.name} [{path.parent.name}/{path.stem}]"
+
+
+def default_run_dir(config: RunConfig) -> Path:
+    """runs/SCENE-METHOD[-DEPTH]-sSEED."""
+    scene, _ = load_world(config)
+    suffix = "" if config.depth_source == "oracle" else f"-{config.depth_source}"
+    return Path("runs") / f"{scene.name}-{config.method}{suffix}-s{config.seed}"
 
 
 # -- workers ---------------------------------------------------------------------------------
@@ -95,38 +139,13 @@ def _failed_record(index: int, config: RunConfig, mission: Mission, columns: lis
 # -- the run ---------------------------------------------------------------------------------
 
 
-def git_revision() -> str:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=project_root(), capture_output=True,
-                             text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=project_root(),
-                               capture_output=True, text=True, check=True).stdout.strip()
-        return rev + ("-dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
-def file_sha256(path: Path | None) -> str | None:
-    return hashlib.sha256(path.read_bytes()).hexdigest() if path and path.is_file() else None
-
-
 def manifest(config: RunConfig, scene: Scene, mission: Mission, method: Method) -> dict:
-    import fcl
-    import gymnasium
-    import jsbsim
-    import trimesh
-
     from fwcli.flight import AutopilotGains, Rates
 
-    versions = {"fwcli": __version__, "python": platform.python_version(), "jsbsim": jsbsim.__version__,
-                "numpy": np.__version__, "trimesh": trimesh.__version__, "gymnasium": gymnasium.__version__,
-                "python-fcl": getattr(fcl, "__version__", "unknown")}
     method_config = dataclasses.asdict(method.config) if hasattr(method, "config") else {}
     return {
+        **provenance(),
         "config": dataclasses.asdict(config),
-        "command": sys.argv,
-        "git_revision": git_revision(),
-        "versions": versions,
         "scene": {"name": scene.name, "mesh": str(scene.mesh_path), "geometry_sha256": scene.sha256,
                   "mesh_file_sha256": file_sha256(scene.mesh_path), "bounds_min": scene.bounds_min,
                   "bounds_max": scene.bounds_max, "geo": dataclasses.asdict(scene.geo)},
@@ -159,14 +178,22 @@ def run_evaluation(
     workers: int = 1,
     resume: bool = False,
     on_episode: Callable[[dict], None] | None = None,
+    extend_to: int | None = None,
 ) -> RunDir:
-    """Run (or finish) the episodes of ``config`` into ``out``; returns the run directory."""
+    """Run (or finish) the episodes of ``config`` into ``out``; returns the run directory. On
+    resume, the run's manifest decides everything but ``extend_to``, a larger episode count."""
     run = RunDir(out)
     run.check()
     if resume:
         if not run.manifest_path.is_file():
             raise UserError(f"{out}: not a run directory (no manifest.json) to resume")
-        config = RunConfig.from_dict(run.read_manifest()["config"])
+        m = run.read_manifest()
+        config = RunConfig.from_dict(m["config"])
+        if extend_to is not None and extend_to != config.episodes:
+            if extend_to < config.episodes:
+                raise UserError(f"--episodes {extend_to} is fewer than the run's {config.episodes}: a run only grows")
+            config = dataclasses.replace(config, episodes=extend_to)
+            run.write_manifest({**m, "config": dataclasses.asdict(config)})
     elif run.episodes_csv.exists():
         raise UserError(f"{out} already holds a run; use --resume {out} to finish it, or another --out")
     if config.episodes < 1:
@@ -175,7 +202,7 @@ def run_evaluation(
         raise UserError("--workers must be at least 1")
     scene, mission = load_world(config)
     method = make_method(config.method, CameraConfig(), config.method_options)
-    make_simulation(config, scene, mission)  # a missing model or bad depth source fails here, once
+    sim = make_simulation(config, scene, mission)  # a missing model or bad depth source fails here, once
     run.create()
     if not resume:
         run.write_manifest(manifest(config, scene, mission, method))
@@ -189,7 +216,6 @@ def run_evaluation(
             on_episode(rec.row)
 
     if workers == 1:
-        sim = make_simulation(config, scene, mission)
         for i in pending:
             try:
                 rec = run_episode(sim, method, episode_spec(mission, i, config.seed), config.seed)

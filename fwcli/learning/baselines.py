@@ -13,7 +13,6 @@ loading it runs no pickled code (``fwcli.methods.sb3``, where the algorithms are
 
 from __future__ import annotations
 
-import csv
 import time
 from pathlib import Path
 
@@ -21,10 +20,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from fwcli.learning.runs import snapshot_due, trim_log, write_atomic
+from fwcli.learning.runs import TrainingRun
 from fwcli.mdp import N_ACTIONS
 from fwcli.methods.sb3 import make_baseline, yaw_to_action
-from fwcli.perception.weights import save_weights
 
 LOG_EVERY_EPISODES = 20
 LOG_FIELDS = ["episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return", "wall_s"]
@@ -47,15 +45,14 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    out.mkdir(parents=True, exist_ok=True)
+    run = TrainingRun(out, LOG_FIELDS, "checkpoint.zip")
 
     def wrap(f):
         return (lambda: ContinuousYaw(f())) if name == "ddpg" else f
 
     fns = [wrap(f) for f in env_fns]
     venv = SubprocVecEnv(fns) if len(fns) > 1 else DummyVecEnv(fns)
-    ckpt, replay = out / "checkpoint.zip", out / "replay.pkl"
-    log_path = out / "log.csv"
+    ckpt, replay = run.checkpoint_path, out / "replay.pkl"
     state = {"episodes": 0, "wall_s": 0.0}
     model = make_baseline(name, venv, seed)
     off_policy = hasattr(model, "replay_buffer")
@@ -64,7 +61,7 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
         if off_policy and replay.is_file():
             model.load_replay_buffer(replay)
     # The log continues from the checkpoint (or starts again without one).
-    rows = trim_log(log_path, "steps", model.num_timesteps)
+    rows = run.resume("steps", model.num_timesteps)
     if rows:
         state.update(episodes=int(rows[-1]["episodes"]), wall_s=float(rows[-1]["wall_s"]))
     # An upper bound on the budget's steps (every episode at the 60-decision limit); training
@@ -93,22 +90,14 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
                        "batch_episodes": len(self.window), "success_rate": ok / len(self.window),
                        "mean_return": float(np.mean([r for _, r in self.window])),
                        "wall_s": round(time.perf_counter() - self.t0, 2)}
-                new = not log_path.is_file()
-                with log_path.open("a", newline="") as fh:
-                    writer = csv.DictWriter(fh, fieldnames=LOG_FIELDS)
-                    if new:
-                        writer.writeheader()
-                    writer.writerow(row)
+                run.log(row)
                 self.window = []
                 state["wall_s"] = row["wall_s"]
-                write_atomic(ckpt, self.model.save)
+                run.checkpoint(self.model.save)
                 if off_policy:  # 104 MB and 0.1 s when full; without it a resumed run relearns from nothing
-                    write_atomic(replay, self.model.save_replay_buffer)
-                mark = snapshot_due(self.logged, state["episodes"])
+                    run.checkpoint(self.model.save_replay_buffer, replay)
+                run.snapshot(self.model.policy, self.logged, state["episodes"], policy_config, self.num_timesteps)
                 self.logged = state["episodes"]
-                if mark is not None:
-                    save_weights(self.model.policy, out / "snapshots" / f"policy-ep{mark}", {
-                        "config": policy_config, "episodes": state["episodes"], "steps": self.num_timesteps})
                 if on_update is not None:
                     on_update(row)
             return state["episodes"] < episodes
@@ -117,16 +106,12 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     model.learn(total_timesteps=max(budget_steps - model.num_timesteps, 1), callback=Logger(),
                 reset_num_timesteps=not resumed)
     venv.close()
-    import pandas as pd
     import stable_baselines3
 
-    log = pd.read_csv(log_path)
-    curve = log[["episodes", "steps", "success_rate", "mean_return"]].to_dict("list")
-    pt, _ = save_weights(model.policy, out / "policy", {
+    return run.finish(model.policy, {
         **(manifest or {}), "config": policy_config,
         "algorithm": {"class": type(model).__name__, "learning_rate": model.learning_rate, "gamma": model.gamma,
                       "policy": str(model.policy.__class__.__name__), "n_envs": venv.num_envs},
         "stable_baselines3": stable_baselines3.__version__, "episodes": state["episodes"],
-        "steps": int(model.num_timesteps), "wall_s": state["wall_s"], "curve": curve})
-    return pt
+        "steps": int(model.num_timesteps), "wall_s": state["wall_s"]})
 

@@ -1,4 +1,6 @@
-"""Names of training runs: TAG-sSEED, where the tag names the method and its variant."""
+"""Training run directories: their names (TAG-sSEED, the tag naming the method and its variant),
+and the one routine every trainer (ours and the SB3 baselines) writes them with: log.csv row by
+row, a checkpoint through a rename, policy snapshots every 500 episodes, the final policy."""
 
 from __future__ import annotations
 
@@ -7,7 +9,10 @@ import json
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
+
+if TYPE_CHECKING:
+    import torch
 
 PPO_DEFAULT_ENTROPY = 0.01
 SNAPSHOT_EVERY_EPISODES = 500
@@ -97,3 +102,53 @@ def trim_log(log_path: Path, column: str, last: float) -> list[dict]:
             writer.writeheader()
             writer.writerows(kept)
     return kept
+
+
+class TrainingRun:
+    """One training run's directory, as every trainer writes it.
+
+    ``resume(column, value)`` trims the log to the checkpoint's row; ``log`` appends a row and
+    flushes; ``checkpoint`` writes through a rename; ``snapshot`` saves the policy when a
+    500-episode mark was crossed; ``finish`` writes the final policy with the training curve.
+    """
+
+    def __init__(self, out: Path, fields: list[str], checkpoint_name: str):
+        self.out = out
+        self.fields = fields
+        self.log_path = out / "log.csv"
+        self.checkpoint_path = out / checkpoint_name
+        out.mkdir(parents=True, exist_ok=True)
+
+    def resume(self, column: str, last: float) -> list[dict]:
+        """The log's rows up to the checkpoint's (``column`` <= ``last``); later ones are dropped."""
+        return trim_log(self.log_path, column, last)
+
+    def log(self, row: dict) -> None:
+        new = not self.log_path.is_file()
+        with self.log_path.open("a", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=self.fields)
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+
+    def checkpoint(self, write: Callable[[BinaryIO], None], path: Path | None = None) -> None:
+        write_atomic(path or self.checkpoint_path, write)
+
+    def snapshot(self, module: torch.nn.Module, episodes_before: int, episodes_now: int, policy_config: dict,
+                 steps: int) -> None:
+        from fwcli.perception.weights import save_weights
+
+        mark = snapshot_due(episodes_before, episodes_now)
+        if mark is not None:
+            save_weights(module, self.out / "snapshots" / f"policy-ep{mark}",
+                         {"config": policy_config, "episodes": episodes_now, "steps": steps})
+
+    def finish(self, module: torch.nn.Module, manifest: dict) -> Path:
+        """Write policy.pt / .json: ``manifest`` plus the training curve from the log."""
+        import pandas as pd
+
+        from fwcli.perception.weights import save_weights
+
+        curve = pd.read_csv(self.log_path)[["episodes", "steps", "success_rate", "mean_return"]].to_dict("list")
+        pt, _ = save_weights(module, self.out / "policy", {**manifest, "curve": curve})
+        return pt

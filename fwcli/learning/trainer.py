@@ -7,21 +7,19 @@ run resumes from the checkpoint and carries on with the same log and step count.
 
 from __future__ import annotations
 
-import csv
 import functools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
 
-from fwcli.learning.runs import PPO_DEFAULT_ENTROPY, snapshot_due, trim_log, write_atomic
+from fwcli.learning.runs import PPO_DEFAULT_ENTROPY, TrainingRun
 from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, gae, update
-from fwcli.perception.weights import save_weights
 
 LOG_FIELDS = ["update", "episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return",
               "entropy_weight", "entropy", "value", "clip", "sigma_mean", "wall_s"]
@@ -55,13 +53,14 @@ class Progress:
     episodes: int = 0
     steps: int = 0
     wall_s: float = 0.0
-    returns: list[float] = field(default_factory=list)
 
 
 def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] = (1, 2, 3),
           on_update: Callable[[dict], None] | None = None, env_fns=None, manifest: dict | None = None) -> Path:
-    """Train until ``config.episodes`` episodes; returns the final weights path."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Train until ``config.episodes`` episodes (the last batch is cut short at the budget, so a
+    run of N episodes trains on N, give or take the episodes parallel envs end on the same step);
+    returns the final weights path."""
+    run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt")
     torch.manual_seed(config.seed)
     env_fns = env_fns or [make_env(seeds, i) for i in range(n_envs)]
     envs = gym.vector.AsyncVectorEnv(env_fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP) \
@@ -71,65 +70,52 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
     policy_config = {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": config.hidden}
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
     progress = Progress()
-    ckpt = out / "checkpoint.pt"
     generator = torch.Generator().manual_seed(config.seed)
-    if ckpt.is_file():
-        state = torch.load(ckpt, map_location="cpu", weights_only=True)
+    if run.checkpoint_path.is_file():
+        state = torch.load(run.checkpoint_path, map_location="cpu", weights_only=True)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["opt"])
         generator.set_state(state["generator"])
         progress = Progress(int(state["updates"]), int(state["episodes"]), int(state["steps"]), float(state["wall_s"]))
-    trim_log(out / "log.csv", "update", progress.updates)  # the log continues from the checkpoint
+    run.resume("update", progress.updates)
     obs, _ = envs.reset(seed=config.seed + 1000 * progress.updates)
-    log_path = out / "log.csv"
-    new_log = not log_path.is_file()
-    with log_path.open("a", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=LOG_FIELDS)
-        if new_log:
-            writer.writeheader()
-        episode_ids = np.arange(len(env_fns)) * 10**7 + progress.episodes
-        next_id = int(episode_ids.max()) + 1
-        ep_return = np.zeros(len(env_fns))
-        while progress.episodes < config.episodes:
-            t0 = time.perf_counter()
-            batch, obs, episode_ids, next_id, ep_return = collect(
-                envs, model, obs, config, episode_ids, next_id, ep_return)
-            stats = update(model, opt, batch, config, generator)
-            progress.updates += 1
-            mark = snapshot_due(progress.episodes, progress.episodes + batch.episodes)
-            progress.episodes += batch.episodes
-            progress.steps += len(batch.actions)
-            progress.wall_s += time.perf_counter() - t0
-            row = {"update": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
-                   "successes": batch.successes, "batch_episodes": batch.episodes,
-                   "success_rate": batch.successes / max(batch.episodes, 1), "mean_return": batch.mean_return,
-                   "entropy_weight": stats["entropy_weight"], "entropy": stats["entropy"], "value": stats["value"],
-                   "clip": stats["clip"], "sigma_mean": stats["sigma_mean"], "wall_s": round(progress.wall_s, 2)}
-            writer.writerow(row)
-            fh.flush()
-            checkpoint = {"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
-                          "updates": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
-                          "wall_s": progress.wall_s}
-            write_atomic(ckpt, functools.partial(torch.save, checkpoint))
-            if mark is not None:
-                save_weights(model, out / "snapshots" / f"policy-ep{mark}", {
-                    "config": policy_config, "episodes": progress.episodes, "steps": progress.steps})
-            if on_update is not None:
-                on_update(row)
+    episode_ids = np.arange(len(env_fns)) * 10**7 + progress.episodes
+    next_id = int(episode_ids.max()) + 1
+    ep_return = np.zeros(len(env_fns))
+    while progress.episodes < config.episodes:
+        t0 = time.perf_counter()
+        batch, obs, episode_ids, next_id, ep_return = collect(
+            envs, model, obs, config, episode_ids, next_id, ep_return, config.episodes - progress.episodes)
+        stats = update(model, opt, batch, config, generator)
+        before = progress.episodes
+        progress.updates += 1
+        progress.episodes += batch.episodes
+        progress.steps += len(batch.actions)
+        progress.wall_s += time.perf_counter() - t0
+        row = {"update": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
+               "successes": batch.successes, "batch_episodes": batch.episodes,
+               "success_rate": batch.successes / max(batch.episodes, 1), "mean_return": batch.mean_return,
+               "entropy_weight": stats["entropy_weight"], "entropy": stats["entropy"], "value": stats["value"],
+               "clip": stats["clip"], "sigma_mean": stats["sigma_mean"], "wall_s": round(progress.wall_s, 2)}
+        run.log(row)
+        checkpoint = {"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
+                      "updates": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
+                      "wall_s": progress.wall_s}
+        run.checkpoint(functools.partial(torch.save, checkpoint))
+        run.snapshot(model, before, progress.episodes, policy_config, progress.steps)
+        if on_update is not None:
+            on_update(row)
     envs.close()
-    import pandas as pd
-
-    curve = pd.read_csv(log_path)[["episodes", "steps", "success_rate", "mean_return"]].to_dict("list")
-    final, _ = save_weights(model, out / "policy", {
+    return run.finish(model, {
         **(manifest or {}), "config": policy_config,
         "algorithm": config.to_dict(), "training_worlds_seeds": list(seeds), "episodes": progress.episodes,
-        "steps": progress.steps, "wall_s": round(progress.wall_s, 1), "curve": curve})
-    return final
+        "steps": progress.steps, "wall_s": round(progress.wall_s, 1)})
 
 
-def collect(envs, model: ActorCritic, obs: dict, config: IPOConfig, episode_ids: np.ndarray, next_id: int,
-            ep_return: np.ndarray):
-    """Step all envs until ``batch_steps`` steps; returns the batch in per-env time order."""
+def collect(envs, model: ActorCritic, obs: np.ndarray, config: IPOConfig, episode_ids: np.ndarray, next_id: int,
+            ep_return: np.ndarray, episodes_left: int | None = None):
+    """Step all envs until ``batch_steps`` steps, or until ``episodes_left`` episodes have ended;
+    returns the batch in per-env time order."""
     n_envs = envs.num_envs
     per_env = math.ceil(config.batch_steps / n_envs)
     buf = {k: [[] for _ in range(n_envs)] for k in
@@ -138,6 +124,8 @@ def collect(envs, model: ActorCritic, obs: dict, config: IPOConfig, episode_ids:
     done_returns: list[float] = []
     state = obs
     for t in range(per_env):
+        if episodes_left is not None and episodes >= episodes_left:
+            break  # the budget is spent: a short last batch
         with torch.no_grad():
             s = torch.from_numpy(state)
             dist = model.dist(s)
@@ -155,8 +143,8 @@ def collect(envs, model: ActorCritic, obs: dict, config: IPOConfig, episode_ids:
                 boot_state[i] = info["final_obs"][i]
         with torch.no_grad():
             next_value = model.value(torch.from_numpy(boot_state)).numpy()
+        last = t == per_env - 1 or (episodes_left is not None and episodes + int(done.sum()) >= episodes_left)
         for i in range(n_envs):
-            last = t == per_env - 1
             buf["state"][i].append(state[i])
             buf["action"][i].append(int(action[i]))
             buf["logp"][i].append(float(logp[i]))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -47,3 +48,37 @@ def load_mono(stem: Path = MONO_STEM) -> MonoDepthNet:
     net = MonoDepthNet(MonoConfig.from_dict(manifest["config"]))
     load_weights(net, stem, manifest)
     return net.eval()
+
+
+def preview(scene_ref: str, path: str | None, out: Path) -> tuple[Path, dict]:
+    """RGB, true depth, mono depth and the autoencoder's reconstruction from a flight path's start,
+    side by side, as a PNG (``.png`` is added when ``out`` lacks it). Returns the PNG's path and
+    the mono estimate's errors on that frame."""
+    from fwcli.errors import UserError
+    from fwcli.perception.encoder import AutoEncoder, EncoderConfig
+    from fwcli.perception.mono import depth_errors
+    from fwcli.perception.sources import scene_kind
+    from fwcli.report.training_plot import plot_perception
+    from fwcli.world.mission import load_mission
+    from fwcli.world.render import RgbCamera
+    from fwcli.world.scene import load_scene
+
+    scene = load_scene(scene_ref)
+    mission, _ = load_mission(scene.name, scene)
+    names = [p.name for p in mission.paths]
+    if path is not None and path not in names:
+        raise UserError(f"no flight path '{path}' (paths: {', '.join(names)})")
+    p = mission.path(path or names[0])
+    rgb, depth = RgbCamera(scene.mesh, kind=scene_kind(scene)).render((*p.start_xy, mission.altitude_m), 0.0, 0.0,
+                                                                      math.radians(p.heading_deg))
+    with torch.no_grad():
+        est = load_mono()(torch.from_numpy(rgb).permute(2, 0, 1)[None].float())[0, 0].numpy()
+        ae = AutoEncoder(EncoderConfig.from_dict(read_manifest(ENCODER_STEM)["config"]))
+        load_weights(ae.encoder, ENCODER_STEM)
+        load_weights(ae.decoder, MODELS_DIR / "decoder")
+        recon = ae.eval()(torch.from_numpy(depth)[None, None])[0, 0].numpy()
+    errors = depth_errors(est, depth)
+    png = out if out.suffix == ".png" else out.with_name(out.name + ".png")
+    png.parent.mkdir(parents=True, exist_ok=True)
+    plot_perception(rgb, depth, est, recon, png, f"{scene.name} / {p.name}: mono AbsRel {errors['abs_rel']:.3f}")
+    return png, errors

@@ -108,3 +108,70 @@ def rgb_depth_batches(rgb: np.ndarray, depth: np.ndarray) -> Callable[[np.ndarra
         x = torch.from_numpy(rgb[idx]).permute(0, 3, 1, 2).float()
         return x, torch.from_numpy(depth[idx].astype(np.float32))[:, None]
     return get
+
+
+def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfig, out: Path,
+                on_batch: Callable[[int, float], None] | None = None) -> tuple[list[Path], dict]:
+    """Train the encoder (``kind`` 'encoder', as a depth autoencoder) or the monocular depth net
+    ('mono') on frames from ``fwcli perception collect``; write ``out`` .pt / .json / .png (and the
+    decoder beside the encoder). Returns the files written and the metrics."""
+    from fwcli.errors import UserError
+    from fwcli.perception.encoder import AutoEncoder, EncoderConfig, parameter_count
+    from fwcli.perception.mono import MonoConfig, MonoDepthNet, depth_errors
+    from fwcli.perception.weights import save_weights
+    from fwcli.provenance import file_sha256, provenance
+    from fwcli.report.training_plot import plot_curve
+
+    if not data.is_file():
+        raise UserError(f"{data}: no such data file (make one with 'fwcli perception collect')")
+    frames = np.load(data)
+    depth, rgb = frames["depth"], frames["rgb"]
+    torch.manual_seed(config.seed)
+    if kind == "encoder":
+        model = AutoEncoder(EncoderConfig())
+        batches, loss = depth_batches(depth), ae_loss
+    else:
+        model = MonoDepthNet(MonoConfig())
+        batches, loss = rgb_depth_batches(rgb, depth), mono_loss
+    out.parent.mkdir(parents=True, exist_ok=True)
+    checkpoint = out.with_suffix(".ckpt")
+    curve = fit(model, batches, loss, len(depth), config, checkpoint, on_batch=on_batch)
+    metrics: dict = {"val_loss": curve["val"][-1]}
+    if held_out is not None:
+        test = np.load(held_out)
+        model.eval()
+        with torch.no_grad():
+            if kind == "encoder":
+                metrics["held_out_l1_m"] = float(evaluate(model, depth_batches(test["depth"]), loss,
+                                                          np.arange(len(test["depth"])), config.batch) * 200.0)
+            else:
+                by_scene = {}
+                for s, name in enumerate(test["scene_names"]):
+                    idx = np.flatnonzero(test["scene"] == s)
+                    pred = np.concatenate([
+                        model(torch.from_numpy(test["rgb"][idx[i:i + 16]]).permute(0, 3, 1, 2).float())[:, 0].numpy()
+                        for i in range(0, len(idx), 16)])
+                    by_scene[str(name)] = depth_errors(pred, test["depth"][idx].astype(np.float32))
+                metrics["held_out"] = by_scene
+    module = model.encoder if kind == "encoder" else model
+    manifest = {
+        **provenance(), "seed": config.seed,
+        "data": {"file": str(data), "sha256": file_sha256(data), "frames": int(len(depth)),
+                 "scenes": [str(s) for s in frames["scene_names"]]},
+        "held_out_data": None if held_out is None else {"file": str(held_out), "sha256": file_sha256(held_out)},
+        "train_config": config.__dict__, "config": module.config.to_dict(),
+        "parameters": parameter_count(module), "curve": curve, "metrics": metrics,
+    }
+    pt, js = save_weights(module, out, manifest)
+    if kind == "encoder":
+        # The decoder ships beside the encoder only so reconstructions can be shown.
+        save_weights(model.decoder, out.with_name("decoder"), {**manifest, "config": model.decoder.config.to_dict(),
+                                                                "parameters": parameter_count(model.decoder)})
+    png = plot_curve(curve, out.with_suffix(".png"), f"{kind}: loss per epoch")
+    checkpoint.unlink(missing_ok=True)
+    return [pt, js, png], metrics
+
+
+def steps_per_run(frames: int, config: TrainConfig) -> int:
+    """Optimiser steps of a whole run, for a progress bar."""
+    return config.epochs * math.ceil(frames * (1 - config.val_fraction) / config.batch)

@@ -18,16 +18,12 @@ import trimesh
 from fwcli.config import Table, read_toml
 from fwcli.errors import UserError
 from fwcli.flight.aircraft import GeoReference
+from fwcli.provenance import project_root
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".stl", ".ply", ".off")
 UNITS_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "ft": 0.3048}
 # A scene for a 30 m/s UAV spans hundreds of metres to a few km; outside this the units are wrong.
 MIN_EXTENT_M, MAX_EXTENT_M = 20.0, 50_000.0
-
-
-def project_root() -> Path:
-    """The checkout fwcli runs from (where scenes/ and missions/ are)."""
-    return Path(__file__).resolve().parents[2]
 
 
 def shipped_scene_dir() -> Path:

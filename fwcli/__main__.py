@@ -1,0 +1,5 @@
+"""python -m fwcli: the command line."""
+
+from fwcli.cli import main
+
+main()
