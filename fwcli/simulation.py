@@ -79,7 +79,6 @@ class Simulation:
         self._rows: list[list[float]] = []
         self._state: FlightState | None = None
         self._command: Command | None = None
-        self.min_clearance_m = math.inf
 
     # -- episode ---------------------------------------------------------------------------
 
@@ -92,7 +91,6 @@ class Simulation:
                            self.scene.geo, self.rates, self.gains)
         self._rows = []
         self._command = None
-        self.min_clearance_m = math.inf
         self._state = self.aircraft.state()
         self._record(self._state)
         return self.observe()
@@ -174,7 +172,6 @@ class Simulation:
         if rotation is None:
             rotation = body_to_scene(s.roll_rad, s.pitch_rad, s.heading_rad)
         clearance = self.collision.clearance(s.position, rotation)
-        self.min_clearance_m = min(self.min_clearance_m, clearance)
         self._rows.append([s.t_s, s.x_m, s.y_m, s.z_m, s.airspeed_mps, math.degrees(s.roll_rad),
                            math.degrees(s.course_rad), clearance])
 

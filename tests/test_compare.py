@@ -155,3 +155,30 @@ def test_ship_policy_copies_weights_and_manifest_that_load(tmp_path, monkeypatch
     assert policy.shipped_policies() == ["ipo-ent0.05"]
     assert (tmp_path / "policies" / "ipo-ent0.05_reward_curve.png").is_file()
     assert policy.load_policy("ipo-ent0.05").provenance["weights_sha256"] == manifest["weights_sha256"]
+
+
+def test_runs_of_other_weights_are_labelled_and_kept_apart(cli, tmp_path):
+    """Two --weights runs of one method are two rows and a real paired test, not 'ipo vs ipo'."""
+    import shutil
+
+    from fwcli.models import POLICY_DIR
+
+    (tmp_path / "train" / "ppo-s0").mkdir(parents=True)
+    for suffix in (".pt", ".json"):
+        shutil.copy(POLICY_DIR / f"ppo{suffix}", tmp_path / "train" / "ppo-s0" / f"policy{suffix}")
+    runs = []
+    for name in ("ppo", "ipo"):
+        out = tmp_path / f"run-{name}"
+        args = ["--weights", str(tmp_path / "train" / "ppo-s0" / "policy.pt")] if name == "ppo" else []
+        r = cli("evaluate", "--scene", "valley", "--method", name, "--episodes", "2", "--out", str(out), *args)
+        assert r.code == 0, r.err
+        runs.append(out)
+    assert "ppo [ppo-s0/policy] on valley" in (runs[0] / "summary.md").read_text()
+    twice = tmp_path / "run-ipo-again"
+    assert cli("evaluate", "--scene", "valley", "--method", "ipo", "--episodes", "2", "--out", str(twice)).code == 0
+    r = cli("report", *map(str, [*runs, twice]), "--out", str(tmp_path / "rep"))
+    assert r.code == 0, r.err
+    table = pd.read_csv(tmp_path / "rep" / "comparison.csv")
+    assert table.label.tolist() == ["ppo [ppo-s0/policy]", "ipo (run-ipo)", "ipo (run-ipo-again)"]
+    md = (tmp_path / "rep" / "comparison.md").read_text()
+    assert "ppo [ppo-s0/policy] vs ipo (run-ipo)" in md and "ipo vs ipo" not in md

@@ -77,3 +77,21 @@ def test_episode_metrics_of_a_scripted_track():
     assert out["min_clearance_m"] == 40.0
     assert out["max_abs_course_rate_deg_s"] == 0.0
     assert set(out) == set(m.METRIC_COLUMNS)
+
+
+def test_clearance_is_summarised_per_episode_not_by_the_one_collision():
+    """One collision (clearance 0) must not make the run's clearance 0: median and 5th
+    percentile over successful episodes, and over all, from each episode's closest approach."""
+    import pandas as pd
+
+    from fwcli.report.tables import success_row
+
+    clearances = [0.0, *range(10, 30)]  # one collision, twenty successes at 10..29 m
+    df = pd.DataFrame({"outcome": ["collision"] + ["success"] * 20, "min_clearance_m": clearances,
+                       **{m: 1.0 for m in ("flight_time_s", "path_length_ratio", "cross_track_rms_m",
+                                           "mean_abs_course_rate_deg_s", "max_bank_deg", "curvature_integral_rad")}})
+    row = success_row(df)
+    assert row["clearance_median_m"] == 19.5
+    assert row["clearance_p5_m"] == pytest.approx(10 + 0.05 * 19)  # linear between order statistics
+    assert row["clearance_median_all_m"] == 19.0
+    assert row["clearance_p5_all_m"] == pytest.approx(10.0)

@@ -31,6 +31,7 @@ def evaluate(
     from fwcli.evaluate.runner import default_run_dir, plan_run, run_evaluation
     from fwcli.methods.registry import default_method, method_options
     from fwcli.report.build import build_run_report, read_run
+    from fwcli.report.tables import run_label
 
     if resume is not None:
         given = {"--scene": scene, "--method": method, "--mission": mission, "--seed": seed, "--out": out,
@@ -74,7 +75,6 @@ def evaluate(
                                extend_to=episodes if resume else None)
     paths = build_run_report(flown.path)
     manifest, df = read_run(flown.path)
-    label = manifest["config"].get("label") or manifest["config"]["method"]
-    out_console.print(outcome_table(df, f"{label} on {manifest['scene']['name']} ({len(df)} episodes)"))
+    out_console.print(outcome_table(df, f"{run_label(manifest)} on {manifest['scene']['name']} ({len(df)} episodes)"))
     out_console.print(f"run directory: {flown.path} ({', '.join(p.name for p in paths)})")
     err_console.print(f"[dim]{time.perf_counter() - t0:.1f} s[/]")

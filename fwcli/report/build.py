@@ -10,7 +10,15 @@ import pandas as pd
 
 from fwcli.errors import UserError
 from fwcli.report.run_plots import plot_trajectories, plot_xy_trend
-from fwcli.report.tables import comparison, comparison_markdown, paired_tests, summarize, summary_markdown
+from fwcli.report.tables import (
+    comparison,
+    comparison_markdown,
+    distinct_labels,
+    paired_tests,
+    run_label,
+    summarize,
+    summary_markdown,
+)
 
 
 def read_run(run_dir: Path) -> tuple[dict, pd.DataFrame]:
@@ -29,7 +37,7 @@ def build_run_report(run_dir: Path) -> list[Path]:
     manifest, df = read_run(run_dir)
     (run_dir / "summary.md").write_text(summary_markdown(df, manifest))
     summarize(df).to_csv(run_dir / "summary.csv", index=False)
-    title = f"{manifest['config']['method']} on {manifest['scene']['name']}: {len(df)} episodes"
+    title = f"{run_label(manifest)} on {manifest['scene']['name']}: {len(df)} episodes"
     airspeed = manifest["mission"]["resolved"]["airspeed_mps"]
     return [run_dir / "summary.md", run_dir / "summary.csv",
             plot_trajectories(run_dir, df, title), plot_xy_trend(run_dir, df, airspeed)]
@@ -38,7 +46,7 @@ def build_run_report(run_dir: Path) -> list[Path]:
 def build_comparison(run_dirs: Sequence[Path], out: Path) -> list[Path]:
     """comparison.md and comparison.csv: methods x scenes, and paired tests of the first run on
     each scene against the later ones."""
-    runs = [read_run(d) for d in run_dirs]
+    runs = distinct_labels([read_run(d) for d in run_dirs], [d.name for d in run_dirs])
     table = comparison(runs)
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "comparison.csv", index=False)

@@ -30,7 +30,7 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
         r = success_row(df)
         rows.append({"method": m, "scene": s, **{k: r[k] for k in ("episodes", "successes", "success_rate", "ci95_low",
                      "ci95_high", "path_length_ratio", "mean_abs_course_rate_deg_s", "curvature_integral_rad",
-                     "min_clearance_m")}})
+                     "clearance_median_m", "clearance_p5_m")}})
     table = pd.DataFrame(rows)
     table.to_csv(out / "table2.csv", index=False)
     md = ["# Table II on our scenes", "",
@@ -53,11 +53,13 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
     if tests:
         md += ["", "Paired exact McNemar tests (episodes where only one of the two succeeded):", "",
                markdown_table(["comparison", "scene", "paired episodes", f"only {first}", "only other", "p"], tests)]
-    md += ["", "Smoothness and path length (means over successful episodes; clearance: minimum over all):", "",
+    md += ["", "Smoothness and path length (means over successful episodes; clearance: each successful episode's "
+           "closest approach, median and 5th percentile):", "",
            markdown_table(["method", "scene", "path length ratio", "mean abs course rate (deg/s)",
-                           "curvature integral (rad)", "min clearance (m)"],
+                           "curvature integral (rad)", "clearance median (m)", "clearance 5th pct (m)"],
                           [[r.method, r.scene, r.path_length_ratio, r.mean_abs_course_rate_deg_s,
-                            r.curvature_integral_rad, r.min_clearance_m] for r in table.itertuples()])]
+                            r.curvature_integral_rad, r.clearance_median_m, r.clearance_p5_m]
+                           for r in table.itertuples()])]
     written = [out / "table2.md", out / "table2.csv"]
     if seed_runs:
         spread = seed_table(seed_runs, methods, scenes)

@@ -26,7 +26,10 @@ def success_row(df: pd.DataFrame) -> dict:
     ok = df[df["outcome"] == "success"]
     for m in SUCCESS_METRICS:
         row[m] = float(ok[m].mean()) if len(ok) else math.nan
-    row["min_clearance_m"] = float(df["min_clearance_m"].min()) if n else math.nan
+    # Each episode's closest approach; one collision's 0 must not stand for the whole run.
+    for suffix, group in (("", ok["min_clearance_m"]), ("_all", df["min_clearance_m"])):
+        row[f"clearance_median{suffix}_m"] = float(group.median()) if len(group) else math.nan
+        row[f"clearance_p5{suffix}_m"] = float(group.quantile(0.05)) if len(group) else math.nan
     if "time_decision_p50_ms" in df:
         row["decision_p50_ms"] = float(df["time_decision_p50_ms"].median())
         row["decision_p95_ms"] = float(df["time_decision_p95_ms"].median())
@@ -62,7 +65,7 @@ def summary_markdown(df: pd.DataFrame, manifest: dict) -> str:
     cfg = manifest.get("config", {})
     scene = manifest.get("scene", {}).get("name", cfg.get("scene"))
     lines = [
-        f"# {cfg.get('method')} on {scene}",
+        f"# {run_label(manifest)} on {scene}",
         "",
         f"{len(df)} episodes, seed {cfg.get('seed')}, depth {cfg.get('depth_source', 'oracle')}; "
         f"git {manifest.get('git_revision', 'unknown')}. Success rates with Wilson 95% intervals.",
@@ -75,13 +78,22 @@ def summary_markdown(df: pd.DataFrame, manifest: dict) -> str:
              for r in s.itertuples()],
         ),
         "",
-        "## Metrics (means over successful episodes; clearance: minimum over all)",
+        "## Metrics (means over successful episodes)",
         "",
         markdown_table(
             ["path", "flight time (s)", "path length ratio", "cross-track RMS (m)", "mean abs course rate (deg/s)",
-             "max bank (deg)", "curvature integral (rad)", "min clearance (m)"],
+             "max bank (deg)", "curvature integral (rad)"],
             [[r.path, r.flight_time_s, r.path_length_ratio, r.cross_track_rms_m, r.mean_abs_course_rate_deg_s,
-              r.max_bank_deg, r.curvature_integral_rad, r.min_clearance_m] for r in s.itertuples()],
+              r.max_bank_deg, r.curvature_integral_rad] for r in s.itertuples()],
+        ),
+        "",
+        "## Clearance (each episode's closest approach to a surface, metres)",
+        "",
+        markdown_table(
+            ["path", "successful: median", "successful: 5th percentile", "all episodes: median",
+             "all episodes: 5th percentile"],
+            [[r.path, r.clearance_median_m, r.clearance_p5_m, r.clearance_median_all_m, r.clearance_p5_all_m]
+             for r in s.itertuples()],
         ),
     ]
     if "decision_p50_ms" in s:
@@ -101,9 +113,23 @@ def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
 
 
 def run_label(manifest: dict) -> str:
-    """The method, and its depth source when it is not the oracle: 'mpp', 'mpp (mono depth)'."""
-    depth = manifest["config"].get("depth_source", "oracle")
-    return manifest["config"]["method"] + ("" if depth == "oracle" else f" ({depth} depth)")
+    """The run's label (its method, or the weights it flew: 'ipo [ppo-s1/policy]'), and its depth
+    source when it is not the oracle: 'mpp', 'mpp (mono depth)'."""
+    cfg = manifest["config"]
+    depth = cfg.get("depth_source", "oracle")
+    return (cfg.get("label") or cfg["method"]) + ("" if depth == "oracle" else f" ({depth} depth)")
+
+
+def distinct_labels(runs: Sequence[tuple[dict, pd.DataFrame]], names: Sequence[str]) -> list[tuple[dict, pd.DataFrame]]:
+    """The runs with labels that tell apart two runs of one label on one scene (by their
+    directory ``names``), so no table row or paired test stands for two runs."""
+    keys = [(run_label(m), m["scene"]["name"]) for m, _ in runs]
+    out = []
+    for (m, df), key, name in zip(runs, keys, names, strict=True):
+        if keys.count(key) > 1:
+            m = {**m, "config": {**m["config"], "label": f"{key[0]} ({name})"}}
+        out.append((m, df))
+    return out
 
 
 def comparison(runs: Sequence[tuple[dict, pd.DataFrame]]) -> pd.DataFrame:
@@ -116,7 +142,7 @@ def comparison(runs: Sequence[tuple[dict, pd.DataFrame]]) -> pd.DataFrame:
                      "seed": cfg["seed"],
                      "depth": cfg.get("depth_source", "oracle"), **{k: r[k] for k in
                      ("episodes", "successes", "success_rate", "ci95_low", "ci95_high", "path_length_ratio",
-                      "mean_abs_course_rate_deg_s", "min_clearance_m")}})
+                      "mean_abs_course_rate_deg_s", "clearance_median_m", "clearance_p5_m")}})
     return pd.DataFrame(rows)
 
 
