@@ -91,9 +91,9 @@ def test_empty_sky_accepts_every_primitive_inside_the_field_of_view():
     assert n_checked >= 10
 
 
-def fly(folder, boxes, target, episodes=3):
+def fly(folder, boxes, target, episodes=3, altitude=40.0, name="test"):
     scene_toml, mission_toml = write_world(folder, boxes, target=target, bounds=((0, -400, -5), (1600, 400, 300)),
-                                           episodes=episodes)
+                                           episodes=episodes, altitude=altitude, name=name)
     mission, scene = load_mission(mission_toml)
     sim = Simulation(scene, mission)
     planner = MotionPrimitivePlanner()
@@ -115,4 +115,20 @@ def test_avoids_a_single_wall_across_the_path(tmp_path):
         assert rec.row["outcome"] == "success", rec.row
         assert rec.row["max_bank_deg"] <= 45.0 + 1e-9
     # The direct path would have hit the wall: the planner really went round it.
+    assert all(rec.trajectory[(rec.trajectory.x_m - 500).abs() < 5].y_m.abs().min() > 40.0 for rec in records)
+
+
+@pytest.mark.parametrize("altitude", [15.0, 20.0, 30.0])
+def test_low_flight_over_an_empty_plane_is_not_blocked_by_the_ground(tmp_path, altitude):
+    """The ground below flight level is no obstacle to level primitives: 1100 m east over a flat
+    plane at 15-30 m, every episode reaches the target with no emergency turn."""
+    records = fly(tmp_path, [], target=(1140.0, 0.0), episodes=4, altitude=altitude)
+    assert [r.row["outcome"] for r in records] == ["success"] * 4
+    assert all(r.row["mpp_emergency_turns"] == 0 for r in records)
+
+
+def test_at_low_altitude_a_wall_across_the_path_is_still_avoided(tmp_path):
+    wall = [((500.0, 0.0, 30.0), (6.0, 80.0, 60.0))]
+    records = fly(tmp_path, wall, target=(1000.0, 0.0), episodes=2, altitude=20.0)
+    assert all(rec.row["outcome"] == "success" for rec in records), [r.row["outcome"] for r in records]
     assert all(rec.trajectory[(rec.trajectory.x_m - 500).abs() < 5].y_m.abs().min() > 40.0 for rec in records)

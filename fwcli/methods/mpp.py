@@ -57,6 +57,11 @@ class MPPConfig:
     """Past depth frames also consulted for points unknown in the newest (0: off)."""
     escape_check: bool = False
     """Require a max-bank turn-around from the committed segment's end to be known-free."""
+    level_margin_m: float = 10.0
+    """Surfaces more than this below flight level are not obstacles: every primitive is flown
+    level at the current altitude. Without it the ground itself blocks low flight (at 20 m, a
+    point 110 m ahead with its 15.5 m safety radius has ground pixels in its window nearer than
+    its far side, so every primitive looked blocked)."""
 
     def __post_init__(self) -> None:
         if self.n_banks < 2 or self.plan_hz <= 0 or self.horizon_s <= 0 or self.t_delay_s < 0:
@@ -144,11 +149,18 @@ class DepthFrame:
     HALF_SIZES = (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 19, 24, 30, 38, 48, 60, 75, 94, 118, 148)
 
     def __init__(self, depth: np.ndarray, position, roll: float, pitch: float, heading: float,
-                 camera: CameraConfig):
+                 camera: CameraConfig, level_margin_m: float | None = None, rays_body: np.ndarray | None = None):
         self.position = np.asarray(position, dtype=np.float64)
         self.rotation = body_to_scene(roll, pitch, heading)
         self.camera = camera
         d = np.nan_to_num(depth.astype(np.float32), nan=-1.0)  # NaN: unknown, reads as blocked
+        if level_margin_m is not None:
+            # Each pixel's hit height: z-depth times its ray's scene-frame rise per unit of forward
+            # depth. Hits well below flight level read as free (max range).
+            rays = camera.pixel_rays_body() if rays_body is None else rays_body
+            rise = (rays @ self.rotation[2]).reshape(d.shape).astype(np.float32)
+            below = d * rise < -level_margin_m
+            d = np.where(below & (d >= 0), np.float32(camera.max_range_m), d)
         # Min filters compose (a box of half-size a then b is one of a + b), so each level is
         # the previous one eroded by the difference: far cheaper than each from scratch.
         levels = [d]
@@ -198,6 +210,7 @@ class MotionPrimitivePlanner:
         c = config
         limit = math.radians(c.bank_limit_deg)
         self.banks = np.linspace(-limit, limit, c.n_banks)
+        self._rays_body = camera.pixel_rays_body()
         self._frames: list[DepthFrame] = []
 
     # -- Method protocol --------------------------------------------------------------------
@@ -217,7 +230,8 @@ class MotionPrimitivePlanner:
 
     def act(self, obs: Observation) -> Command:
         c = self.config
-        frame = DepthFrame(obs.depth, obs.position, obs.bank_rad, obs.pitch_rad, obs.heading_rad, self.camera)
+        frame = DepthFrame(obs.depth, obs.position, obs.bank_rad, obs.pitch_rad, obs.heading_rad, self.camera,
+                           c.level_margin_m, self._rays_body)
         self._frames = [frame] + self._frames[: c.memory_frames]
         self.plans += 1
         best = self._plan(obs)
