@@ -139,7 +139,9 @@ def _point(value: Any, where: str, dims: int) -> tuple[float, ...]:
 
 # --- flight plans (fwcli fly) -------------------------------------------------------------
 
-AIRSPEED_RANGE_MPS = (12.0, 32.0)  # X8 envelope in our model: stall below, no trim above
+AIRSPEED_RANGE_MPS = (12.0, 32.0)
+"""The X8's envelope in our model: it stalls below 12 m/s; above ~32 m/s Gryte's thrust law
+cannot hold level flight. Flight plans, missions and the aircraft all check against this."""
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from fwcli import ENV_ID  # noqa: F401  (registered on import of fwcli)
 from fwcli.mdp import (
     D_MAX_M,
     MAX_DISTANCE_FEATURE,
@@ -33,8 +34,6 @@ from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.camera import CameraConfig
 from fwcli.world.mission import Mission, load_mission
 from fwcli.world.scene import Scene, load_scene
-
-ENV_ID = "fwcli/FixedWingAvoid-v0"
 
 
 @dataclass(frozen=True)
@@ -179,9 +178,6 @@ class FixedWingAvoidEnv(gym.Env):
             outcome = "timeout"
         info = {"outcome": outcome, "reward_terms": terms, "decisions": self._decisions}
         return self._observation(obs), float(sum(terms.values())), terminated, truncated, info
-
-
-gym.register(id=ENV_ID, entry_point="fwcli.env:FixedWingAvoidEnv")
 
 
 class MultiWorldEnv(FixedWingAvoidEnv):

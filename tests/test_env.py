@@ -155,3 +155,16 @@ def test_the_env_state_is_the_state_a_policy_flies_with(world):
     method.reset(env.mission, spec)
     method.act(obs)
     np.testing.assert_array_equal(seen[0], state)
+
+
+def test_the_env_is_made_by_id_after_importing_fwcli_alone(world):
+    import subprocess
+    import sys
+
+    scene, mission = world
+    for prelude, env_id in (("import gymnasium as gym, fwcli", "fwcli/FixedWingAvoid-v0"),
+                            ("import gymnasium as gym", "fwcli:fwcli/FixedWingAvoid-v0")):
+        code = (f"{prelude}; env = gym.make({env_id!r}, scene={str(scene)!r}, mission={str(mission)!r});"
+                "obs, info = env.reset(seed=0); print(sorted(obs), info['spec'].path)")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        assert out.strip() == "['depth', 'target'] a"

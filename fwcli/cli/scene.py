@@ -66,7 +66,7 @@ def show(
 
 @app.command("build")
 def build(
-    kind: Annotated[str, typer.Argument(help="Scene kind: city, line-cruising or valley.")],
+    kind: Annotated[str, typer.Argument(help="Scene kind: one of the generators' (fwcli scene list shows the shipped ones).")],
     seed: Annotated[int, typer.Option(help="Generator seed; 0 makes the shipped scene.", min=0)] = 0,
     out: Annotated[Path | None, typer.Option(
         help="Root for scenes/ and missions/ (default: this checkout, i.e. regenerate in place).")] = None,

@@ -15,6 +15,7 @@ from importlib import resources
 
 import jsbsim
 
+from fwcli.config import AIRSPEED_RANGE_MPS
 from fwcli.errors import SimError
 from fwcli.flight.autopilot import Autopilot, AutopilotGains, psi_to_heading
 
@@ -176,9 +177,9 @@ class X8:
     ):
         if not all(math.isfinite(v) for v in (x_m, y_m, z_m, heading_rad, airspeed_mps)):
             raise ValueError("start position, heading and airspeed must be finite")
-        if not 12.0 <= airspeed_mps <= 32.0:
-            # Gryte's thrust law cannot hold level flight above ~32 m/s; below 12 m/s the X8 stalls.
-            raise ValueError(f"airspeed_mps must be within 12..32 m/s for the X8, got {airspeed_mps}")
+        lo, hi = AIRSPEED_RANGE_MPS
+        if not lo <= airspeed_mps <= hi:
+            raise ValueError(f"airspeed_mps must be within {lo:g}..{hi:g} m/s for the X8, got {airspeed_mps}")
         self.geo = geo
         self.rates = rates
         # JSBSim prints a banner on stdout unless JSBSIM_DEBUG says otherwise; stdout is ours.

@@ -139,11 +139,6 @@ class Autopilot:
         self._bank_mode.set_double_value(1.0)
 
     @property
-    def bank_command_rad(self) -> float:
-        """The bank the course loop asks for now (positive: right wing down)."""
-        return self._fdm["ap/bank-cmd-rad"]
-
-    @property
     def integrators(self) -> dict[str, float]:
         """Integrator outputs of the altitude and airspeed loops (state kept across steps)."""
         # FGPID's output is kp*e + integral; the integral alone is output minus the P part.

@@ -21,8 +21,9 @@ from fwcli.evaluate.metrics import wilson_interval
 from fwcli.learning.worlds import VALIDATION_SEED
 from fwcli.perception.weights import beside, read_manifest, same_weights, sha256
 from fwcli.world.build import build, scene_name
+from fwcli.world.generators import SCENE_KINDS
 
-KINDS = ("city", "line-cruising", "valley")
+KINDS = SCENE_KINDS
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fwcli.world.build import GEO, generate, mission_from, scene_name
+from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
 
@@ -23,5 +24,5 @@ def make_world(kind: str, seed: int) -> tuple[Scene, Mission]:
 
 
 def training_worlds(seeds: tuple[int, ...] = TRAIN_SEEDS,
-                    kinds: tuple[str, ...] = ("city", "line-cruising", "valley")) -> list[tuple[Scene, Mission]]:
+                    kinds: tuple[str, ...] = SCENE_KINDS) -> list[tuple[Scene, Mission]]:
     return [make_world(kind, seed) for kind in kinds for seed in seeds]

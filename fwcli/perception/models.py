@@ -29,12 +29,6 @@ class LatentEncoder:
             x = torch.from_numpy(np.nan_to_num(depth, nan=0.0).astype(np.float32))[None, None]
             return self.encoder(x)[0].numpy()
 
-    def batch(self, depth: np.ndarray) -> np.ndarray:
-        """(B, H, W) -> (B, K), for parallel envs."""
-        with torch.no_grad():
-            x = torch.from_numpy(np.nan_to_num(depth, nan=0.0).astype(np.float32))[:, None]
-            return self.encoder(x).numpy()
-
 
 def load_encoder(stem: Path = ENCODER_STEM) -> LatentEncoder:
     manifest = read_manifest(stem)

@@ -17,6 +17,8 @@ from fwcli.report.tables import fmt_rate, markdown_table, mcnemar, success_row  
 
 PAPER = {"ipo": (86.0, 80.0, 74.0), "ppo": (82.0, 76.0, 69.0), "trpo": (80.0, 74.0, 68.0),
          "a3c": (78.0, 72.0, 66.0), "dqn": (77.0, 70.0, 64.0), "ddpg": (76.0, 68.0, 62.0)}
+PAPER_SCENES = ("city", "line-cruising", "valley")
+"""The columns of the paper's Table II (their scenes, the kinds of ours)."""
 
 
 def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Path,
@@ -40,7 +42,7 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
                        int(table[(table.method == m) & (table.scene == s)].episodes.iloc[0])) for s in scenes]]
         for m in methods]))
     shown = [m for m in methods if m in PAPER]
-    if shown and scenes == ["city", "line-cruising", "valley"]:
+    if shown and tuple(scenes) == PAPER_SCENES:
         md += ["", "The paper's Table II (its scenes, not ours: compare order and spread):", "",
                markdown_table(["method", *scenes], [[m, *PAPER[m]] for m in shown])]
     first = methods[0]

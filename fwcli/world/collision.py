@@ -14,8 +14,6 @@ import fcl
 import numpy as np
 import trimesh
 
-from fwcli.world.frames import body_to_scene
-
 
 @dataclass(frozen=True)
 class BodyBox:
@@ -62,9 +60,3 @@ class CollisionWorld:
         self._place(position, rotation)
         d = fcl.distance(self._uav, self._scene, self._distance_request, fcl.DistanceResult())
         return max(float(d), 0.0)
-
-    def attitude(self, roll_rad: float, pitch_rad: float, heading_rad: float) -> np.ndarray:
-        """Set the body's orientation for the following checks; returns the rotation."""
-        rotation = body_to_scene(roll_rad, pitch_rad, heading_rad)
-        self._uav.setRotation(rotation)
-        return rotation

@@ -312,3 +312,5 @@ GENERATORS: dict[str, Callable[[int], GeneratedScene]] = {
     "line-cruising": line_cruising,
     "valley": valley,
 }
+SCENE_KINDS = tuple(GENERATORS)
+"""The kinds of scene, in the paper's order; each shipped scene is its kind at seed 0."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -26,12 +27,19 @@ UNITS_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "ft": 0.3048}
 MIN_EXTENT_M, MAX_EXTENT_M = 20.0, 50_000.0
 
 
+def shipped_data_dir(name: str) -> Path:
+    """``scenes`` or ``missions``: package data of an installed fwcli (fwcli/scenes, put there by
+    setup.py), or the folder at the top of a checkout (an editable install)."""
+    packaged = Path(str(resources.files("fwcli"))) / name
+    return packaged if packaged.is_dir() else project_root() / name
+
+
 def shipped_scene_dir() -> Path:
-    return project_root() / "scenes"
+    return shipped_data_dir("scenes")
 
 
 def shipped_mission_dir() -> Path:
-    return project_root() / "missions"
+    return shipped_data_dir("missions")
 
 
 def shipped_scene_names() -> list[str]:

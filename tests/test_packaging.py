@@ -1,0 +1,28 @@
+"""An installed fwcli (not a checkout) finds its scenes, missions, X8 model and weights as package data."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_a_wheel_carries_the_shipped_data_and_finds_it_installed(tmp_path):
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(ROOT),
+                    "-w", str(tmp_path / "wheel")], check=True, capture_output=True)
+    wheel = next((tmp_path / "wheel").glob("fwcli-*.whl"))
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(tmp_path / "site"),
+                    str(wheel)], check=True, capture_output=True)
+    probe = ("import fwcli, fwcli.world.scene as s, fwcli.world.mission as m, fwcli.flight.aircraft as a;"
+             "from fwcli.models import POLICY_DIR;"
+             "print(fwcli.__file__); print(s.shipped_scene_names()); print(m.load_mission('valley')[0].name);"
+             "print(os.path.isfile(os.path.join(a.aircraft_root(), 'aircraft', 'x8', 'x8.xml')));"
+             "print((POLICY_DIR / 'ipo.pt').is_file())")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "site")}
+    out = subprocess.run([sys.executable, "-c", "import os;" + probe], cwd=tmp_path, env=env, check=True,
+                         capture_output=True, text=True).stdout.splitlines()
+    assert out[0].startswith(str(tmp_path / "site"))  # the installed copy, not this checkout
+    assert out[1:] == ["['city', 'line-cruising', 'valley']", "valley", "True", "True"]
