@@ -17,12 +17,12 @@ from fwcli.errors import SimError
 from fwcli.flight import X8, AutopilotGains, FlightState, Rates
 from fwcli.flight.guidance import course_to
 from fwcli.mdp import Bank, Command, EpisodeSpec, Observation, Waypoint
-from fwcli.perception.sources import make_depth_source, scene_kind
+from fwcli.perception.sources import make_depth_source
 from fwcli.world.camera import CameraConfig, DepthCamera
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
 from fwcli.world.mission import Mission
-from fwcli.world.render import RgbCamera
+from fwcli.world.render import RgbCamera, scene_kind
 from fwcli.world.scene import Scene
 
 TRAJECTORY_COLUMNS = ["t_s", "x_m", "y_m", "z_m", "airspeed_mps", "bank_deg", "course_deg", "clearance_m"]

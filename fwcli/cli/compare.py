@@ -32,7 +32,8 @@ def compare(
     resumed, so adding a method or a seed flies only what is new."""
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
-    from fwcli.evaluate.compare import Comparison, fly_methods, fly_seeds
+    from fwcli.evaluate.compare import Comparison, fly_methods
+    from fwcli.learning.seeds import fly_seeds
     from fwcli.provenance import command
     from fwcli.report.compare import training_reports, write_comparison
 

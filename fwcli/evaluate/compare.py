@@ -1,6 +1,7 @@
 """The flights behind ``fwcli compare``: every method on every scene on the same episodes, and
 every trained seed of a compared method on those episodes too. Finished runs are resumed, not
-flown again, so a compare can be stopped and rerun, or extended by a method or a seed."""
+flown again, so a compare can be stopped and rerun, or extended by a method. Every trained seed
+of a method (``fwcli.learning.seeds``) flies through the same ``fly``."""
 
 from __future__ import annotations
 
@@ -50,7 +51,7 @@ def is_mission_file(ref: str) -> bool:
     return path.suffix == ".toml" and path.is_file() and "paths" in read_toml(path)
 
 
-def _fly(config: RunConfig, run_dir: Path, workers: int, log: Callable[[str], None], what: str) -> None:
+def fly(config: RunConfig, run_dir: Path, workers: int, log: Callable[[str], None], what: str) -> None:
     done = (run_dir / "manifest.json").is_file()
     log(f"{'resuming' if done else 'running'} {what}")
     run_evaluation(config, run_dir, workers=workers, resume=done)
@@ -62,28 +63,5 @@ def fly_methods(c: Comparison, log: Callable[[str], None] = print) -> dict[tuple
     for scene in c.scenes:
         for m in c.methods:
             runs[(m, scene)] = c.out / f"{Path(scene).stem}-{m}"
-            _fly(c.config(scene, m), runs[(m, scene)], c.workers, log, f"{m} on {scene}")
+            fly(c.config(scene, m), runs[(m, scene)], c.workers, log, f"{m} on {scene}")
     return runs
-
-
-def fly_seeds(c: Comparison, training: Path, runs: dict, log: Callable[[str], None] = print) -> dict:
-    """{(method, scene): [(training seed, run dir)]}: every trained seed of a compared method on
-    the same episodes. The seed whose weights are the shipped ones reuses the main run."""
-    from fwcli.learning.runs import finished_runs, method_of
-    from fwcli.models import POLICY_DIR
-    from fwcli.perception.weights import read_manifest
-
-    found: dict = {}
-    for tag, train_seed, run_dir in finished_runs(training):
-        method = method_of(tag)
-        if method not in c.methods:
-            continue
-        # A seed's policy: the checkpoint chosen on validation worlds if there is one (fwcli select).
-        stem = (run_dir / ("selected" if (run_dir / "selected.json").is_file() else "policy")).resolve()
-        same = read_manifest(stem)["weights_sha256"] == read_manifest(POLICY_DIR / method)["weights_sha256"]
-        for scene in c.scenes:
-            target = runs[(method, scene)] if same else c.out / "seeds" / f"{Path(scene).stem}-{tag}-s{train_seed}"
-            if not same:
-                _fly(c.config(scene, method, stem), target, c.workers, log, f"{tag} seed {train_seed} on {scene}")
-            found.setdefault((method, scene), []).append((train_seed, target))
-    return found

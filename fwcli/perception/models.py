@@ -51,10 +51,9 @@ def preview(scene_ref: str, path: str | None, out: Path) -> tuple[Path, dict]:
     from fwcli.errors import UserError
     from fwcli.perception.encoder import AutoEncoder, EncoderConfig
     from fwcli.perception.mono import depth_errors
-    from fwcli.perception.sources import scene_kind
     from fwcli.report.training_plot import plot_perception
     from fwcli.world.mission import load_mission
-    from fwcli.world.render import RgbCamera
+    from fwcli.world.render import RgbCamera, scene_kind
     from fwcli.world.scene import load_scene
 
     scene = load_scene(scene_ref)

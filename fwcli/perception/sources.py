@@ -54,8 +54,3 @@ def make_depth_source(name: str) -> DepthSource | None:
         return MonoDepth(load_mono())
     return None
 
-
-def scene_kind(scene) -> str:
-    """The palette a scene is rendered with: its generator's kind, else generic."""
-    generator = str(scene.meta.get("generator") or "")
-    return generator.replace("_", "-") if generator else "generic"

@@ -20,6 +20,12 @@ HAZE_M = 350.0
 """Distance over which haze covers 63% of a surface's colour."""
 
 
+def scene_kind(scene) -> str:
+    """The palette a scene is rendered with: its generator's kind, else generic."""
+    generator = str(scene.meta.get("generator") or "")
+    return generator.replace("_", "-") if generator else "generic"
+
+
 def face_colours(mesh: trimesh.Trimesh, kind: str = "generic", seed: int = 0) -> np.ndarray:
     """(F, 3) float32 base colour per triangle from its orientation, height and a seeded jitter."""
     rng = np.random.default_rng(seed)
