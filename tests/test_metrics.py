@@ -95,3 +95,14 @@ def test_clearance_is_summarised_per_episode_not_by_the_one_collision():
     assert row["clearance_p5_m"] == pytest.approx(10 + 0.05 * 19)  # linear between order statistics
     assert row["clearance_median_all_m"] == 19.0
     assert row["clearance_p5_all_m"] == pytest.approx(10.0)
+
+
+def test_plot_legends_name_every_outcome_present_with_its_count():
+    import pandas as pd
+
+    from fwcli.report.run_plots import map_handles, outcome_handles
+
+    df = pd.DataFrame({"outcome": ["success"] * 3 + ["collision", "out_of_bounds", "collision"]})
+    assert [h.get_label() for h in outcome_handles(df)] == ["success (3)", "collision (2)", "out of bounds (1)"]
+    labels = [h.get_label() for h in map_handles({"goal_radius_m": 30.0, "altitude_m": 40.0})]
+    assert labels[0] == "goal: within 30 m of the target" and "40 m flight altitude" in labels[-1]

@@ -9,9 +9,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 
 from fwcli.report.build import read_run  # noqa: E402
-from fwcli.report.run_plots import _trajectory, load_scene_map  # noqa: E402
+from fwcli.report.run_plots import draw_expected, draw_flights, load_scene_map, map_handles, outcome_handles  # noqa: E402
 from fwcli.report.scene_plot import draw_map  # noqa: E402
 from fwcli.report.tables import fmt_rate, markdown_table, mcnemar, success_row  # noqa: E402
 
@@ -113,23 +114,25 @@ def seed_table(seed_runs: dict, methods: list[str], scenes: list[str]) -> pd.Dat
 
 
 def plot_pair(runs, data, a: str, b: str, scenes: list[str], out_png: Path) -> Path:
-    fig, axes = plt.subplots(len(scenes), 2, figsize=(14, 4.5 * len(scenes)), squeeze=False, constrained_layout=True)
+    """The two methods' flights side by side on every scene, over the map, coloured by outcome."""
+    fig, axes = plt.subplots(len(scenes), 2, figsize=(14, 4.5 * len(scenes) + 0.8), squeeze=False,
+                             constrained_layout=True)
     for r, s in enumerate(scenes):
         for c, m in enumerate((a, b)):
             ax = axes[r, c]
             run_dir = runs[(m, s)]
             smap = load_scene_map(run_dir)
             draw_map(ax, smap["z"], tuple(smap["extent"]), float(smap["altitude_m"]))
-            for e in smap["paths"].values():
-                ax.plot(e[:, 0], e[:, 1], "k--", lw=1.0)
             df = data[(m, s)][1]
-            for row in df.itertuples():
-                t = _trajectory(run_dir, row.episode)
-                if t is not None:
-                    colour = "tab:green" if row.outcome == "success" else "tab:red"
-                    ax.plot(t.x_m, t.y_m, color=colour, lw=0.5, alpha=0.5)
+            draw_flights(ax, run_dir, df)
+            draw_expected(ax, smap)
             k = int((df.outcome == "success").sum())
             ax.set_title(f"{m} on {s}: {fmt_rate(k, len(df))} % success")
+            ax.legend(handles=outcome_handles(df), loc="upper right", fontsize=7)
+    smap = load_scene_map(runs[(a, scenes[0])])
+    handles = [Line2D([], [], color="k", ls="--", label="expected paths (dashed, one colour per path)"),
+               *map_handles(smap, altitude=False)]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
     fig.savefig(out_png, dpi=90)
     plt.close(fig)
     return out_png

@@ -11,6 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib import patheffects  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 from fwcli.report.scene_plot import PATH_COLOURS, draw_map  # noqa: E402
 
@@ -30,28 +33,73 @@ def _trajectory(run_dir: Path, episode: int) -> pd.DataFrame | None:
     return t if len(t) else None
 
 
+OUTCOME_STYLE = {  # colour and end marker of each outcome, in every plot of flights
+    "success": ("tab:green", None),
+    "collision": ("tab:red", "x"),
+    "out_of_bounds": ("tab:purple", "s"),
+    "timeout": ("tab:orange", "o"),
+    "sim_error": ("black", "D"),
+}
+
+
+def draw_flights(ax, run_dir: Path, episodes: pd.DataFrame, y: str = "y_m", x: str = "x_m") -> None:
+    """Every episode's track coloured by its outcome, a marker where a failure ended."""
+    for row in episodes.itertuples():
+        t = _trajectory(run_dir, row.episode)
+        if t is None:
+            continue
+        colour, marker = OUTCOME_STYLE.get(row.outcome, ("grey", "."))
+        ax.plot(t[x], t[y], color=colour, lw=0.6, alpha=0.45, zorder=2)
+        if marker is not None:
+            ax.plot(t[x].iloc[-1], t[y].iloc[-1], marker, color=colour, ms=5, zorder=3,
+                    mfc="none" if marker != "x" else None)
+
+
+def draw_expected(ax, m: dict) -> None:
+    """Expected paths and goal circles, above the flights (a white edge keeps them readable)."""
+    halo = [patheffects.withStroke(linewidth=3.5, foreground="white")]
+    for colour, (name, expected) in zip(cycle(PATH_COLOURS), m["paths"].items()):
+        ax.plot(expected[:, 0], expected[:, 1], "--", color=colour, lw=1.6, zorder=5, path_effects=halo,
+                label=f"{name}: expected path")
+        ax.add_patch(plt.Circle(m[f"target_{name}"], float(m["goal_radius_m"]), fill=False, color=colour, lw=1.4,
+                                zorder=5))
+
+
+def outcome_handles(episodes: pd.DataFrame) -> list:
+    """Legend entries of the outcomes present, with their counts."""
+    counts = episodes["outcome"].value_counts()
+    handles = []
+    for outcome, (colour, marker) in OUTCOME_STYLE.items():
+        if counts.get(outcome, 0):
+            hollow = "none" if marker not in (None, "x") else None
+            handles.append(Line2D([], [], color=colour, marker=marker, mfc=hollow,
+                                  label=f"{outcome.replace('_', ' ')} ({counts[outcome]})"))
+    return handles
+
+
+def map_handles(m: dict, altitude: bool = True) -> list:
+    """Legend entries of the map: the goal circles and what the shading means (``altitude``:
+    name the flight altitude, for a plot of one scene)."""
+    level = f"the {float(m['altitude_m']):g} m flight altitude" if altitude else "the flight altitude"
+    return [Line2D([], [], color="grey", marker="o", ls="none", mfc="none", ms=9,
+                   label=f"goal: within {float(m['goal_radius_m']):g} m of the target"),
+            Patch(facecolor="grey", alpha=0.6, label="terrain and buildings: darker is higher"),
+            Patch(facecolor="tab:red", alpha=0.35, label=f"stands above {level}")]
+
+
 def plot_trajectories(run_dir: Path, episodes: pd.DataFrame, title: str) -> Path:
-    """Top-down trajectories over the scene map with the expected paths; failures end in x."""
+    """Top-down trajectories over the scene map, coloured by outcome, with the expected paths and
+    goal circles drawn over them."""
     m = load_scene_map(run_dir)
     extent = tuple(m["extent"])
     width, height = extent[1] - extent[0], extent[3] - extent[2]
     fig, ax = plt.subplots(figsize=(12, max(4.0, 12 * height / width)), constrained_layout=True)
     draw_map(ax, m["z"], extent, float(m["altitude_m"]))
-    for colour, (name, expected) in zip(cycle(PATH_COLOURS), m["paths"].items()):
-        ax.plot(expected[:, 0], expected[:, 1], "--", color=colour, lw=1.5, label=f"{name} expected")
-        target = m[f"target_{name}"]
-        ax.add_patch(plt.Circle(target, float(m["goal_radius_m"]), fill=False, color=colour, lw=1.0))
-    for row in episodes.itertuples():
-        t = _trajectory(run_dir, row.episode)
-        if t is None:
-            continue
-        ok = row.outcome == "success"
-        ax.plot(t.x_m, t.y_m, color="tab:green" if ok else "tab:red", lw=0.6, alpha=0.5)
-        if not ok:
-            ax.plot(t.x_m.iloc[-1], t.y_m.iloc[-1], "x", color="tab:red", ms=5)
-    ax.plot([], [], color="tab:green", label="success")
-    ax.plot([], [], color="tab:red", label="failure (x: where it ended)")
-    ax.legend(loc="upper right", fontsize=8)
+    draw_flights(ax, run_dir, episodes)
+    draw_expected(ax, m)
+    handles = ax.get_legend_handles_labels()[0] + outcome_handles(episodes) + map_handles(m)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+              title="failures end in a marker", title_fontsize=8)
     ax.set_title(title)
     out = run_dir / "trajectories.png"
     fig.savefig(out, dpi=110)
@@ -70,16 +118,13 @@ def plot_xy_trend(run_dir: Path, episodes: pd.DataFrame, airspeed_mps: float) ->
         t_exp = s / airspeed_mps
         for c, (k, label) in enumerate(((0, "x east (m)"), (1, "y north (m)"))):
             ax = axes[r, c]
-            for row in episodes[episodes.path == name].itertuples():
-                t = _trajectory(run_dir, row.episode)
-                if t is None:
-                    continue
-                colour = "tab:green" if row.outcome == "success" else "tab:red"
-                ax.plot(t.t_s, t.x_m if k == 0 else t.y_m, color=colour, lw=0.6, alpha=0.5)
-            ax.plot(t_exp, expected[:, k], "k--", lw=1.5, label="expected at airspeed")
+            draw_flights(ax, run_dir, episodes[episodes.path == name], y="x_m" if k == 0 else "y_m", x="t_s")
+            ax.plot(t_exp, expected[:, k], "k--", lw=1.5, zorder=5, label="expected path flown at the airspeed")
             ax.set(xlabel="time (s)", ylabel=label, title=f"{name}: {label.split()[0].upper()}")
             ax.grid(alpha=0.3)
-        axes[r, 0].legend(loc="best", fontsize=8)
+    handles = [Line2D([], [], color="k", ls="--", label="expected path flown at the airspeed"),
+               *outcome_handles(episodes)]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
     out = run_dir / "xy_trend.png"
     fig.savefig(out, dpi=100)
     plt.close(fig)

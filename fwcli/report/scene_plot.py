@@ -11,7 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-PATH_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown")
+# Not the outcome colours of the flight plots (green, red, purple, orange, black).
+PATH_COLOURS = ("tab:blue", "tab:cyan", "tab:olive", "tab:pink", "tab:brown")
 
 
 def draw_map(ax, z: np.ndarray, extent, altitude_m: float | None = None) -> None:
