@@ -41,17 +41,19 @@ def evaluate(
             raise UserError(f"--resume takes the run's own settings from its manifest; drop {', '.join(clash)} "
                             "(only --episodes, to extend the run, and --workers may change)")
         run_dir, config = resume, None
+        check_output_dir(run_dir, "run directory")
     else:
         options = method_options(method_config)
         if weights is not None:
             options["weights"] = str(weights.resolve())
-        config = plan_run(scene, str(mission) if mission else None, method or default_method(), episodes,
-                          seed or 0, options, depth_source or "oracle")
-        run_dir = out or default_run_dir(config)
-    check_output_dir(run_dir, "run directory")
+        if out is not None:
+            check_output_dir(out, "run directory")
+        config, the_scene = plan_run(scene, str(mission) if mission else None, method or default_method(),
+                                     episodes, seed or 0, options, depth_source or "oracle")
+        run_dir = out or default_run_dir(config, the_scene)
     run = RunDir(run_dir)
-    done = read_run(run_dir)[1] if resume is not None and run.header() is not None else None
-    counts = {"done": 0 if done is None else len(done), "success": 0 if done is None else int((done.outcome == "success").sum())}
+    kept = read_run(run_dir)[1].outcome if resume is not None and run.header() is not None else ()
+    counts = {"done": len(kept), "success": sum(o == "success" for o in kept)}
     on_interrupt(lambda: f"kept {len(run.done())} finished episodes in {run_dir}; "
                          f"finish them with: fwcli evaluate --resume {run_dir}")
     t0 = time.perf_counter()

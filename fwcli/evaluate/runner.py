@@ -72,16 +72,17 @@ def load_world(config: RunConfig) -> tuple[Scene, Mission]:
 
 
 def plan_run(scene: str | None, mission: str | None, method: str, episodes: int | None, seed: int,
-             options: dict, depth_source: str = "oracle") -> RunConfig:
-    """Check everything a run needs before any work, and fill in what the mission decides."""
+             options: dict, depth_source: str = "oracle") -> tuple[RunConfig, Scene]:
+    """Check everything a run needs before any work, and fill in what the mission decides;
+    returns the run's config and its scene."""
     from fwcli.perception.sources import check_depth_source
 
     method_obj = make_method(method, options=options)  # bad names and parameters fail here
     check_depth_source(depth_source)
     config = RunConfig(scene=scene, mission=mission, method=method, episodes=episodes or 1, seed=seed,
                        method_options=options, depth_source=depth_source, label=weights_label(method_obj))
-    _, the_mission = load_world(config)
-    return dataclasses.replace(config, episodes=episodes or the_mission.episodes)
+    the_scene, the_mission = load_world(config)
+    return dataclasses.replace(config, episodes=episodes or the_mission.episodes), the_scene
 
 
 def weights_label(method: Method) -> str | None:
@@ -93,9 +94,8 @@ def weights_label(method: Method) -> str | None:
     return None if path.parent.resolve() == POLICY_DIR.resolve() else f"{method.name} [{path.parent.name}/{path.stem}]"
 
 
-def default_run_dir(config: RunConfig) -> Path:
+def default_run_dir(config: RunConfig, scene: Scene) -> Path:
     """runs/SCENE-METHOD[-DEPTH]-sSEED."""
-    scene, _ = load_world(config)
     suffix = "" if config.depth_source == "oracle" else f"-{config.depth_source}"
     return Path("runs") / f"{scene.name}-{config.method}{suffix}-s{config.seed}"
 
