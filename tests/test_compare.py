@@ -90,8 +90,10 @@ def deterministic(csv):
 def test_compare_refuses_unknown_methods_and_scenes(cli, tmp_path):
     r = cli("compare", "--methods", "ipo,teleport", "--out", str(tmp_path / "x"))
     assert r.code == 2 and "unknown method 'teleport'" in r.err
-    r = cli("compare", "--scenes", "atlantis", "--methods", "direct", "--out", str(tmp_path / "y"))
-    assert r.code == 2 and "atlantis" in r.err
+    # A bad scene after a good one is refused before the good one flies.
+    r = cli("compare", "--scenes", "valley,vally", "--methods", "direct", "--out", str(tmp_path / "y"))
+    assert r.code == 2 and "unknown scene 'vally'" in r.err and "running" not in r.err
+    assert not (tmp_path / "y" / "valley-direct").exists()
 
 
 def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(cli, tmp_path):
