@@ -226,14 +226,20 @@ def test_resume_refuses_other_settings_and_extends_to_more_episodes(world, tmp_p
 def test_ctrl_c_says_what_was_kept_and_how_to_resume(world, tmp_path):
     scene, mission = world
     out = tmp_path / "run"
+    # A shell without job control starts background jobs with SIGINT ignored, and Python then
+    # never raises KeyboardInterrupt: the child gets the default disposition, as a terminal's would.
     proc = subprocess.Popen([sys.executable, "-m", "fwcli", "evaluate", "--mission", str(mission), "--method",
                              "direct", "--episodes", "500", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (out / "episodes.csv").is_file():
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not (out / "episodes.csv").is_file():
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
     assert proc.returncode == 130
     last = err.strip().splitlines()[-1]
     kept = len(pd.read_csv(out / "episodes.csv"))
