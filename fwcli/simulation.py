@@ -87,7 +87,8 @@ class Simulation:
         # A depth source's draws are a function of the episode, so the same for any worker count.
         self._depth_rng = np.random.default_rng([spec.seed, spec.index])
         x, y = spec.start_xy
-        self.aircraft = X8(x, y, self.mission.altitude_m, spec.heading_rad, self.mission.airspeed_mps,
+        altitude = self.mission.altitude_of(self.mission.path(spec.path))
+        self.aircraft = X8(x, y, altitude, spec.heading_rad, self.mission.airspeed_mps,
                            self.scene.geo, self.rates, self.gains)
         self._rows = []
         self._command = None

@@ -15,13 +15,14 @@ from fwcli.world.frames import body_to_scene
 from fwcli.world.mission import MIN_CLEARANCE_M, load_mission
 from fwcli.world.scene import geometry_sha256, load_scene, shipped_scene_names
 
-SCENES = ["city", "line-cruising", "valley"]
+SCENES = ["city", "line-cruising", "open", "valley"]
+OBSTACLE_SCENES = ["city", "line-cruising", "valley"]
 R_45_DEG = 30.0**2 / (9.81 * math.tan(math.radians(45.0)))  # 91.7 m
 # What the sweep demands beyond the body: room for the autopilot's tracking error.
 SWEEP_CLEARANCE_M = 8.0
 
 
-def test_shipped_scenes_are_the_three():
+def test_shipped_scenes_are_the_paper_three_and_the_open_field():
     assert shipped_scene_names() == SCENES
 
 
@@ -42,9 +43,10 @@ def test_regenerating_with_the_seed_gives_the_same_mesh(shipped):
 def test_starts_and_targets_are_clear_and_inside(shipped):
     scene, mission, world = shipped
     for p in mission.paths:
+        z = mission.altitude_of(p)
         for x, y in (p.start_xy, p.target_xy):
-            assert scene.contains(x, y, mission.altitude_m)
-            assert world.clearance((x, y, mission.altitude_m), np.eye(3)) >= MIN_CLEARANCE_M
+            assert scene.contains(x, y, z)
+            assert world.clearance((x, y, z), np.eye(3)) >= MIN_CLEARANCE_M
 
 
 def test_every_flight_path_is_flyable(shipped):
@@ -56,7 +58,7 @@ def test_every_flight_path_is_flyable(shipped):
         pts = geometry.resample(p.expected_array, 2.0)
         heading = np.arctan2(np.gradient(pts[:, 1]), np.gradient(pts[:, 0]))
         clearances = [
-            world.clearance((x, y, mission.altitude_m), body_to_scene(0.0, 0.0, h))
+            world.clearance((x, y, mission.altitude_of(p)), body_to_scene(0.0, 0.0, h))
             for (x, y), h in zip(pts, heading, strict=True)
         ]
         assert min(clearances) >= SWEEP_CLEARANCE_M, (p.name, min(clearances))
@@ -64,9 +66,11 @@ def test_every_flight_path_is_flyable(shipped):
         assert math.dist(p.expected[0], p.start_xy) < 1.0 and math.dist(p.expected[-1], p.target_xy) < 1.0
 
 
-def test_a_straight_line_would_hit_something_in_each_scene(shipped):
+@pytest.mark.parametrize("name", OBSTACLE_SCENES)  # the open field has no obstacle, by design
+def test_a_straight_line_would_hit_something_in_each_scene(name):
     """The obstacles are on the way: flying straight from start to target is not enough."""
-    _, mission, world = shipped
+    mission, scene = load_mission(name)
+    world = CollisionWorld(scene.mesh)
     blocked = 0
     for p in mission.paths:
         a, b = np.array(p.start_xy), np.array(p.target_xy)
@@ -194,3 +198,25 @@ def test_scene_list_and_build(cli, tmp_path):
     assert len(mission.paths) == 3
     r = cli("scene", "build", "forest")
     assert r.code == 2 and "unknown scene kind" in r.err
+
+
+def test_the_open_field_is_ground_alone_at_the_suite_altitudes_and_bearings():
+    """24 paths: flat and rolling ground x bearings 0/45/90/135 deg x 20/40/80 m above the start's
+    ground; the flat half is flat, the rolling half within 5 m, and each target 1100 m from its
+    start at its bearing off the east heading."""
+    scene = load_scene("open")
+    mission, _ = load_mission("open", scene)
+    assert len(mission.paths) == 24 and mission.randomisation.path == "cycle" and mission.episodes == 96
+    z = scene.mesh.vertices[:, 2]
+    flat = scene.mesh.vertices[:, 1] < 0.0
+    assert np.abs(z[flat]).max() < 1e-3 and np.abs(z).max() <= 5.0 + 1e-6
+    world = CollisionWorld(scene.mesh)
+    for p in mission.paths:
+        ground, bearing, altitude = p.name.split("-")
+        dx, dy = np.subtract(p.target_xy, p.start_xy)
+        assert math.hypot(dx, dy) == pytest.approx(1100.0, abs=0.2)
+        assert math.degrees(math.atan2(dy, dx)) == pytest.approx(float(bearing[1:]), abs=0.01)
+        assert p.heading_deg == 0.0
+        # Clearance straight below the start is its height above the ground, less the body's half height.
+        above = world.clearance((*p.start_xy, mission.altitude_of(p)), np.eye(3)) + 0.15
+        assert above == pytest.approx(float(altitude[:-1]), abs=0.5), p.name

@@ -17,13 +17,13 @@ from fwcli.world.build import generate, mission_from, scene_name
 from fwcli.world.camera import CameraConfig
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
-from fwcli.world.generators import GENERATORS
+from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.render import RgbCamera
 
 
 @dataclass(frozen=True)
 class CollectConfig:
-    kinds: tuple[str, ...] = tuple(GENERATORS)
+    kinds: tuple[str, ...] = SCENE_KINDS
     seeds: tuple[int, ...] = (1, 2, 3)
     """Generator seeds of the training worlds (0 is the shipped scene: never in training)."""
     frames_per_scene: int = 300

@@ -12,7 +12,7 @@ from fwcli import __version__
 from fwcli.errors import UserError
 from fwcli.flight.aircraft import GeoReference
 from fwcli.world.generators import GENERATORS, GeneratedScene
-from fwcli.world.mission import Mission, MissionPath, mission_toml
+from fwcli.world.mission import Mission, MissionPath, Randomisation, mission_toml
 from fwcli.world.scene import geometry_sha256, scene_toml, shipped_scene_dir
 
 # Where on earth each kind of scene is anchored (only JSBSim's atmosphere and gravity see it).
@@ -20,6 +20,7 @@ GEO = {
     "city": GeoReference(lat_deg=31.23, lon_deg=121.47, ground_elevation_m=5.0),
     "line-cruising": GeoReference(lat_deg=46.60, lon_deg=8.05, ground_elevation_m=700.0),
     "valley": GeoReference(lat_deg=36.10, lon_deg=-112.10, ground_elevation_m=800.0),
+    "open": GeoReference(lat_deg=52.0, lon_deg=5.0, ground_elevation_m=0.0),
 }
 SHIPPED_SEED = 0
 
@@ -54,11 +55,13 @@ def mission_from(gen: GeneratedScene, name: str, scene_ref: str) -> Mission:
             heading_deg=p.heading_deg,
             target_xy=p.target_xy,
             expected=tuple((float(x), float(y)) for x, y in np.round(p.expected, 1)),
+            altitude_m=p.altitude_m,
         )
         for p in gen.paths
     )
     return Mission(name=name, scene_ref=scene_ref, altitude_m=gen.altitude_m, airspeed_mps=30.0,
-                   goal_radius_m=30.0, episodes=100, seed=0, paths=paths)
+                   goal_radius_m=30.0, episodes=gen.episodes, seed=0, paths=paths,
+                   randomisation=Randomisation(path=gen.path_choice))
 
 
 def build(kind: str, seed: int, scene_dir: Path, mission_dir: Path) -> BuiltScene:

@@ -30,6 +30,8 @@ class MissionPath:
     target_xy: tuple[float, float]
     expected: tuple[tuple[float, float], ...]
     """The expected path, a polyline from start to target."""
+    altitude_m: float | None = None
+    """This path's own flight altitude; None: the mission's."""
 
     @property
     def expected_array(self) -> np.ndarray:
@@ -69,6 +71,10 @@ class Mission:
                 return p
         raise KeyError(name)
 
+    def altitude_of(self, path: MissionPath) -> float:
+        """The altitude a path is flown at: its own, else the mission's."""
+        return self.altitude_m if path.altitude_m is None else path.altitude_m
+
 
 def resolve_mission(ref: str | Path) -> Path:
     """A shipped mission by name (``city``) or a path to a mission TOML."""
@@ -96,6 +102,7 @@ def parse_mission(path: Path) -> Mission:
             heading_deg=pt.number("heading_deg", low=-360.0, high=360.0, unit="deg"),
             target_xy=pt.point("target"),
             expected=tuple(expected),
+            altitude_m=pt.number("altitude_m", low=5.0, high=2000.0, unit="m") if pt.has("altitude_m") else None,
         )
         pt.finish()
         paths.append(p)
@@ -151,8 +158,8 @@ def check_geometry(mission: Mission, scene: Scene, world: CollisionWorld | None 
     world = world or CollisionWorld(scene.mesh)
     caster = RayCaster(scene.mesh)
     where = mission.source or mission.name
-    z = mission.altitude_m
     for p in mission.paths:
+        z = mission.altitude_of(p)
         for label, (x, y) in (("start", p.start_xy), ("target", p.target_xy)):
             if not scene.contains(x, y, z):
                 raise UserError(
@@ -207,6 +214,7 @@ def mission_toml(mission: Mission) -> str:
             f"heading_deg = {p.heading_deg:.2f}",
             f"target = [{p.target_xy[0]:.1f}, {p.target_xy[1]:.1f}]",
             f"expected = [{pts}]",
+            *([] if p.altitude_m is None else [f"altitude_m = {p.altitude_m:g}  # this path's own altitude"]),
         ]
     return "\n".join(out) + "\n"
 
