@@ -36,6 +36,8 @@ def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int) -
     mission = sim.mission
     t_start = time.perf_counter()
     obs = sim.reset(spec)
+    if getattr(method, "privileged", False):
+        method.see_scene(sim.scene)  # a privileged method (the expert) sees the scene itself
     method.reset(mission, spec)
     period = method.decision_period_s or mission.decision_period_s
     limit_s = mission.max_decisions * mission.decision_period_s

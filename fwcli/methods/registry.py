@@ -30,7 +30,8 @@ class MethodEntry:
     factory: Factory
     help: str
     kind: str
-    """'learned', 'planner' or 'reference' (a floor or a ceiling, not a competitor)."""
+    """'learned', 'planner', 'privileged' (sees the scene: a teacher and a ceiling, not a
+    competitor) or 'reference' (a floor)."""
     trainable: bool = False
     """``fwcli train --method NAME`` makes it."""
 
@@ -112,6 +113,16 @@ def _planner(options: dict[str, Any], camera: CameraConfig) -> Method:
     return MotionPrimitivePlanner(config, camera)
 
 
+def _expert(options: dict[str, Any], camera: CameraConfig) -> Method:
+    from fwcli.methods.expert import Expert, ExpertConfig
+
+    try:
+        config = ExpertConfig.from_dict(options)
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"expert config: {exc}") from None
+    return Expert(config)
+
+
 def _direct(options: dict[str, Any], camera: CameraConfig) -> Method:
     from fwcli.methods.base import Direct
 
@@ -155,4 +166,6 @@ for _name, _help in (
 ):
     register(_name, _learned(_name), _help, kind="learned", trainable=True)
 register("mpp", _planner, "the sampling-based motion-primitive planner (Paranjape et al. 2015)", kind="planner")
+register("expert", _expert, "privileged: sees the whole scene and flies the 8 actions by look-ahead over a "
+         "cost-to-go map (a teacher and a ceiling, not a competitor)", kind="privileged")
 register("direct", _direct, "fly straight at the target, ignoring the camera (a floor to beat)", kind="reference")

@@ -1,0 +1,206 @@
+"""The privileged expert: it sees the whole scene, and flies the policies' own 8 actions.
+
+A teacher and a ceiling, not a competitor: its actions are labels a student can copy (the same
+action table, one decision a second, the same simulator), and its success says how much of a
+scene is flyable with those actions at all. Per world and flight altitude it builds a clearance
+map of the scene (``fwcli.world.clearance``) and, per target, a cost-to-go field over it; at each
+decision it searches every sequence of ``depth`` actions through a kinematic model of the X8 under
+the autopilot, and picks the first action of the sequence that stays clear and ends cheapest. The
+cost-to-go is over position and heading (arcs no tighter than the X8 turns), so a sequence that
+ends facing a wall it can no longer turn away from costs what that costs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from itertools import product
+
+import numpy as np
+
+from fwcli.mdp import (
+    KEEP_WAYPOINT,
+    N_ACTIONS,
+    YAW_CHANGES_RAD,
+    EpisodeSpec,
+    Observation,
+    Waypoint,
+    action_to_waypoint,
+)
+from fwcli.world.clearance import ClearanceMap, HeadingField, heading_cost_to_go
+
+G = 9.81
+
+
+@dataclass(frozen=True)
+class ExpertConfig:
+    cell_m: float = 4.0
+    """Clearance map resolution (coarser over large worlds: at most ``max_cells`` cells)."""
+    max_cells: int = 150_000
+    slab_below_m: float = 12.0
+    slab_above_m: float = 8.0
+    """Surfaces within this far below / above flight level count (the altitude loop holds
+    the level to a few metres)."""
+    depth: int = 3
+    """Decisions searched ahead (8^depth sequences)."""
+    min_clearance_m: float = 7.0
+    """A predicted path closer than this to a surface (or 3 m to the scene's edge) is refused."""
+    field_clearance_m: float = 12.0
+    """The cost-to-go routes only through cells this clear: no gap between buildings that the
+    look-ahead could fly only at its limit."""
+    desired_clearance_m: float = 50.0
+    clearance_weight: float = 6.0
+    """The cost-to-go's metres weigh 1 + w (c_des - c) / c_des below c_des of clearance: it
+    keeps to the middle of a street or a canyon, where the turns are widest."""
+    n_headings: int = 24
+    step_s: float = 0.2
+    """Integration step of the kinematic model."""
+    course_kp: float = 1.5
+    bank_limit_deg: float = 40.0
+    bank_rate_deg_s: float = 60.0
+    roll_tau_s: float = 0.9
+    """The autopilot's course loop and the X8's roll lag as the kinematic model sees them: fitted
+    to JSBSim flights of random action sequences (the bank the X8 reaches in a second or two is
+    below the autopilot's 45 deg limit); 3 s ahead the model is 1.6 m off at the median."""
+
+    @classmethod
+    def from_dict(cls, values: dict) -> ExpertConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown expert parameter(s): {', '.join(unknown)}")
+        return cls(**values)
+
+    @property
+    def turn_radius_m(self) -> float:
+        """The kinematic model's turn radius at 30 m/s and its bank limit (the lattice's arcs)."""
+        return 30.0**2 / (G * math.tan(math.radians(self.bank_limit_deg)))
+
+
+EDGE_CLEARANCE_M = 3.0
+"""How near the scene's edge a path may pass (leaving the scene ends the episode)."""
+
+
+class Expert:
+    """Chooses among the 8 actions by look-ahead over a privileged cost-to-go field."""
+
+    name = "expert"
+    privileged = True
+    decision_period_s: float | None = None
+    stat_names = ("expert_blocked",)
+
+    def __init__(self, config: ExpertConfig = ExpertConfig()):
+        self.config = config
+        self._scene = None
+        self._maps: dict[float, ClearanceMap] = {}
+        self._fields: dict[tuple, HeadingField] = {}
+        self._sequences = np.array(list(product(range(N_ACTIONS), repeat=config.depth)), dtype=int)
+
+    def see_scene(self, scene) -> None:
+        """The privilege: the scene itself (the runner calls it before each episode)."""
+        if self._scene is not scene:
+            self._scene = scene
+            self._maps, self._fields = {}, {}
+
+    def reset(self, mission, spec: EpisodeSpec) -> None:
+        if self._scene is None:
+            raise RuntimeError("the expert flies only where it has seen the scene (see_scene)")
+        c = self.config
+        altitude = round(mission.altitude_of(mission.path(spec.path)), 1)
+        if altitude not in self._maps:
+            s = self._scene
+            area = (s.bounds_max[0] - s.bounds_min[0]) * (s.bounds_max[1] - s.bounds_min[1])
+            cell = max(c.cell_m, math.sqrt(area / c.max_cells))
+            self._maps[altitude] = ClearanceMap.build(s.mesh, s.bounds_min, s.bounds_max, altitude,
+                                                      c.slab_below_m, c.slab_above_m, cell)
+        self._map = self._maps[altitude]
+        # Aim inside the goal disc: the kinematic model is a few metres off.
+        self._aim_radius = 0.6 * mission.goal_radius_m
+        key = (altitude, spec.target_xy, mission.goal_radius_m)
+        if key not in self._fields:
+            self._fields[key] = heading_cost_to_go(
+                self._map, spec.target_xy, mission.goal_radius_m, c.field_clearance_m, c.desired_clearance_m,
+                c.clearance_weight, c.turn_radius_m, c.n_headings, EDGE_CLEARANCE_M)
+        self._field = self._fields[key]
+        finite = self._field.cost[np.isfinite(self._field.cost)]
+        self._unreachable = 10.0 * float(finite.max(initial=1000.0))
+        self._goal = np.asarray(spec.target_xy, dtype=np.float64)
+        self._distance = mission.waypoint_distance_m
+        self._period = mission.decision_period_s
+        self._waypoint: Waypoint | None = None
+        self.blocked = 0
+
+    def episode_stats(self) -> dict[str, float]:
+        return {"expert_blocked": float(self.blocked)}
+
+    def act(self, obs: Observation) -> Waypoint:
+        self._waypoint = action_to_waypoint(self.action(obs), obs, self._waypoint, self._distance)
+        return self._waypoint
+
+    # -- the search ------------------------------------------------------------------------------
+
+    def action(self, obs: Observation) -> int:
+        """The first action of the best ``depth``-long sequence (the label a student copies)."""
+        cost, margin, survived = self._score(obs)
+        clear = margin >= self.config.min_clearance_m
+        if not clear.any():
+            self.blocked += 1
+            # Nothing stays clear: the sequence that stays clear longest, then passes widest.
+            cost = -(survived + 1e-3 * np.minimum(margin, 100.0))
+            clear[:] = True
+        return int(self._sequences[int(np.argmin(np.where(clear, cost, np.inf))), 0])
+
+    def _score(self, obs: Observation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Terminal cost, closest pass and time clear of every sequence, by the kinematic model."""
+        c = self.config
+        seqs = self._sequences
+        k = len(seqs)
+        x, y = np.full(k, obs.position[0]), np.full(k, obs.position[1])
+        psi = np.full(k, obs.course_rad)
+        bank = np.full(k, obs.bank_rad)  # right wing down positive
+        bank_cmd = bank.copy()
+        wx, wy = np.full(k, np.nan), np.full(k, np.nan)
+        if self._waypoint is not None:
+            wx[:], wy[:] = self._waypoint.x_m, self._waypoint.y_m
+        speed = max(obs.airspeed_mps, 1.0)
+        limit = math.radians(c.bank_limit_deg)
+        rate = math.radians(c.bank_rate_deg_s) * c.step_s
+        margin = np.full(k, np.inf)
+        survived, arrival = np.zeros(k), np.zeros(k)
+        reached = np.zeros(k, dtype=bool)
+        yaw = np.array([*YAW_CHANGES_RAD, 0.0])
+        t = 0.0
+        for d in range(c.depth):
+            a = seqs[:, d]
+            keep = (a == KEEP_WAYPOINT) & np.isfinite(wx)
+            h = psi + yaw[a]
+            wx = np.where(keep, wx, x + self._distance * np.cos(h))
+            wy = np.where(keep, wy, y + self._distance * np.sin(h))
+            for _ in range(int(round(self._period / c.step_s))):
+                err = np.arctan2(wy - y, wx - x) - psi
+                err = np.arctan2(np.sin(err), np.cos(err))
+                bank_cmd += np.clip(np.clip(-c.course_kp * err, -limit, limit) - bank_cmd, -rate, rate)
+                bank += (bank_cmd - bank) * (c.step_s / c.roll_tau_s)
+                psi = psi - G * np.tan(bank) / speed * c.step_s
+                x = x + speed * np.cos(psi) * c.step_s
+                y = y + speed * np.sin(psi) * c.step_s
+                t += c.step_s
+                xy = np.column_stack([x, y])
+                here = np.minimum(self._map.obstacle_at(xy), self._map.edge_at(xy) + c.min_clearance_m - EDGE_CLEARANCE_M)
+                margin = np.where(reached, margin, np.minimum(margin, here))
+                survived = np.where(margin >= c.min_clearance_m, t, survived)
+                arrival = np.where(reached, arrival, t)
+                reached |= (x - self._goal[0]) ** 2 + (y - self._goal[1]) ** 2 <= self._aim_radius**2
+        # Flown on straight, does the sequence's end pass through the goal within a waypoint's
+        # distance? Then it reaches it (the lattice is too coarse to say so near the goal).
+        ux, uy = np.cos(psi), np.sin(psi)
+        gx, gy = self._goal[0] - x, self._goal[1] - y
+        along = gx * ux + gy * uy
+        across = np.abs(gx * uy - gy * ux)
+        ahead = ~reached & (along >= 0) & (along <= self._distance) & (across <= self._aim_radius)
+        arrival = np.where(ahead, t + along / speed, arrival)
+        reached |= ahead
+        togo = self._field.at(self._map, np.column_stack([x, y]), psi)
+        cost = np.where(np.isfinite(togo), togo, self._unreachable)
+        # A sequence that reaches the goal beats any that does not; the sooner the better.
+        return np.where(reached, -1e6 + speed * arrival, cost), margin, survived
