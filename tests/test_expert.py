@@ -1,0 +1,105 @@
+"""The clearance map, the heading-aware cost-to-go and the privileged expert, on analytic scenes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from fwcli.evaluate.episode import run_episode
+from fwcli.methods.expert import Expert, ExpertConfig
+from fwcli.methods.registry import entry, make_method
+from fwcli.simulation import Simulation, episode_spec
+from fwcli.world import geometry as geo
+from fwcli.world.clearance import ClearanceMap, heading_cost_to_go, slab_points
+from fwcli.world.mission import load_mission
+from tests.worlds import write_world
+
+BOUNDS = ((0.0, -400.0, -5.0), (1600.0, 400.0, 300.0))
+
+
+def box_scene(centre=(500.0, 0.0, 50.0), size=(20.0, 20.0, 100.0)) -> trimesh.Trimesh:
+    b = trimesh.creation.box(extents=size)
+    b.apply_translation(centre)
+    return b
+
+
+def test_clearance_to_a_box_is_the_distance_to_its_face_within_a_cell():
+    cm = ClearanceMap.build(box_scene(), *BOUNDS, altitude_m=40.0, cell_m=4.0)
+    # 50 m and 150 m east of the box's east face (x = 510), and 100 m north of its north face.
+    for xy, true in (((560.0, 0.0), 50.0), ((660.0, 2.0), 150.0), ((500.0, 110.0), 100.0)):
+        got = float(cm.obstacle_at(np.array([xy]))[0])
+        # Conservative: never more than the truth, at most a cell and a half-diagonal less.
+        assert true - 4.0 - 2.9 <= got <= true + 1e-9, (xy, got)
+    # The edge distance is exact at a cell centre: 2 m and 398 m from the west and north edges.
+    assert cm.edge_at(np.array([[2.0, 0.0]]))[0] == pytest.approx(2.0)
+
+
+def test_surfaces_outside_the_slab_are_not_obstacles():
+    low = box_scene(centre=(500.0, 0.0, 20.0), size=(20.0, 20.0, 40.0))  # roof 40 m; slab 48..68 m
+    cm = ClearanceMap.build(low, *BOUNDS, altitude_m=60.0, cell_m=4.0)
+    assert np.isinf(cm.obstacle_m).all()
+
+
+def test_a_cable_sagging_between_the_cut_planes_is_marked_along_its_length():
+    # A near-level cable 0.15 m thick, from 40.4 m to 40.1 m over 400 m: no horizontal plane
+    # every 0.5 m meets more than a piece of it, yet every cell under it must be an obstacle.
+    pts = np.column_stack([np.linspace(300, 700, 40), np.zeros(40), np.linspace(40.4, 40.1, 40)])
+    cable = trimesh.util.concatenate(geo.tube(pts, 0.15))
+    found = slab_points(cable, 32.0, 48.0, step_m=2.0)
+    xs = np.sort(found[:, 0])
+    assert xs.min() < 305 and xs.max() > 695 and np.diff(xs).max() < 12.0
+    cm = ClearanceMap.build(cable, *BOUNDS, altitude_m=40.0, cell_m=4.0)
+    assert cm.obstacle_at(np.array([[x, 0.0] for x in range(310, 700, 10)])).max() == 0.0
+
+
+def test_the_heading_field_costs_what_flying_costs():
+    """Empty scene: facing the goal costs about the straight distance (less the goal radius);
+    facing away costs at least a half turn of radius R more."""
+    empty = box_scene(centre=(0.0, 0.0, -50.0), size=(10.0, 10.0, 10.0))  # below every slab
+    cm = ClearanceMap.build(empty, *BOUNDS, altitude_m=40.0, cell_m=4.0)
+    radius = 110.0
+    field = heading_cost_to_go(cm, (1400.0, 0.0), 30.0, 12.0, 50.0, 0.0, radius)
+    start = np.array([[400.0, 0.0]])
+    ahead = float(field.at(cm, start, np.array([0.0]))[0])
+    assert 970.0 - 15 <= ahead <= 970.0 * 1.08
+    behind = float(field.at(cm, start, np.array([math.pi]))[0])
+    assert behind >= ahead + 0.8 * math.pi * radius
+
+
+def test_the_expert_is_registered_as_privileged():
+    e = entry("expert")
+    assert e.kind == "privileged" and not e.trainable
+    assert isinstance(make_method("expert", options={"depth": 2}), Expert)
+
+
+def fly(tmp_path, boxes, target, episodes=3, start=(40.0, 0.0)):
+    _, mission_toml = write_world(tmp_path, boxes, start=start, target=target, bounds=BOUNDS, episodes=episodes)
+    mission, scene = load_mission(mission_toml)
+    sim = Simulation(scene, mission)
+    expert = Expert(ExpertConfig())
+    return [run_episode(sim, expert, episode_spec(mission, i, 0), 0) for i in range(episodes)]
+
+
+def test_the_expert_goes_round_a_wall_across_the_path(tmp_path):
+    records = fly(tmp_path, [((500.0, 0.0, 50.0), (6.0, 160.0, 100.0))], target=(1000.0, 0.0))
+    for rec in records:
+        assert rec.row["outcome"] == "success", rec.row
+        t = rec.trajectory
+        assert t.clearance_m.min() > 5.0
+        # The straight line would have met the wall: it passed beyond the wall's end (80 m).
+        assert t[(t.x_m - 500).abs() < 5].y_m.abs().min() > 80.0
+
+
+def test_the_expert_turns_back_for_a_target_behind_it(tmp_path):
+    """A target 500 m behind the start (heading east): the field says turn round, and the
+    look-ahead flies the turn inside the scene."""
+    records = fly(tmp_path, [], start=(800.0, 0.0), target=(300.0, 0.0), episodes=2)
+    assert [r.row["outcome"] for r in records] == ["success"] * 2
+
+
+def test_the_expert_refuses_to_fly_blind():
+    with pytest.raises(RuntimeError, match="see_scene"):
+        Expert().reset(None, None)
