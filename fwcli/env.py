@@ -204,3 +204,37 @@ class MultiWorldEnv(FixedWingAvoidEnv):
         options.setdefault("episode", int(self.np_random.integers(2**31)))
         options.setdefault("mission_seed", int(self.np_random.integers(2**31)))
         return super().reset(seed=None, options=options)
+
+
+class StreamEnv(FixedWingAvoidEnv):
+    """The same MDP over a stream of fresh worlds (``fwcli.learning.worlds.WorldStream``): a new,
+    expert-checked world every ``episodes_per_world`` episodes, so a run of N episodes meets
+    about N / K worlds it has never seen. ``info`` names the world an episode flies."""
+
+    def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4, kinds: tuple[str, ...] | None = None,
+                 reward: RewardConfig = RewardConfig(), camera: CameraConfig = CameraConfig(), encoder=None,
+                 depth_source: str = "oracle"):
+        from fwcli.learning.worlds import WorldStream
+        from fwcli.world.stream import STREAM_KINDS
+
+        if episodes_per_world < 1:
+            raise ValueError("episodes_per_world must be >= 1")
+        self.worlds = WorldStream(run_seed, stream, kinds or STREAM_KINDS,
+                                  make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source))
+        self.world, sim = next(self.worlds)
+        super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source)
+        self.sim = sim  # the stream's, already set up (the one super() built is dropped)
+        self.episodes_per_world = episodes_per_world
+        self._on_world = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        gym.Env.reset(self, seed=seed)
+        if self._on_world >= self.episodes_per_world:
+            self.world, self.sim = next(self.worlds)
+            self.mission = self.world.mission
+            self._on_world = 0
+        self._on_world += 1
+        options = dict(options or {})
+        options.setdefault("episode", int(self.np_random.integers(2**31)))
+        obs, info = super().reset(seed=None, options=options)
+        return obs, {**info, "world": self.world.scene.name, "kind": self.world.kind}

@@ -21,9 +21,11 @@ def train(
     distance_only: Annotated[bool, typer.Option(help="The reward ablation: distance term only (C3 = 1, C4 = 0), terminal terms kept.")] = False,
     envs: Annotated[int, typer.Option(help="Parallel environments (one process each).", min=1)] = 2,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
+    worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of every kind each --episodes-per-world episodes (the default); fixed: the nine worlds of seeds 1-3 the shipped policies trained on.")] = "stream",
+    episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream: episodes flown in each world before the next.", min=1)] = 4,
     ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
 ) -> None:
-    """Train a policy on worlds of other seeds than the shipped scenes.
+    """Train a policy on worlds of other seeds than the shipped and validation ones.
 
     Writes log.csv (every update), a checkpoint to resume from, policy snapshots every 500
     episodes (for fwcli select), the final weights and reward_curve.png."""
@@ -37,6 +39,8 @@ def train(
 
     if method not in TRAINABLE:
         raise UserError(f"unknown method '{method}' (choose from {', '.join(TRAINABLE)})")
+    if worlds not in ("stream", "fixed"):
+        raise UserError(f"--worlds must be stream or fixed, got '{worlds}'")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
     tag = run_tag(method, entropy, distance_only)
@@ -52,7 +56,8 @@ def train(
                 f"training {tag} (success {row['success_rate']:.0%}, return {row['mean_return']:.1f}"
                 + (f", entropy w {row['entropy_weight']:.3f})" if "entropy_weight" in row else ")")))
 
-        final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update)
+        final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
+                             episodes_per_world)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -5,22 +5,27 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from fwcli.learning.worlds import TRAIN_SEEDS
+from fwcli.learning.worlds import TRAIN_SEEDS, WORLD_MODES
 
 
 def train_method(method: str, episodes: int, seed: int, out: Path, entropy: float | None = None,
                  distance_only: bool = False, n_envs: int = 2,
-                 on_update: Callable[[dict], None] | None = None) -> Path:
+                 on_update: Callable[[dict], None] | None = None, worlds: str = "stream",
+                 episodes_per_world: int = 4) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on
-    the training worlds into ``out`` (resuming a run there); returns the final policy's path."""
+    the training worlds (``worlds``: 'stream' or 'fixed') into ``out`` (resuming a run there);
+    returns the final policy's path."""
     from fwcli.env import RewardConfig
     from fwcli.learning.trainer import make_env, method_config
     from fwcli.provenance import provenance
 
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
-    manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full",
-                "training_worlds_seeds": list(TRAIN_SEEDS)}
-    env_fns = [make_env(TRAIN_SEEDS, i, reward) for i in range(n_envs)]
+    if worlds not in WORLD_MODES:
+        raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
+    where = ({"worlds": "stream", "episodes_per_world": episodes_per_world, "stream_seed": seed}
+             if worlds == "stream" else {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)})
+    manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where}
+    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world) for i in range(n_envs)]
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train
 

@@ -35,15 +35,19 @@ def method_config(method: str, episodes: int, seed: int, entropy: float | None) 
     return config if entropy is None else replace(config, entropy_coef=entropy)
 
 
-def make_env(worlds_seeds: tuple[int, ...], index: int, reward=None) -> Callable[[], gym.Env]:
-    """A thunk for one training env process: all training worlds, the shipped encoder."""
+def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world: int = 4) -> Callable[[], gym.Env]:
+    """A thunk for training env process ``index``, the shipped encoder in it: the stream (its
+    own stream of fresh worlds, from the run's seed) or the fixed nine worlds."""
     def thunk() -> gym.Env:
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
-        from fwcli.env import MultiWorldEnv, RewardConfig
-        from fwcli.learning.worlds import training_worlds
+        from fwcli.env import MultiWorldEnv, RewardConfig, StreamEnv
+        from fwcli.learning.worlds import TRAIN_SEEDS, training_worlds
         from fwcli.perception.models import load_encoder
 
-        return MultiWorldEnv(training_worlds(worlds_seeds), reward=reward or RewardConfig(), encoder=load_encoder())
+        reward_config = reward or RewardConfig()
+        if worlds == "stream":
+            return StreamEnv(seed, index, episodes_per_world, reward=reward_config, encoder=load_encoder())
+        return MultiWorldEnv(training_worlds(TRAIN_SEEDS), reward=reward_config, encoder=load_encoder())
     return thunk
 
 
@@ -55,14 +59,13 @@ class Progress:
     wall_s: float = 0.0
 
 
-def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] = (1, 2, 3),
-          on_update: Callable[[dict], None] | None = None, env_fns=None, manifest: dict | None = None) -> Path:
+def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], None] | None = None,
+          manifest: dict | None = None) -> Path:
     """Train until ``config.episodes`` episodes (the last batch is cut short at the budget, so a
     run of N episodes trains on N, give or take the episodes parallel envs end on the same step);
     returns the final weights path."""
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt")
     torch.manual_seed(config.seed)
-    env_fns = env_fns or [make_env(seeds, i) for i in range(n_envs)]
     envs = gym.vector.AsyncVectorEnv(env_fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP) \
         if len(env_fns) > 1 else gym.vector.SyncVectorEnv(env_fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
     state_dim = envs.single_observation_space.shape[0]
@@ -108,7 +111,7 @@ def train(config: IPOConfig, out: Path, n_envs: int = 2, seeds: tuple[int, ...] 
     envs.close()
     return run.finish(model, {
         **(manifest or {}), "config": policy_config,
-        "algorithm": config.to_dict(), "training_worlds_seeds": list(seeds), "episodes": progress.episodes,
+        "algorithm": config.to_dict(), "episodes": progress.episodes,
         "steps": progress.steps, "wall_s": round(progress.wall_s, 1)})
 
 

@@ -1,21 +1,61 @@
-"""Training worlds: the three kinds of scene made with seeds other than the shipped one (0)."""
+"""Training worlds: the fixed nine (the paper's kinds with seeds 1-3), and a stream of fresh,
+randomised worlds of every kind, each checked flyable by the expert before a policy meets it.
+
+Seeds are partitioned, so that nothing a policy trains on is what it is chosen or judged on:
+
+- shipped: seed 0 (the scenes of Table II and the open-field suite);
+- validation: seed 4 and seeds 900000-900999 (checkpoint choice, ``fwcli select``);
+- training: every other seed >= 1 (the fixed worlds 1-3 and the stream).
+"""
 
 from __future__ import annotations
 
+import time
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
-from fwcli.world.build import GEO, generate, mission_from, scene_name
+import numpy as np
+
+from fwcli.world.build import GEO, SHIPPED_SEED, generate, mission_from, scene_name
 from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
+from fwcli.world.stream import STREAM_KINDS, StreamWorld, stream_world
 
 TRAIN_SEEDS = (1, 2, 3)
-"""Worlds the policies train on."""
+"""The fixed training worlds (``fwcli train --worlds fixed``)."""
 VALIDATION_SEED = 4
 """Worlds a checkpoint is chosen on: training kinds, never trained on, not the shipped scenes."""
+VALIDATION_RANGE = range(900_000, 901_000)
+"""Validation worlds of the stream's kinds."""
+STREAM_SEED_LIMIT = 2**31
+WORLD_MODES = ("stream", "fixed")
+
+
+def partition(seed: int) -> str:
+    """'shipped', 'validation' or 'training'."""
+    if seed == SHIPPED_SEED:
+        return "shipped"
+    if seed == VALIDATION_SEED or seed in VALIDATION_RANGE:
+        return "validation"
+    if 0 < seed < STREAM_SEED_LIMIT:
+        return "training"
+    raise ValueError(f"world seeds are in 0..{STREAM_SEED_LIMIT - 1}, got {seed}")
+
+
+def stream_seed(run_seed: int, stream: int, n: int) -> int:
+    """The ``n``-th world seed of a training stream: a hash of (run seed, stream, n) into the
+    training partition (a draw that lands elsewhere moves to the next training seed)."""
+    seed = int(np.random.SeedSequence([run_seed, stream, n]).generate_state(1, np.uint64)[0] % STREAM_SEED_LIMIT)
+    while partition(seed) != "training":
+        seed = seed % (STREAM_SEED_LIMIT - 1) + 1
+    return seed
 
 
 def make_world(kind: str, seed: int) -> tuple[Scene, Mission]:
+    """A world of the paper's kinds as ``fwcli scene build`` makes it (all three paths)."""
     gen = generate(kind, seed)
     name = scene_name(kind, seed)
     scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max, geo=GEO[kind],
@@ -26,3 +66,76 @@ def make_world(kind: str, seed: int) -> tuple[Scene, Mission]:
 def training_worlds(seeds: tuple[int, ...] = TRAIN_SEEDS,
                     kinds: tuple[str, ...] = SCENE_KINDS) -> list[tuple[Scene, Mission]]:
     return [make_world(kind, seed) for kind in kinds for seed in seeds]
+
+
+# -- flyability --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Verdict:
+    accepted: bool
+    reason: str
+    """'flown' when accepted; else why not: 'geometry: ...' or the expert's outcome."""
+    setup_s: float
+    fly_s: float
+
+
+def check_flyable(world: StreamWorld, sim=None) -> Verdict:
+    """A world is kept when its mission passes the geometry checks and the expert flies its
+    first episode to the target."""
+    from fwcli.errors import UserError
+    from fwcli.evaluate.episode import run_episode
+    from fwcli.methods.expert import Expert
+    from fwcli.simulation import Simulation, episode_spec
+    from fwcli.world.mission import check_geometry
+
+    t0 = time.perf_counter()
+    try:
+        check_geometry(world.mission, world.scene)
+    except UserError as exc:
+        return Verdict(False, f"geometry: {exc}", time.perf_counter() - t0, 0.0)
+    sim = sim or Simulation(world.scene, world.mission)
+    t1 = time.perf_counter()
+    rec = run_episode(sim, Expert(), episode_spec(world.mission, 0, world.mission.seed), world.mission.seed)
+    outcome = rec.row["outcome"]
+    return Verdict(outcome == "success", "flown" if outcome == "success" else outcome, t1 - t0,
+                   time.perf_counter() - t1)
+
+
+class WorldStream:
+    """Accepted worlds, one after another, from the training partition: kinds in turn, each
+    world's seed ``stream_seed(run_seed, stream, n)``. Yields each with its simulation (built
+    once: the check flies in it too); counts what it rejects, per kind."""
+
+    def __init__(self, run_seed: int, stream: int = 0, kinds: tuple[str, ...] = STREAM_KINDS, check: bool = True,
+                 make_sim=None):
+        unknown = sorted(set(kinds) - set(STREAM_KINDS))
+        if unknown or not kinds:
+            raise ValueError(f"stream kinds must be among {', '.join(STREAM_KINDS)}, got {kinds}")
+        self.run_seed, self.stream, self.kinds, self.check = run_seed, stream, tuple(kinds), check
+        if make_sim is None:
+            from fwcli.simulation import Simulation
+
+            make_sim = Simulation
+        self.make_sim = make_sim
+        self.drawn = 0
+        self.rejected: Counter[str] = Counter()
+        self.accepted: Counter[str] = Counter()
+
+    def __iter__(self) -> Iterator[tuple[StreamWorld, object]]:
+        return self
+
+    def __next__(self) -> tuple[StreamWorld, object]:
+        while True:
+            n = self.drawn
+            self.drawn += 1
+            world = stream_world(self.kinds[n % len(self.kinds)], stream_seed(self.run_seed, self.stream, n))
+            sim = self.make_sim(world.scene, world.mission)
+            if not self.check or check_flyable(world, sim).accepted:
+                self.accepted[world.kind] += 1
+                return world, sim
+            self.rejected[world.kind] += 1
+
+    def rejection_rate(self) -> dict[str, float]:
+        return {k: self.rejected[k] / max(self.rejected[k] + self.accepted[k], 1) for k in self.kinds}
+

@@ -21,6 +21,7 @@ GEO = {
     "line-cruising": GeoReference(lat_deg=46.60, lon_deg=8.05, ground_elevation_m=700.0),
     "valley": GeoReference(lat_deg=36.10, lon_deg=-112.10, ground_elevation_m=800.0),
     "open": GeoReference(lat_deg=52.0, lon_deg=5.0, ground_elevation_m=0.0),
+    "field": GeoReference(lat_deg=48.0, lon_deg=11.0, ground_elevation_m=500.0),
 }
 SHIPPED_SEED = 0
 

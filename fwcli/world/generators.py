@@ -126,7 +126,8 @@ def _finish(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
 # --- City -------------------------------------------------------------------------------
 
 
-def city(seed: int = 0) -> GeneratedScene:
+def city(seed: int = 0, towers: tuple[int, int, int] = (1, 2, 3), tall_fraction: float = 0.8,
+         tower_height_m: tuple[float, float] = (60.0, 120.0)) -> GeneratedScene:
     """1000 m x 600 m of streets and buildings 15-150 m tall; three avenues, one per path.
 
     Avenues are 140 m between building faces: room for a 33 m sidestep around a tower standing
@@ -135,7 +136,7 @@ def city(seed: int = 0) -> GeneratedScene:
     """
     rng = np.random.default_rng(seed)
     altitude = 40.0
-    avenues = {"sparse": (100.0, 1), "medium": (300.0, 2), "dense": (500.0, 3)}
+    avenues = {"sparse": (100.0, towers[0]), "medium": (300.0, towers[1]), "dense": (500.0, towers[2])}
     half_width = 70.0
     sidestep = 33.0
     parts = [_ground(-100, 1100, -100, 700)]
@@ -147,7 +148,7 @@ def city(seed: int = 0) -> GeneratedScene:
             width = rng.uniform(40, 80)
             x1 = min(x + width, 1000.0)
             # Most roofs above the 40 m flight altitude; some low buildings to see over.
-            height = rng.uniform(50, 150) if rng.random() < 0.8 else rng.uniform(15, 35)
+            height = rng.uniform(50, 150) if rng.random() < tall_fraction else rng.uniform(15, 35)
             depth_split = rng.random() < 0.4 and (y1 - y0) >= 60
             if depth_split:
                 ym = 0.5 * (y0 + y1)
@@ -163,11 +164,11 @@ def city(seed: int = 0) -> GeneratedScene:
         length = 960.0
         obstacles = [
             Obstacle(s, int(rng.choice([-1, 1])), 10.0, sidestep)
-            for s in _spread(rng, n_towers, length, sidestep)
+            for s in (_spread(rng, n_towers, length, sidestep) if n_towers else [])
         ]
         for ob in obstacles:
             cx, cy = _obstacle_xy(centreline, ob)
-            h = rng.uniform(60, 120)
+            h = rng.uniform(*tower_height_m)
             parts.append(geo.box((cx, cy, h / 2), (30.0, 30.0, h)))
         paths.append(_path(name, _expected_path(centreline, obstacles)))
     assert half_width - sidestep >= 30.0  # the sidestep keeps 30 m from the avenue's faces
@@ -183,7 +184,8 @@ def city(seed: int = 0) -> GeneratedScene:
 # --- Line-cruising ------------------------------------------------------------------------
 
 
-def line_cruising(seed: int = 0) -> GeneratedScene:
+def line_cruising(seed: int = 0, obstacles: tuple[int, int, int] = (1, 2, 3), sag_m: tuple[float, float] = (6.0, 10.0),
+                  pylon_gap_m: tuple[float, float] = (150.0, 300.0), pole_height_m: float = 60.0) -> GeneratedScene:
     """Mountainous terrain with a power line: pylons every 150-300 m, sagging cables between
     them, spur ridges and poles. The three paths follow the line at an offset."""
     rng = np.random.default_rng(seed)
@@ -194,7 +196,7 @@ def line_cruising(seed: int = 0) -> GeneratedScene:
     def line_y(x):
         return 300.0 + 25.0 * np.sin(2 * np.pi * x / length + phase)
 
-    lanes = {"near-left": (-55.0, 1), "near-right": (55.0, 2), "far-left": (-110.0, 3)}
+    lanes = {"near-left": (-55.0, obstacles[0]), "near-right": (55.0, obstacles[1]), "far-left": (-110.0, obstacles[2])}
     xs = np.arange(-50.0, length + 51.0, 10.0)
     ys = np.arange(-50.0, width + 51.0, 10.0)
     gx, gy = np.meshgrid(xs, ys)
@@ -211,7 +213,8 @@ def line_cruising(seed: int = 0) -> GeneratedScene:
         outward = -1 if lane_offset < 0 else 1  # towards the hills, in the lane's left-normal sense
         kinds = ["pole", "ridge", "pole"][:n_obstacles] if name != "far-left" else ["ridge", "pole", "ridge"]
         obstacles = []
-        for s, kind in zip(_spread(rng, n_obstacles, lane_len, 24.0), kinds, strict=False):
+        spots = _spread(rng, n_obstacles, lane_len, 24.0) if n_obstacles else []
+        for s, kind in zip(spots, kinds, strict=False):
             if kind == "ridge":
                 # A spur ridge from the nearer hills: its flank crosses the lane at flight level.
                 ob = Obstacle(s, outward, 45.0, 24.0)
@@ -230,11 +233,11 @@ def line_cruising(seed: int = 0) -> GeneratedScene:
 
     for px, py in poles:
         h0 = ground(px, py)
-        parts.append(trimesh.creation.cylinder(radius=1.5, segment=[(px, py, h0 - 2), (px, py, h0 + 60)], sections=8))
+        parts.append(trimesh.creation.cylinder(radius=1.5, segment=[(px, py, h0 - 2), (px, py, h0 + pole_height_m)], sections=8))
     # Pylons and cables.
     pylon_x = [60.0]
     while pylon_x[-1] < length - 60.0:
-        pylon_x.append(pylon_x[-1] + rng.uniform(150.0, 300.0))
+        pylon_x.append(pylon_x[-1] + rng.uniform(*pylon_gap_m))
     tops = []
     for x in pylon_x:
         y = float(line_y(x))
@@ -243,7 +246,7 @@ def line_cruising(seed: int = 0) -> GeneratedScene:
         parts.append(geo.box((x, y, h0 + 42.0), (1.0, 12.0, 1.0)))
         tops.append((x, y, h0 + 41.5))
     for (x0, y0, z0), (x1, y1, z1) in pairwise(tops):
-        sag = rng.uniform(6.0, 10.0)
+        sag = rng.uniform(*sag_m)
         for dy in (-5.0, 5.0):
             pts = geo.catenary(np.array([x0, y0 + dy, z0]), np.array([x1, y1 + dy, z1]), sag)
             parts.extend(geo.tube(pts, 0.15))
@@ -259,7 +262,8 @@ def line_cruising(seed: int = 0) -> GeneratedScene:
 # --- Valley -------------------------------------------------------------------------------
 
 
-def valley(seed: int = 0) -> GeneratedScene:
+def valley(seed: int = 0, amplitude_m: float | None = None, wavelength_m: float = 700.0,
+           pillar_height_m: tuple[float, float] = (90.0, 110.0)) -> GeneratedScene:
     """A winding desert canyon, 100 m wide at the floor (about 120 m at flight level) and
     120-135 m deep, with rock pillars standing out from its walls.
 
@@ -272,7 +276,8 @@ def valley(seed: int = 0) -> GeneratedScene:
     altitude = 50.0
     length, width = 1200.0, 700.0
     phase = rng.uniform(-0.5, 0.5)
-    amplitude, wavelength = 105.0 + rng.uniform(-5, 5), 700.0
+    amplitude = 105.0 + rng.uniform(-5, 5) if amplitude_m is None else amplitude_m
+    wavelength = wavelength_m
     bend_radius = 1.0 / (amplitude * (2 * np.pi / wavelength) ** 2)
     assert bend_radius >= 1.15 * TURN_RADIUS_M, bend_radius
 
@@ -298,7 +303,7 @@ def valley(seed: int = 0) -> GeneratedScene:
         # the centreline, which stays clear.
         ob = Obstacle(rng.uniform(s0 + 60.0, s1 - 60.0), int(rng.choice([-1, 1])), 38.0, 0.0)
         rx, ry = _obstacle_xy(centreline, ob)
-        parts.append(geo.rock(rng, (rx, ry), rng.uniform(8.0, 10.0), rng.uniform(90.0, 110.0)))
+        parts.append(geo.rock(rng, (rx, ry), rng.uniform(8.0, 10.0), rng.uniform(*pillar_height_m)))
     full = centreline
     s = geo.arc_length(full)
     middle = full[(s > 0.2 * s[-1]) & (s < 0.8 * s[-1])]

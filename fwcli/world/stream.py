@@ -1,0 +1,237 @@
+"""Randomised worlds for training: every kind of scene with its parameters drawn from a seed,
+and one mission each.
+
+Kinds: the paper's three (city, line-cruising, valley) with their generators' parameters drawn
+within flyable limits and one of their lanes flown at a drawn altitude; ``open`` (ground alone,
+flat or rolling) and ``field`` (pillars, boxes, walls with a gap, hills, poles with a cable, at a
+drawn density) with the whole mission drawn: altitude 20-120 m above the start's ground, any
+start heading, the target 600-1500 m away at up to +-120 deg off it, and the scene's bounds
+2.5 R beyond start and target. Whether a world is flyable is not decided here: the expert
+flies it (``fwcli.learning.worlds``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from fwcli.world import geometry as geo
+from fwcli.world.build import GEO, mission_from
+from fwcli.world.generators import (
+    TURN_RADIUS_M,
+    FlightPath,
+    GeneratedScene,
+    _finish,
+    _turn_then_straight,
+    city,
+    line_cruising,
+    valley,
+)
+from fwcli.world.mission import Mission
+from fwcli.world.scene import Scene
+
+STREAM_KINDS = ("city", "line-cruising", "valley", "open", "field")
+ALTITUDE_AGL_M = (20.0, 120.0)
+DISTANCE_M = (600.0, 1500.0)
+MAX_BEARING_DEG = 120.0
+BOUNDS_MARGIN_M = 2.5 * TURN_RADIUS_M
+"""Room beyond start and target for a wide pass to come back (at least 2 R)."""
+CLEAR_RADIUS_M = 80.0
+"""No obstacle stands within this of a field world's start or target."""
+# Flight levels the paper kinds' lanes are flyable at (below roofs and rims, above the ground).
+PAPER_ALTITUDES_M = {"city": (25.0, 60.0), "line-cruising": (25.0, 60.0), "valley": (30.0, 80.0)}
+
+
+@dataclass(frozen=True)
+class StreamWorld:
+    kind: str
+    seed: int
+    scene: Scene
+    mission: Mission
+    params: dict[str, Any]
+    """What was drawn (for the log and for a user rebuilding the world)."""
+
+
+def stream_world(kind: str, seed: int) -> StreamWorld:
+    """The world of ``kind`` and ``seed`` (a pure function of the two)."""
+    if kind not in STREAM_KINDS:
+        raise ValueError(f"unknown stream kind '{kind}' (choose from {', '.join(STREAM_KINDS)})")
+    rng = np.random.default_rng([seed, STREAM_KINDS.index(kind), 14])
+    if kind in PAPER_ALTITUDES_M:
+        gen, params = _paper_kind(kind, seed, rng)
+        path = gen.paths[int(rng.integers(len(gen.paths)))]
+        altitude = float(np.round(rng.uniform(*PAPER_ALTITUDES_M[kind]), 1))
+        params = {**params, "path": path.name, "altitude_m": altitude}
+        gen = replace(gen, paths=(replace(path, altitude_m=None),), altitude_m=altitude)
+    else:
+        gen, params = _drawn_mission_world(kind, seed, rng)
+    name = f"stream-{kind}-s{seed}"
+    scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max, geo=GEO[kind],
+                  mesh_path=Path(f"<generated {name}>"), meta={"generator": f"stream:{kind}", "seed": seed, **params})
+    mission = mission_from(gen, name, name)
+    # Time enough for twice the expected path (the default 60 s is sized for the paper's lanes).
+    length = float(geo.arc_length(gen.paths[0].expected)[-1])
+    mission = replace(mission, episodes=1, max_decisions=max(mission.max_decisions, math.ceil(2 * length / 30.0)))
+    return StreamWorld(kind, seed, scene, mission, params)
+
+
+def _paper_kind(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
+    if kind == "city":
+        p = {"towers": tuple(int(n) for n in rng.integers(0, 4, 3)), "tall_fraction": float(rng.uniform(0.5, 0.95)),
+             "tower_height_m": (float(rng.uniform(45, 80)), float(rng.uniform(90, 150)))}
+        return city(seed, **p), p
+    if kind == "line-cruising":
+        p = {"obstacles": tuple(int(n) for n in rng.integers(0, 4, 3)),
+             "sag_m": (float(rng.uniform(3, 8)), float(rng.uniform(9, 16))),
+             "pylon_gap_m": (float(rng.uniform(120, 180)), float(rng.uniform(200, 320))),
+             "pole_height_m": float(rng.uniform(45, 90))}
+        return line_cruising(seed, **p), p
+    # A bend's radius is lambda^2 / (4 pi^2 A): keep it >= 1.15 R whatever the draw.
+    wavelength = float(rng.uniform(600, 800))
+    a_max = wavelength**2 / (4 * math.pi**2 * 1.15 * TURN_RADIUS_M)
+    p = {"wavelength_m": wavelength, "amplitude_m": float(rng.uniform(0.5 * a_max, a_max)),
+         "pillar_height_m": (float(rng.uniform(85, 100)), float(rng.uniform(100, 130)))}
+    return valley(seed, **p), p
+
+
+# -- open and field: the mission first, then the world around it --------------------------------
+
+
+def _ground_fn(rng: np.random.Generator, rolling: bool):
+    """Flat, or rolling within +-4 m; hills are added by the field generator."""
+    if not rolling:
+        return lambda x, y: np.zeros(np.broadcast(x, y).shape)
+    k = rng.uniform(1 / 200, 1 / 60, 2)
+    ph = rng.uniform(0, 2 * math.pi, 2)
+    return lambda x, y: 2.0 * (np.sin(k[0] * x + ph[0]) + np.cos(k[1] * y + ph[1]))
+
+
+def _expected(start: np.ndarray, heading: float, target: np.ndarray) -> np.ndarray:
+    """Turn (radius 1.2 R) until the target is ahead, then straight: in the frame where the
+    start heads east with the target to the left, then back."""
+    c, s = math.cos(heading), math.sin(heading)
+    rel = np.array([[c, s], [-s, c]]) @ (target - start)
+    mirror = rel[1] < 0
+    if mirror:
+        rel[1] = -rel[1]
+    local = _turn_then_straight(np.zeros(2), rel, 1.2 * TURN_RADIUS_M) if rel[1] > 1.0 else np.vstack([[0, 0], rel])
+    if mirror:
+        local[:, 1] = -local[:, 1]
+    return start + local @ np.array([[c, s], [-s, c]])
+
+
+def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
+    heading = float(rng.uniform(-math.pi, math.pi))
+    bearing = float(rng.uniform(-1, 1) * math.radians(MAX_BEARING_DEG))
+    distance = float(rng.uniform(*DISTANCE_M))
+    agl = float(rng.uniform(*ALTITUDE_AGL_M))
+    rolling = bool(rng.random() < 0.5)
+    start = np.zeros(2)
+    target = distance * np.array([math.cos(heading + bearing), math.sin(heading + bearing)])
+    lo = np.minimum(start, target) - BOUNDS_MARGIN_M
+    hi = np.maximum(start, target) + BOUNDS_MARGIN_M
+    ground = _ground_fn(rng, rolling)
+    params: dict[str, Any] = {"heading_deg": round(math.degrees(heading), 2), "bearing_deg": round(math.degrees(bearing), 2),
+                              "distance_m": round(distance, 1), "altitude_agl_m": round(agl, 1), "rolling": rolling}
+    altitude = float(np.round(ground(0.0, 0.0) + agl, 1))
+    parts: list[trimesh.Trimesh] = []
+    if kind == "field":
+        ground, parts, counts = _field_obstacles(rng, ground, start, target, lo, hi, altitude)
+        params.update(counts)
+    xs = np.arange(lo[0] - 40.0, hi[0] + 41.0, 10.0)
+    ys = np.arange(lo[1] - 40.0, hi[1] + 41.0, 10.0)
+    gx, gy = np.meshgrid(xs, ys)
+    parts.insert(0, geo.heightfield(xs, ys, ground(gx, gy)))
+    expected = geo.resample(_expected(start, heading, target), 10.0)
+    path = FlightPath("drawn", (0.0, 0.0), math.degrees(heading), (float(target[0]), float(target[1])), expected)
+    gen = GeneratedScene(
+        name=kind, generator=f"stream:{kind}", seed=seed, mesh=_finish(parts),
+        bounds_min=(float(lo[0]), float(lo[1]), -20.0), bounds_max=(float(hi[0]), float(hi[1]), altitude + 250.0),
+        altitude_m=altitude, paths=(path,), description=f"stream world of kind {kind}")
+    return gen, params
+
+
+def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, target: np.ndarray,
+                     lo: np.ndarray, hi: np.ndarray, altitude: float):
+    """Obstacles of mixed shapes, half of them near the straight line from start to target."""
+    area_km2 = float(np.prod(hi - lo)) / 1e6
+    n = int(rng.poisson(rng.uniform(15, 70) * area_km2))
+    line = target - start
+    length = float(np.linalg.norm(line))
+    along, across = line / length, np.array([-line[1], line[0]]) / length
+    hills: list[tuple[float, float, float, float]] = []
+    parts: list[trimesh.Trimesh] = []
+    counts = dict.fromkeys(("pillars", "boxes", "walls", "hills", "cables"), 0)
+
+    def spot() -> np.ndarray:
+        if rng.random() < 0.5:
+            return start + along * rng.uniform(0.1, 0.9) * length + across * rng.normal(0, 80)
+        return lo + rng.random(2) * (hi - lo)
+
+    def clear_of_ends(p: np.ndarray, r: float) -> bool:
+        return min(np.linalg.norm(p - start), np.linalg.norm(p - target)) > CLEAR_RADIUS_M + r
+
+    for _ in range(n):
+        kind = rng.choice(["pillars", "boxes", "walls", "hills", "cables"], p=[0.3, 0.3, 0.12, 0.13, 0.15])
+        p = spot()
+        yaw = float(rng.uniform(0, math.pi))
+        if kind == "hills":
+            sigma = float(rng.uniform(30, 90))
+            if not clear_of_ends(p, 2.5 * sigma):
+                continue
+            hills.append((float(p[0]), float(p[1]), sigma, float(rng.uniform(0.6, 1.5) * altitude)))
+        elif kind == "pillars":
+            r = float(rng.uniform(3, 12))
+            if not clear_of_ends(p, r):
+                continue
+            h0 = float(ground(*p))
+            parts.append(trimesh.creation.cylinder(radius=r, segment=[(*p, h0 - 2), (*p, altitude + rng.uniform(10, 80))],
+                                                   sections=12))
+        elif kind == "boxes":
+            size = rng.uniform(10, 60, 2)
+            if not clear_of_ends(p, float(np.hypot(*size)) / 2):
+                continue
+            h0 = float(ground(*p))
+            top = altitude + float(rng.uniform(-15, 60))  # some below flight level: seen, flown over
+            parts.append(geo.box((p[0], p[1], (h0 - 2 + top) / 2), (size[0], size[1], top - h0 + 2), yaw))
+        elif kind == "walls":
+            # Across the way to the target, with a gap to fly through or ends to fly round.
+            wall_len, gap = float(rng.uniform(150, 400)), float(rng.uniform(50, 100))
+            d = across if rng.random() < 0.7 else np.array([math.cos(yaw), math.sin(yaw)])
+            if not clear_of_ends(p, wall_len / 2):
+                continue
+            g = float(rng.uniform(-0.3, 0.3) * wall_len)
+            top = altitude + float(rng.uniform(20, 60))
+            for a, b in ((-wall_len / 2, g - gap / 2), (g + gap / 2, wall_len / 2)):
+                if b - a < 5:
+                    continue
+                c = p + d * (a + b) / 2
+                h0 = float(ground(*c)) - 5
+                parts.append(geo.box((c[0], c[1], (h0 + top) / 2), (b - a, 3.0, top - h0), math.atan2(d[1], d[0])))
+        else:  # two poles and a cable between them near flight level
+            span = float(rng.uniform(60, 160))
+            d = across if rng.random() < 0.7 else np.array([math.cos(yaw), math.sin(yaw)])
+            a, b = p - d * span / 2, p + d * span / 2
+            if not (clear_of_ends(a, 5) and clear_of_ends(b, 5) and clear_of_ends(p, 5)):
+                continue
+            z = altitude + float(rng.uniform(-15, 15))
+            for q in (a, b):
+                parts.append(trimesh.creation.cylinder(radius=1.0, segment=[(*q, float(ground(*q)) - 2), (*q, z + 3)],
+                                                       sections=8))
+            pts = geo.catenary(np.array([*a, z]), np.array([*b, z]), float(rng.uniform(1, 6)))
+            parts.extend(geo.tube(pts, 0.15))
+        counts[kind] += 1
+    base = ground
+
+    def with_hills(x, y):
+        z = base(x, y)
+        for hx, hy, sigma, h in hills:
+            z = z + h * np.exp(-((x - hx) ** 2 + (y - hy) ** 2) / (2 * sigma**2))
+        return z
+
+    return with_hills, parts, counts
