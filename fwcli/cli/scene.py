@@ -57,26 +57,72 @@ def show(
         z, extent = heightmap(the_scene)
     map_png = plot_scene_map(z, extent, the_mission, out / f"{the_scene.name}_map.png", the_scene.name)
     config = CameraConfig()
-    depth = DepthCamera(the_scene.mesh, config).render(
-        (*fp.start_xy, the_mission.altitude_m), heading_rad=math.radians(fp.heading_deg))
+    altitude = the_mission.altitude_of(fp)
+    depth = DepthCamera(the_scene.mesh, config).render((*fp.start_xy, altitude), heading_rad=math.radians(fp.heading_deg))
     depth_png = plot_depth(depth, config.max_range_m, out / f"{the_scene.name}_{fp.name}_depth.png",
-                           f"{the_scene.name} / {fp.name}: from the start, {the_mission.altitude_m:g} m")
+                           f"{the_scene.name} / {fp.name}: from the start, {altitude:g} m")
     out_console.print(f"wrote {map_png} and {depth_png}")
 
 
 @app.command("build")
 def build(
-    kind: Annotated[str, typer.Argument(help="Scene kind: one of the generators' (fwcli scene list shows the shipped ones).")],
+    kind: Annotated[str, typer.Argument(help="Scene kind: city, line-cruising, valley, open, or field (a stream kind only).")],
     seed: Annotated[int, typer.Option(help="Generator seed; 0 makes the shipped scene.", min=0)] = 0,
+    stream: Annotated[bool, typer.Option(help="The training stream's world of this kind and seed: parameters and mission drawn (always so for field).")] = False,
     out: Annotated[Path | None, typer.Option(
         help="Root for scenes/ and missions/ (default: this checkout, i.e. regenerate in place).")] = None,
 ) -> None:
     """(Re)generate a scene and its mission from the seeded generator."""
+    from fwcli.errors import UserError
     from fwcli.provenance import project_root
     from fwcli.world.build import build as build_scene
+    from fwcli.world.stream import STREAM_KINDS, build_stream_world
 
+    if (stream or kind == "field") and kind not in STREAM_KINDS:
+        raise UserError(f"unknown stream kind '{kind}' (choose from {', '.join(STREAM_KINDS)})")
     root = out or project_root()
+    if (stream or kind == "field") and out is None:
+        root = Path("runs/stream")  # a stream world never overwrites the shipped scenes
     with err_console.status(f"generating {kind} (seed {seed})"):
-        built = build_scene(kind, seed, root / "scenes", root / "missions")
+        if stream or kind == "field":
+            built = build_stream_world(kind, seed, root / "scenes", root / "missions")
+        else:
+            built = build_scene(kind, seed, root / "scenes", root / "missions")
     out_console.print(f"{built.name}: wrote {built.mesh}, {built.scene_toml}, {built.mission_toml}")
     out_console.print(f"geometry sha256 {built.sha256}")
+
+
+@app.command("survey")
+def survey(
+    kinds: Annotated[str, typer.Option(help="Comma-separated stream kinds.")] = "city,line-cruising,valley,open,field",
+    worlds: Annotated[int, typer.Option(help="Worlds of each kind.", min=1)] = 300,
+    workers: Annotated[int, typer.Option(help="Worker processes (the rows are the same for any number).", min=1)] = 1,
+    out: Annotated[Path, typer.Option(help="Directory for survey.csv and survey.md.", file_okay=False)] = Path("runs/survey"),
+) -> None:
+    """Draw training-stream worlds and fly the expert in them: how many the stream rejects (the
+    expert's first episode fails, or the mission's geometry does), and the expert's success on
+    a second episode of each world it keeps."""
+    import pandas as pd
+
+    from fwcli.cli.common import progress
+    from fwcli.config import check_output_dir
+    from fwcli.errors import UserError
+    from fwcli.learning.worlds import survey_stream
+    from fwcli.report.survey import survey_table
+    from fwcli.world.stream import STREAM_KINDS
+
+    chosen = tuple(k.strip() for k in kinds.split(",") if k.strip())
+    bad = [k for k in chosen if k not in STREAM_KINDS]
+    if bad or not chosen:
+        raise UserError(f"unknown stream kind(s) {', '.join(bad) or '(none)'} (choose from {', '.join(STREAM_KINDS)})")
+    check_output_dir(out, "survey directory")
+    with progress() as bar:
+        task = bar.add_task("surveying the stream", total=worlds * len(chosen))
+        rows = survey_stream(chosen, worlds, workers, on_world=lambda _r: bar.advance(task))
+    out.mkdir(parents=True, exist_ok=True)
+    frame = pd.DataFrame(rows)
+    frame.to_csv(out / "survey.csv", index=False)
+    text = survey_table(frame)
+    (out / "survey.md").write_text(text)
+    out_console.print(text)
+    out_console.print(f"wrote {out / 'survey.csv'} and {out / 'survey.md'}")

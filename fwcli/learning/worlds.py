@@ -139,3 +139,58 @@ class WorldStream:
     def rejection_rate(self) -> dict[str, float]:
         return {k: self.rejected[k] / max(self.rejected[k] + self.accepted[k], 1) for k in self.kinds}
 
+
+
+# -- the survey: how often the stream rejects, and how well the expert flies what it keeps ------
+
+SURVEY_STREAM = 999
+"""The stream index of ``fwcli scene survey`` (run seed 0): training-partition worlds that no
+training run's env draws (those use streams 0..envs-1)."""
+
+
+def survey_world(kind: str, n: int) -> dict:
+    """The ``n``-th survey world of ``kind``: accepted or not (the expert's first episode), and
+    the expert's outcome on a second, differently jittered episode of an accepted world."""
+    from fwcli.evaluate.episode import run_episode
+    from fwcli.methods.expert import Expert
+    from fwcli.simulation import Simulation, episode_spec
+
+    seed = stream_seed(0, SURVEY_STREAM, STREAM_KINDS.index(kind) * 1_000_000 + n)
+    world = stream_world(kind, seed)
+    sim = Simulation(world.scene, world.mission)
+    verdict = check_flyable(world, sim)
+    row = {"kind": kind, "n": n, "seed": seed, "accepted": verdict.accepted, "reason": verdict.reason,
+           "setup_s": round(verdict.setup_s, 3), "check_s": round(verdict.fly_s, 3), "outcome": "",
+           "decision_p50_ms": float("nan"), **{f"param_{k}": str(v) for k, v in world.params.items()}}
+    if verdict.accepted:
+        rec = run_episode(sim, Expert(), episode_spec(world.mission, 1, world.mission.seed), world.mission.seed)
+        row["outcome"] = rec.row["outcome"]
+        row["decision_p50_ms"] = rec.row["time_decision_p50_ms"]
+    return row
+
+
+def _survey_task(args: tuple[str, int]) -> dict:
+    return survey_world(*args)
+
+
+def survey_stream(kinds: tuple[str, ...], count: int, workers: int = 1, on_world=None) -> list[dict]:
+    """``survey_world`` over ``count`` worlds of each kind, in a process pool (rows in order,
+    the same for any number of workers)."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    tasks = [(k, n) for k in kinds for n in range(count)]
+    if workers <= 1:
+        rows = []
+        for t in tasks:
+            rows.append(_survey_task(t))
+            if on_world:
+                on_world(rows[-1])
+        return rows
+    with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        rows = []
+        for row in pool.map(_survey_task, tasks, chunksize=1):
+            rows.append(row)
+            if on_world:
+                on_world(row)
+    return rows

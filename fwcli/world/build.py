@@ -68,23 +68,27 @@ def mission_from(gen: GeneratedScene, name: str, scene_ref: str) -> Mission:
 def build(kind: str, seed: int, scene_dir: Path, mission_dir: Path) -> BuiltScene:
     gen = generate(kind, seed)
     name = scene_name(kind, seed)
+    return write_world(name, gen.mesh, gen.bounds_min, gen.bounds_max, GEO[kind],
+                       {"generator": gen.generator, "seed": seed, "description": gen.description},
+                       f"fwcli scene build {kind} --seed {seed}", lambda ref: mission_from(gen, name, ref),
+                       scene_dir, mission_dir)
+
+
+def write_world(name: str, mesh, bounds_min, bounds_max, geo: GeoReference, meta: dict, how: str,
+                mission_for, scene_dir: Path, mission_dir: Path) -> BuiltScene:
+    """Write a mesh, its scene TOML and its mission TOML; ``mission_for(ref)`` makes the mission
+    given how it refers to its scene."""
     scene_dir.mkdir(parents=True, exist_ok=True)
     mission_dir.mkdir(parents=True, exist_ok=True)
     mesh_path = scene_dir / f"{name}.glb"
-    gen.mesh.export(mesh_path)
-    sha = geometry_sha256(gen.mesh)
-    meta = {
-        "generator": gen.generator,
-        "seed": seed,
-        "description": gen.description,
-        "provenance": f"fwcli {__version__}: fwcli scene build {kind} --seed {seed}",
-        "geometry_sha256": sha,
-    }
+    mesh.export(mesh_path)
+    sha = geometry_sha256(mesh)
+    meta = {**meta, "provenance": f"fwcli {__version__}: {how}", "geometry_sha256": sha}
     toml_path = scene_dir / f"{name}.toml"
-    toml_path.write_text(scene_toml(name, mesh_path.name, gen.bounds_min, gen.bounds_max, GEO[kind], meta))
+    toml_path.write_text(scene_toml(name, mesh_path.name, bounds_min, bounds_max, geo, meta))
     mission_path = mission_dir / f"{name}.toml"
     # Shipped scenes are found by name; any other is referred to by its path from the mission.
     shipped = scene_dir.resolve() == shipped_scene_dir().resolve()
     ref = name if shipped else os.path.relpath(toml_path.resolve(), mission_dir.resolve())
-    mission_path.write_text(mission_toml(mission_from(gen, name, ref)))
+    mission_path.write_text(mission_toml(mission_for(ref)))
     return BuiltScene(name, toml_path, mesh_path, mission_path, sha)

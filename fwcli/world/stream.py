@@ -21,7 +21,7 @@ import numpy as np
 import trimesh
 
 from fwcli.world import geometry as geo
-from fwcli.world.build import GEO, mission_from
+from fwcli.world.build import GEO, BuiltScene, mission_from, write_world
 from fwcli.world.generators import (
     TURN_RADIUS_M,
     FlightPath,
@@ -235,3 +235,14 @@ def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, target
         return z
 
     return with_hills, parts, counts
+
+
+def build_stream_world(kind: str, seed: int, scene_dir: Path, mission_dir: Path) -> BuiltScene:
+    """Write the stream's world of ``kind`` and ``seed`` like any generated scene."""
+    w = stream_world(kind, seed)
+    s = w.scene
+    meta = {"generator": f"stream:{kind}", "seed": seed, "description": f"a training-stream world of kind {kind}",
+            **{k: (list(v) if isinstance(v, tuple) else v) for k, v in w.params.items()}}
+    return write_world(s.name, s.mesh, s.bounds_min, s.bounds_max, s.geo, meta,
+                       f"fwcli scene build {kind} --seed {seed} --stream",
+                       lambda ref: replace(w.mission, scene_ref=ref), scene_dir, mission_dir)

@@ -1,0 +1,37 @@
+"""The stream survey's table: rejection and the expert's success per kind, with intervals."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from fwcli.evaluate.metrics import wilson_interval
+
+
+def _rate(k: int, n: int) -> str:
+    if n == 0:
+        return "-"
+    lo, hi = wilson_interval(k, n)
+    return f"{100 * k / n:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+
+def survey_table(frame: pd.DataFrame) -> str:
+    """Markdown: per kind, worlds drawn, rejected % (and why), the expert's success % on the
+    kept ones, its decision time and the time of the check (the expert's set-up and first episode)."""
+    lines = [
+        "# The training stream, surveyed",
+        "",
+        "Rejected: the mission's geometry is refused, or the expert's first episode fails. Expert: "
+        "its success on a second episode (another start jitter) of each kept world. Wilson 95% intervals.",
+        "",
+        "| kind | worlds | rejected % | why rejected | expert success % (kept) | decision p50 ms | check s (median) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for kind, g in frame.groupby("kind", sort=False):
+        kept = g[g.accepted.astype(bool)]
+        why = g[~g.accepted.astype(bool)].reason.str.split(":").str[0].value_counts()
+        lines.append(
+            f"| {kind} | {len(g)} | {_rate(len(g) - len(kept), len(g))} | "
+            f"{', '.join(f'{r} {c}' for r, c in why.items()) or '-'} | "
+            f"{_rate(int((kept.outcome == 'success').sum()), len(kept))} | "
+            f"{kept.decision_p50_ms.median():.2f} | {g.check_s.median():.1f} |")
+    return "\n".join(lines) + "\n"
