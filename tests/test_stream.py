@@ -1,0 +1,116 @@
+"""The training stream: seed partitions, drawn worlds within their stated ranges, the env."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fwcli.learning.worlds import (
+    SURVEY_STREAM,
+    TRAIN_SEEDS,
+    VALIDATION_RANGE,
+    VALIDATION_SEED,
+    WorldStream,
+    partition,
+    stream_seed,
+)
+from fwcli.world import geometry as geo
+from fwcli.world.collision import CollisionWorld
+from fwcli.world.generators import TURN_RADIUS_M
+from fwcli.world.scene import geometry_sha256
+from fwcli.world.stream import ALTITUDE_AGL_M, CLEAR_RADIUS_M, DISTANCE_M, MAX_BEARING_DEG, stream_world
+
+
+def test_the_partitions_are_disjoint_and_the_stream_draws_only_training_seeds():
+    assert partition(0) == "shipped"
+    assert partition(VALIDATION_SEED) == "validation"
+    assert all(partition(s) == "validation" for s in (VALIDATION_RANGE[0], VALIDATION_RANGE[-1]))
+    assert all(partition(s) == "training" for s in TRAIN_SEEDS)
+    assert partition(VALIDATION_RANGE[-1] + 1) == "training"
+    drawn = {stream_seed(run, stream, n) for run in range(3) for stream in (0, 1, SURVEY_STREAM) for n in range(3000)}
+    assert {partition(s) for s in drawn} == {"training"}
+    assert len(drawn) == 3 * 3 * 3000  # no two draws share a world
+    assert stream_seed(5, 1, 17) == stream_seed(5, 1, 17)
+    with pytest.raises(ValueError):
+        partition(-1)
+
+
+@pytest.mark.parametrize("kind", ["open", "field"])
+def test_drawn_missions_keep_to_their_ranges(kind):
+    for seed in range(1, 21):
+        w = stream_world(kind, seed)
+        m, s = w.mission, w.scene
+        (path,) = m.paths
+        start, target = np.array(path.start_xy), np.array(path.target_xy)
+        assert DISTANCE_M[0] <= np.linalg.norm(target - start) <= DISTANCE_M[1]
+        to_target = math.degrees(math.atan2(*(target - start)[::-1]))
+        off = (to_target - path.heading_deg + 180) % 360 - 180
+        assert abs(off) <= MAX_BEARING_DEG + 1e-6
+        assert ALTITUDE_AGL_M[0] <= w.params["altitude_agl_m"] <= ALTITUDE_AGL_M[1]
+        for p in (start, target):  # bounds at least 2 R beyond start and target
+            assert np.all(p - np.array(s.bounds_min[:2]) >= 2 * TURN_RADIUS_M)
+            assert np.all(np.array(s.bounds_max[:2]) - p >= 2 * TURN_RADIUS_M)
+        if kind == "field":
+            clearance = CollisionWorld(s.mesh).clearance((*start, m.altitude_m), np.eye(3))
+            assert clearance >= 10.0, (seed, clearance)
+
+
+def test_a_stream_world_is_a_function_of_its_kind_and_seed():
+    a, b, c = stream_world("field", 11), stream_world("field", 11), stream_world("field", 12)
+    assert geometry_sha256(a.scene.mesh) == geometry_sha256(b.scene.mesh) != geometry_sha256(c.scene.mesh)
+    assert a.mission == b.mission
+
+
+def test_drawn_canyons_stay_flyable_by_construction():
+    for seed in range(1, 9):
+        w = stream_world("valley", seed)
+        (path,) = w.mission.paths
+        assert geo.min_turn_radius_m(path.expected_array) >= 1.1 * TURN_RADIUS_M, w.params
+
+
+def test_the_stream_env_moves_to_a_new_world_every_k_episodes():
+    from fwcli.env import StreamEnv
+
+    env = StreamEnv(run_seed=3, stream=0, episodes_per_world=2, kinds=("open",))
+    names = []
+    for i in range(5):
+        obs, info = env.reset(seed=i if i == 0 else None)
+        names.append(info["world"])
+        assert env.observation_space.contains(obs)
+        obs, reward, terminated, truncated, info = env.step(0)
+        assert np.isfinite(reward)
+    assert names[0] == names[1] != names[2] == names[3] != names[4]
+    assert env.worlds.accepted["open"] == 3 and env.worlds.rejected["open"] == 0
+
+
+def test_the_world_stream_counts_what_it_rejects(monkeypatch):
+    import fwcli.learning.worlds as W
+
+    verdicts = iter([False, True, False, False, True])
+    monkeypatch.setattr(W, "check_flyable", lambda world, sim=None: W.Verdict(next(verdicts), "collision", 0.0, 0.0))
+    stream = WorldStream(0, kinds=("open",), make_sim=lambda s, m: None)
+    next(stream), next(stream)
+    assert stream.accepted["open"] == 2 and stream.rejected["open"] == 3
+    assert stream.rejection_rate() == {"open": pytest.approx(0.6)}
+
+
+def test_scene_build_writes_a_field_world_that_loads(cli, tmp_path):
+    from fwcli.world.mission import load_mission
+
+    r = cli("scene", "build", "field", "--seed", "3", "--out", str(tmp_path))
+    assert r.code == 0, r.err
+    mission, scene = load_mission(tmp_path / "missions" / "stream-field-s3.toml")
+    assert scene.sha256 == geometry_sha256(stream_world("field", 3).scene.mesh)
+    bad = cli("scene", "build", "forest", "--stream", "--out", str(tmp_path))
+    assert bad.code == 2 and "unknown stream kind" in bad.err
+
+
+def test_the_survey_writes_its_table(cli, tmp_path):
+    r = cli("scene", "survey", "--kinds", "open", "--worlds", "1", "--out", str(tmp_path / "s"))
+    assert r.code == 0, r.err
+    text = (tmp_path / "s" / "survey.md").read_text()
+    assert "| open | 1 |" in text
+    bad = cli("scene", "survey", "--kinds", "forest", "--out", str(tmp_path / "t"))
+    assert bad.code == 2
