@@ -211,9 +211,9 @@ class StreamEnv(FixedWingAvoidEnv):
     expert-checked world every ``episodes_per_world`` episodes, so a run of N episodes meets
     about N / K worlds it has never seen. ``info`` names the world an episode flies."""
 
-    def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4, kinds: tuple[str, ...] | None = None,
-                 reward: RewardConfig = RewardConfig(), camera: CameraConfig = CameraConfig(), encoder=None,
-                 depth_source: str = "oracle"):
+    def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4,
+                 kinds: tuple[str, ...] | None = None, reward: RewardConfig = RewardConfig(),
+                 camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle"):
         from fwcli.learning.worlds import WorldStream
         from fwcli.world.stream import STREAM_KINDS
 

@@ -20,7 +20,7 @@ from fwcli.world import geometry as geo
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.generators import TURN_RADIUS_M
 from fwcli.world.scene import geometry_sha256
-from fwcli.world.stream import ALTITUDE_AGL_M, CLEAR_RADIUS_M, DISTANCE_M, MAX_BEARING_DEG, stream_world
+from fwcli.world.stream import ALTITUDE_AGL_M, DISTANCE_M, MAX_BEARING_DEG, stream_world
 
 
 def test_the_partitions_are_disjoint_and_the_stream_draws_only_training_seeds():

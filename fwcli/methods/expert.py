@@ -186,7 +186,9 @@ class Expert:
                 y = y + speed * np.sin(psi) * c.step_s
                 t += c.step_s
                 xy = np.column_stack([x, y])
-                here = np.minimum(self._map.obstacle_at(xy), self._map.edge_at(xy) + c.min_clearance_m - EDGE_CLEARANCE_M)
+                # The edge counts as clear from EDGE_CLEARANCE_M on, surfaces from min_clearance_m.
+                edge = self._map.edge_at(xy) + c.min_clearance_m - EDGE_CLEARANCE_M
+                here = np.minimum(self._map.obstacle_at(xy), edge)
                 margin = np.where(reached, margin, np.minimum(margin, here))
                 survived = np.where(margin >= c.min_clearance_m, t, survived)
                 arrival = np.where(reached, arrival, t)

@@ -83,6 +83,11 @@ def entry(name: str) -> MethodEntry:
     raise UserError(f"unknown method '{name}' (choose from {', '.join(method_names())}; 'fwcli methods' lists them)")
 
 
+def is_privileged(name: str) -> bool:
+    """Whether a method sees the scene itself (its rows are marked: a ceiling, not a competitor)."""
+    return name in _TABLE and _TABLE[name].kind == "privileged"
+
+
 def default_method() -> str:
     """The trained IPO policy when it is shipped, else the planner."""
     return "ipo" if (POLICY_DIR / "ipo.json").is_file() else "mpp"

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
+from fwcli.methods.registry import is_privileged  # noqa: E402
 from fwcli.report.build import read_run  # noqa: E402
 from fwcli.report.run_plots import draw_expected, draw_flights, load_scene_map, map_handles, outcome_handles  # noqa: E402
 from fwcli.report.scene_plot import draw_map  # noqa: E402
@@ -38,10 +39,16 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
     table.to_csv(out / "table2.csv", index=False)
     md = ["# Table II on our scenes", "",
           "Success % with Wilson 95% intervals, the same episodes for every method.", ""]
+    if any(is_privileged(m) for m in methods):
+        md += ["Rows marked privileged see the whole scene, not a camera: a teacher and a ceiling, not a "
+               "competitor.", ""]
+
+    def cell(m: str, s: str) -> str:
+        hit = table[(table.method == m) & (table.scene == s)]
+        return fmt_rate(int(hit.successes.iloc[0]), int(hit.episodes.iloc[0]))
+
     md.append(markdown_table(["method", *scenes], [
-        [m, *[fmt_rate(int(table[(table.method == m) & (table.scene == s)].successes.iloc[0]),
-                       int(table[(table.method == m) & (table.scene == s)].episodes.iloc[0])) for s in scenes]]
-        for m in methods]))
+        [m + (" (privileged)" if is_privileged(m) else ""), *[cell(m, s) for s in scenes]] for m in methods]))
     shown = [m for m in methods if m in PAPER]
     if shown and tuple(scenes) == PAPER_SCENES:
         md += ["", "The paper's Table II (its scenes, not ours: compare order and spread):", "",

@@ -115,9 +115,12 @@ def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
 def run_label(manifest: dict) -> str:
     """The run's label (its method, or the weights it flew: 'ipo [ppo-s1/policy]'), and its depth
     source when it is not the oracle: 'mpp', 'mpp (mono depth)'."""
+    from fwcli.methods.registry import is_privileged
+
     cfg = manifest["config"]
     depth = cfg.get("depth_source", "oracle")
-    return (cfg.get("label") or cfg["method"]) + ("" if depth == "oracle" else f" ({depth} depth)")
+    privileged = " (privileged)" if is_privileged(cfg["method"]) else ""
+    return (cfg.get("label") or cfg["method"]) + privileged + ("" if depth == "oracle" else f" ({depth} depth)")
 
 
 def distinct_labels(runs: Sequence[tuple[dict, pd.DataFrame]], names: Sequence[str]) -> list[tuple[dict, pd.DataFrame]]:

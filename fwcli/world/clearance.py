@@ -20,7 +20,8 @@ from scipy.sparse.csgraph import dijkstra
 _MOVES = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)]
 
 
-def slab_points(mesh: trimesh.Trimesh, z_lo: float, z_hi: float, step_m: float, plane_step_m: float = 0.5) -> np.ndarray:
+def slab_points(mesh: trimesh.Trimesh, z_lo: float, z_hi: float, step_m: float,
+                plane_step_m: float = 0.5) -> np.ndarray:
     """(N, 2) points of the mesh's surface inside the slab ``z_lo <= z <= z_hi``, at most
     ``step_m`` apart along every cut: the cuts of planes every ``plane_step_m`` through the
     slab, plus samples of every triangle lying wholly inside it (a cable that sags between two

@@ -233,7 +233,8 @@ def line_cruising(seed: int = 0, obstacles: tuple[int, int, int] = (1, 2, 3), sa
 
     for px, py in poles:
         h0 = ground(px, py)
-        parts.append(trimesh.creation.cylinder(radius=1.5, segment=[(px, py, h0 - 2), (px, py, h0 + pole_height_m)], sections=8))
+        parts.append(trimesh.creation.cylinder(radius=1.5, segment=[(px, py, h0 - 2), (px, py, h0 + pole_height_m)],
+                                               sections=8))
     # Pylons and cables.
     pylon_x = [60.0]
     while pylon_x[-1] < length - 60.0:

@@ -136,7 +136,8 @@ def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator) -> tupl
     lo = np.minimum(start, target) - BOUNDS_MARGIN_M
     hi = np.maximum(start, target) + BOUNDS_MARGIN_M
     ground = _ground_fn(rng, rolling)
-    params: dict[str, Any] = {"heading_deg": round(math.degrees(heading), 2), "bearing_deg": round(math.degrees(bearing), 2),
+    params: dict[str, Any] = {"heading_deg": round(math.degrees(heading), 2),
+                              "bearing_deg": round(math.degrees(bearing), 2),
                               "distance_m": round(distance, 1), "altitude_agl_m": round(agl, 1), "rolling": rolling}
     altitude = float(np.round(ground(0.0, 0.0) + agl, 1))
     parts: list[trimesh.Trimesh] = []
@@ -190,8 +191,8 @@ def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, target
             if not clear_of_ends(p, r):
                 continue
             h0 = float(ground(*p))
-            parts.append(trimesh.creation.cylinder(radius=r, segment=[(*p, h0 - 2), (*p, altitude + rng.uniform(10, 80))],
-                                                   sections=12))
+            top = altitude + rng.uniform(10, 80)
+            parts.append(trimesh.creation.cylinder(radius=r, segment=[(*p, h0 - 2), (*p, top)], sections=12))
         elif kind == "boxes":
             size = rng.uniform(10, 60, 2)
             if not clear_of_ends(p, float(np.hypot(*size)) / 2):
