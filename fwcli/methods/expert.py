@@ -153,25 +153,26 @@ class Expert:
     def _score(self, obs: Observation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Terminal cost, closest pass and time clear of every sequence, by the kinematic model."""
         c = self.config
-        seqs = self._sequences
-        k = len(seqs)
-        x, y = np.full(k, obs.position[0]), np.full(k, obs.position[1])
-        psi = np.full(k, obs.course_rad)
-        bank = np.full(k, obs.bank_rad)  # right wing down positive
+        # The search tree level by level: sequences that share their first d actions share
+        # their first d seconds, flown once (8 + 64 + 512 states, not 3 x 512).
+        x, y = np.array([obs.position[0]]), np.array([obs.position[1]])
+        psi, bank = np.array([obs.course_rad]), np.array([obs.bank_rad])  # bank: right wing down positive
         bank_cmd = bank.copy()
-        wx, wy = np.full(k, np.nan), np.full(k, np.nan)
-        if self._waypoint is not None:
-            wx[:], wy[:] = self._waypoint.x_m, self._waypoint.y_m
+        w = self._waypoint
+        wx, wy = np.array([np.nan if w is None else w.x_m]), np.array([np.nan if w is None else w.y_m])
         speed = max(obs.airspeed_mps, 1.0)
         limit = math.radians(c.bank_limit_deg)
         rate = math.radians(c.bank_rate_deg_s) * c.step_s
-        margin = np.full(k, np.inf)
-        survived, arrival = np.zeros(k), np.zeros(k)
-        reached = np.zeros(k, dtype=bool)
+        margin = np.array([np.inf])
+        survived, arrival = np.zeros(1), np.zeros(1)
+        reached = np.zeros(1, dtype=bool)
         yaw = np.array([*YAW_CHANGES_RAD, 0.0])
         t = 0.0
-        for d in range(c.depth):
-            a = seqs[:, d]
+        for _ in range(c.depth):
+            # Each state branches into the 8 actions (the order of ``self._sequences``).
+            x, y, psi, bank, bank_cmd, wx, wy, margin, survived, arrival, reached = (
+                np.repeat(v, N_ACTIONS) for v in (x, y, psi, bank, bank_cmd, wx, wy, margin, survived, arrival, reached))
+            a = np.tile(np.arange(N_ACTIONS), len(x) // N_ACTIONS)
             keep = (a == KEEP_WAYPOINT) & np.isfinite(wx)
             h = psi + yaw[a]
             wx = np.where(keep, wx, x + self._distance * np.cos(h))
