@@ -61,7 +61,9 @@ class ExpertConfig:
     roll_tau_s: float = 0.9
     """The autopilot's course loop and the X8's roll lag as the kinematic model sees them: fitted
     to JSBSim flights of random action sequences (the bank the X8 reaches in a second or two is
-    below the autopilot's 45 deg limit); 3 s ahead the model is 1.6 m off at the median."""
+    below the autopilot's 45 deg limit). 3 s ahead the model is 2.2 m off at the median, 7.2 m
+    at the 90th percentile (benchmarks/expert_model.py; 7.8 m and 14.2 m with a 0.6 s lag and
+    the autopilot's 45 deg)."""
 
     @classmethod
     def from_dict(cls, values: dict) -> ExpertConfig:
@@ -150,6 +152,11 @@ class Expert:
             clear[:] = True
         return int(self._sequences[int(np.argmin(np.where(clear, cost, np.inf))), 0])
 
+    def predicted_ends(self, obs: Observation) -> np.ndarray:
+        """(8^depth, 2): where the kinematic model puts the aircraft after each sequence."""
+        self._score(obs)
+        return self._ends
+
     def _score(self, obs: Observation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Terminal cost, closest pass and time clear of every sequence, by the kinematic model."""
         c = self.config
@@ -203,7 +210,12 @@ class Expert:
         ahead = ~reached & (along >= 0) & (along <= self._distance) & (across <= self._aim_radius)
         arrival = np.where(ahead, t + along / speed, arrival)
         reached |= ahead
-        togo = self._field.at(self._map, np.column_stack([x, y]), psi)
-        cost = np.where(np.isfinite(togo), togo, self._unreachable)
+        self._ends = np.column_stack([x, y])
+        togo = self._field.at(self._map, self._ends, psi)
+        # Where the lattice has no way on (too near the goal or a wall for its arcs), still prefer
+        # the end nearer the goal and facing it: distance plus the turn to face it, in metres.
+        facing = np.abs(np.arctan2(np.sin(np.arctan2(gy, gx) - psi), np.cos(np.arctan2(gy, gx) - psi)))
+        fallback = self._unreachable + np.hypot(gx, gy) + c.turn_radius_m * facing
+        cost = np.where(np.isfinite(togo), togo, fallback)
         # A sequence that reaches the goal beats any that does not; the sooner the better.
         return np.where(reached, -1e6 + speed * arrival, cost), margin, survived
