@@ -114,3 +114,17 @@ def test_the_survey_writes_its_table(cli, tmp_path):
     assert "| open | 1 |" in text
     bad = cli("scene", "survey", "--kinds", "forest", "--out", str(tmp_path / "t"))
     assert bad.code == 2
+
+
+def test_training_runs_on_the_stream_and_says_so(tmp_path):
+    import json
+
+    from fwcli.learning.train import train_method
+
+    final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream",
+                         episodes_per_world=1)
+    manifest = json.loads(final.with_suffix(".json").read_text())
+    assert manifest["worlds"] == "stream" and manifest["episodes_per_world"] == 1
+    assert manifest["episodes"] >= 2
+    with pytest.raises(ValueError, match="worlds"):
+        train_method("ppo", 1, 0, tmp_path / "other", worlds="everywhere")
