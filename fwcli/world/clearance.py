@@ -1,5 +1,5 @@
 """A scene's clearance at one flight altitude: a 2D map of the distance to the nearest surface
-in a horizontal slab around that altitude, and a cost-to-go field to a goal over it.
+in a horizontal slab around that altitude, and a cost-to-go to a goal over position and heading.
 
 This is privileged knowledge (the whole scene, not what a camera sees): the expert method and
 the world checks use it; no policy does.
@@ -15,9 +15,6 @@ import trimesh
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
-
-# 8-connected grid moves and their lengths in cells.
-_MOVES = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)]
 
 
 def slab_points(mesh: trimesh.Trimesh, z_lo: float, z_hi: float, step_m: float,
@@ -133,38 +130,6 @@ class ClearanceMap:
         i, j, inside = self.cells(xy)
         return np.where(inside, self.edge_m[i, j], -1.0)
 
-    def cost_to_go(self, goal_xy: tuple[float, float], goal_radius_m: float, min_clearance_m: float,
-                   desired_clearance_m: float, clearance_weight: float) -> np.ndarray:
-        """(ny, nx) length (m) of the shortest 8-connected path from each cell to the goal disc
-        through cells at least ``min_clearance_m`` from surfaces and the edge, each metre
-        weighted by 1 + w (c_des - c) / c_des where the clearance c is below c_des; inf where
-        the goal cannot be reached."""
-        ny, nx = self.shape
-        c = self.obstacle_m
-        free = (c >= min_clearance_m) & (self.edge_m >= min_clearance_m)
-        weight = 1.0 + clearance_weight * np.clip((desired_clearance_m - c) / desired_clearance_m, 0.0, 1.0)
-        index = np.arange(ny * nx).reshape(ny, nx)
-        rows, cols, vals = [], [], []
-        for di, dj in _MOVES:
-            a = (slice(max(0, -di), ny - max(0, di)), slice(max(0, -dj), nx - max(0, dj)))
-            b = (slice(max(0, di), ny + min(0, di)), slice(max(0, dj), nx + min(0, dj)))
-            ok = free[a] & free[b]
-            length = self.cell_m * math.hypot(di, dj)
-            rows.append(index[a][ok])
-            cols.append(index[b][ok])
-            vals.append((0.5 * (weight[a] + weight[b]) * length)[ok])
-        graph = coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                           shape=(ny * nx, ny * nx)).tocsr()
-        xs = self.x0 + (np.arange(nx) + 0.5) * self.cell_m
-        ys = self.y0 + (np.arange(ny) + 0.5) * self.cell_m
-        near = (xs[None, :] - goal_xy[0]) ** 2 + (ys[:, None] - goal_xy[1]) ** 2 <= goal_radius_m ** 2
-        goals = index[near & free]
-        if len(goals) == 0:
-            return np.full((ny, nx), np.inf)
-        # The graph is symmetric: distances from the goal cells are distances to them.
-        dist = dijkstra(graph, directed=False, indices=goals, min_only=True)
-        return dist.reshape(ny, nx)
-
 
 @dataclass(frozen=True)
 class HeadingField:
@@ -196,7 +161,8 @@ def heading_cost_to_go(cm: ClearanceMap, goal_xy: tuple[float, float], goal_radi
     three moves, an arc turning one bin left, one right (each of radius ``radius_m``), or a
     straight segment of the same length; a move is allowed when every cell it sweeps is at
     least ``min_clearance_m`` clear of surfaces and ``edge_clearance_m`` inside the scene (a
-    start may stand near its edge). Metres weigh as in ``ClearanceMap.cost_to_go``."""
+    start may stand near its edge). Each metre weighs 1 + w (c_des - c) / c_des where the
+    clearance c is below c_des."""
     ny, nx = cm.shape
     c = cm.obstacle_m
     free = (c >= min_clearance_m) & (cm.edge_m >= edge_clearance_m)
