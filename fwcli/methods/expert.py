@@ -177,8 +177,9 @@ class Expert:
         t = 0.0
         for _ in range(c.depth):
             # Each state branches into the 8 actions (the order of ``self._sequences``).
+            state = (x, y, psi, bank, bank_cmd, wx, wy, margin, survived, arrival, reached)
             x, y, psi, bank, bank_cmd, wx, wy, margin, survived, arrival, reached = (
-                np.repeat(v, N_ACTIONS) for v in (x, y, psi, bank, bank_cmd, wx, wy, margin, survived, arrival, reached))
+                np.repeat(v, N_ACTIONS) for v in state)
             a = np.tile(np.arange(N_ACTIONS), len(x) // N_ACTIONS)
             keep = (a == KEEP_WAYPOINT) & np.isfinite(wx)
             h = psi + yaw[a]
