@@ -13,7 +13,11 @@ if TYPE_CHECKING:  # only for annotations: a method needs no simulator to be imp
 
 
 class Method(Protocol):
-    """Anything that flies: sees observations, returns commands; never sees the simulator."""
+    """Anything that flies: sees observations, returns commands; never sees the simulator.
+
+    A privileged method (the expert: a teacher and a ceiling) also has ``privileged = True`` and
+    ``see_scene(scene)``, which the runner calls before each episode; no other method sees the
+    scene."""
 
     name: str
     decision_period_s: float | None
