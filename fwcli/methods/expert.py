@@ -13,7 +13,7 @@ ends facing a wall it can no longer turn away from costs what that costs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from itertools import product
 
 import numpy as np
@@ -64,14 +64,6 @@ class ExpertConfig:
     below the autopilot's 45 deg limit). 3 s ahead the model is 2.2 m off at the median, 7.2 m
     at the 90th percentile (benchmarks/expert_model.py; 7.8 m and 14.2 m with a 0.6 s lag and
     the autopilot's 45 deg)."""
-
-    @classmethod
-    def from_dict(cls, values: dict) -> ExpertConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown expert parameter(s): {', '.join(unknown)}")
-        return cls(**values)
 
     @property
     def turn_radius_m(self) -> float:

@@ -9,7 +9,7 @@ terminal escape check are options, off by default.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from itertools import pairwise
 
 import cv2
@@ -70,14 +70,6 @@ class MPPConfig:
             raise ValueError("bank_limit_deg must be in (0, 80)")
         if not 0 < self.sample_step_m <= self.r_safe_m / 2:
             raise ValueError("sample_step_m must be in (0, r_safe_m / 2]")
-
-    @classmethod
-    def from_dict(cls, values: dict) -> MPPConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown planner parameter(s): {', '.join(unknown)}")
-        return cls(**values)
 
 
 # -- primitives: pure geometry ---------------------------------------------------------------

@@ -108,24 +108,29 @@ def make_method(name: str, camera: CameraConfig | None = None, options: dict[str
 # -- the built-in methods ----------------------------------------------------------------------
 
 
+def _config(cls, options: dict[str, Any], what: str):
+    """A method's config dataclass from --method-config's keys; one line for a bad key or value."""
+    from dataclasses import fields
+
+    unknown = sorted(set(options) - {f.name for f in fields(cls)})
+    if unknown:
+        raise UserError(f"{what} config: unknown parameter(s): {', '.join(unknown)}")
+    try:
+        return cls(**options)
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"{what} config: {exc}") from None
+
+
 def _planner(options: dict[str, Any], camera: CameraConfig) -> Method:
     from fwcli.methods.mpp import MotionPrimitivePlanner, MPPConfig
 
-    try:
-        config = MPPConfig.from_dict(options)
-    except (TypeError, ValueError) as exc:
-        raise UserError(f"planner config: {exc}") from None
-    return MotionPrimitivePlanner(config, camera)
+    return MotionPrimitivePlanner(_config(MPPConfig, options, "planner"), camera)
 
 
 def _expert(options: dict[str, Any], camera: CameraConfig) -> Method:
     from fwcli.methods.expert import Expert, ExpertConfig
 
-    try:
-        config = ExpertConfig.from_dict(options)
-    except (TypeError, ValueError) as exc:
-        raise UserError(f"expert config: {exc}") from None
-    return Expert(config)
+    return Expert(_config(ExpertConfig, options, "expert"))
 
 
 def _direct(options: dict[str, Any], camera: CameraConfig) -> Method:
