@@ -117,7 +117,7 @@ def _ground(x0: float, x1: float, y0: float, y1: float) -> trimesh.Trimesh:
     return trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False)
 
 
-def _finish(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+def finish_mesh(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
     mesh = trimesh.util.concatenate(parts)
     # Round to the millimetre so a regenerated scene hashes identically across platforms.
     return trimesh.Trimesh(np.round(mesh.vertices, 3), mesh.faces, process=False)
@@ -173,7 +173,7 @@ def city(seed: int = 0, towers: tuple[int, int, int] = (1, 2, 3), tall_fraction:
         paths.append(_path(name, _expected_path(centreline, obstacles)))
     assert half_width - sidestep >= 30.0  # the sidestep keeps 30 m from the avenue's faces
     return GeneratedScene(
-        name="city", generator="city", seed=seed, mesh=_finish(parts),
+        name="city", generator="city", seed=seed, mesh=finish_mesh(parts),
         bounds_min=(0.0, 0.0, 0.0), bounds_max=(1000.0, 600.0, 300.0), altitude_m=altitude,
         paths=tuple(paths),
         description="Urban block: three east-west avenues with 1, 2 and 3 towers across them; "
@@ -252,7 +252,7 @@ def line_cruising(seed: int = 0, obstacles: tuple[int, int, int] = (1, 2, 3), sa
             pts = geo.catenary(np.array([x0, y0 + dy, z0]), np.array([x1, y1 + dy, z1]), sag)
             parts.extend(geo.tube(pts, 0.15))
     return GeneratedScene(
-        name="line-cruising", generator="line_cruising", seed=seed, mesh=_finish(parts),
+        name="line-cruising", generator="line_cruising", seed=seed, mesh=finish_mesh(parts),
         bounds_min=(0.0, 0.0, -10.0), bounds_max=(length, width, 300.0), altitude_m=altitude,
         paths=tuple(paths),
         description="Mountain valley with a power line (pylons, catenary cables at flight level); "
@@ -310,7 +310,7 @@ def valley(seed: int = 0, amplitude_m: float | None = None, wavelength_m: float 
     middle = full[(s > 0.2 * s[-1]) & (s < 0.8 * s[-1])]
     paths = (_path("west-east", full), _path("east-west", full[::-1]), _path("middle", middle))
     return GeneratedScene(
-        name="valley", generator="valley", seed=seed, mesh=_finish(parts),
+        name="valley", generator="valley", seed=seed, mesh=finish_mesh(parts),
         bounds_min=(0.0, 0.0, -10.0), bounds_max=(length, width, 300.0), altitude_m=altitude,
         paths=paths,
         description="Winding canyon with bends of ~1.2 R and four rock pillars; flight at 50 m, "
@@ -326,7 +326,7 @@ OPEN_ALTITUDES_M = (20.0, 40.0, 80.0)
 OPEN_DISTANCE_M = 1100.0
 
 
-def _turn_then_straight(start: np.ndarray, target: np.ndarray, radius_m: float) -> np.ndarray:
+def turn_then_straight(start: np.ndarray, target: np.ndarray, radius_m: float) -> np.ndarray:
     """From ``start`` heading east: a left turn of ``radius_m`` until the target is dead ahead,
     then straight to it (the shortest flyable path for a target to the left)."""
     centre = start + np.array([0.0, radius_m])
@@ -364,14 +364,14 @@ def open_field(seed: int = 0) -> GeneratedScene:
         for bearing in OPEN_BEARINGS_DEG:
             b = math.radians(bearing)
             target = start + d * np.array([math.cos(b), math.sin(b)])
-            expected = (_turn_then_straight(start, target, 1.2 * TURN_RADIUS_M) if bearing
+            expected = (turn_then_straight(start, target, 1.2 * TURN_RADIUS_M) if bearing
                         else np.vstack([start, target]))
             for altitude in OPEN_ALTITUDES_M:  # above the start's ground
                 p = _path(f"{kind}-b{bearing:g}-{altitude:g}m", expected)
                 above = round(altitude + float(ground(*start)), 1)
                 paths.append(FlightPath(p.name, p.start_xy, 0.0, p.target_xy, p.expected, above))
     return GeneratedScene(
-        name="open", generator="open", seed=seed, mesh=_finish([geo.heightfield(xs, ys, ground(gx, gy))]),
+        name="open", generator="open", seed=seed, mesh=finish_mesh([geo.heightfield(xs, ys, ground(gx, gy))]),
         bounds_min=(x0, y0, -10.0), bounds_max=(x1, y1, 300.0), altitude_m=min(OPEN_ALTITUDES_M),
         paths=tuple(paths),
         description="Open field: flat and rolling ground, no obstacle; targets at 0-135 deg off the "

@@ -26,10 +26,10 @@ from fwcli.world.generators import (
     TURN_RADIUS_M,
     FlightPath,
     GeneratedScene,
-    _finish,
-    _turn_then_straight,
     city,
+    finish_mesh,
     line_cruising,
+    turn_then_straight,
     valley,
 )
 from fwcli.world.mission import Mission
@@ -119,7 +119,7 @@ def _expected(start: np.ndarray, heading: float, target: np.ndarray) -> np.ndarr
     mirror = rel[1] < 0
     if mirror:
         rel[1] = -rel[1]
-    local = _turn_then_straight(np.zeros(2), rel, 1.2 * TURN_RADIUS_M) if rel[1] > 1.0 else np.vstack([[0, 0], rel])
+    local = turn_then_straight(np.zeros(2), rel, 1.2 * TURN_RADIUS_M) if rel[1] > 1.0 else np.vstack([[0, 0], rel])
     if mirror:
         local[:, 1] = -local[:, 1]
     return start + local @ np.array([[c, s], [-s, c]])
@@ -151,7 +151,7 @@ def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator) -> tupl
     expected = geo.resample(_expected(start, heading, target), 10.0)
     path = FlightPath("drawn", (0.0, 0.0), math.degrees(heading), (float(target[0]), float(target[1])), expected)
     gen = GeneratedScene(
-        name=kind, generator=f"stream:{kind}", seed=seed, mesh=_finish(parts),
+        name=kind, generator=f"stream:{kind}", seed=seed, mesh=finish_mesh(parts),
         bounds_min=(float(lo[0]), float(lo[1]), -20.0), bounds_max=(float(hi[0]), float(hi[1]), altitude + 250.0),
         altitude_m=altitude, paths=(path,), description=f"stream world of kind {kind}")
     return gen, params
