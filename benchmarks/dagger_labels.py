@@ -5,7 +5,8 @@ the held-out accuracy of a student on subsets of its state.
 
 Fits IPO's actor (256-256, tanh) by cross-entropy on 80 % of the labels (a random split) and
 scores the rest, on the target features alone, with the latent, and (for a memory run) with the
-bank and previous action too.
+bank and previous action too. For a run with soft targets (``--temperature`` its T, metres),
+also how far the second-best action's cost is from the best's: the gap is T ln(p1 / p2).
 """
 
 from __future__ import annotations
@@ -25,14 +26,22 @@ def main() -> None:
     parser.add_argument("aggregate")
     parser.add_argument("--epochs", type=int, default=10)
     parser.add_argument("--latent", type=int, default=256)
+    parser.add_argument("--temperature", type=float, default=5.0, help="the run's label temperature, metres")
     args = parser.parse_args()
     torch.set_num_threads(1)
     with np.load(args.aggregate) as saved:
         x, y = saved["states"], saved["labels"]
+        targets = saved["targets"] if "targets" in saved else None
     k = args.latent
     memory = x.shape[1] == k + 2 + MEMORY_DIM
     share = np.bincount(y, minlength=N_ACTIONS) / len(y)
     print(f"{len(y)} labels; share of each action 0..7: {np.round(100 * share, 1).tolist()} %")
+    if targets is not None and args.temperature > 0:
+        top = np.sort(targets, axis=1)[:, ::-1]
+        gap = args.temperature * np.log(top[:, 0] / np.maximum(top[:, 1], 1e-37))
+        pct = np.percentile(gap, [10, 25, 50, 75, 90])
+        print(f"cost gap, best to second-best action (m): percentiles 10/25/50/75/90 {np.round(pct, 1).tolist()}; "
+              f"tied (< 0.1 m) {100 * np.mean(gap < 0.1):.1f} %")
     train = np.random.default_rng(0).random(len(y)) < 0.8
     subsets = {"target features": list(range(k, k + 2)), "latent + target": list(range(k + 2))}
     if memory:
@@ -43,7 +52,8 @@ def main() -> None:
         torch.manual_seed(0)
         model = ActorCritic(xs.shape[1], N_ACTIONS, 256)
         opt = torch.optim.AdamW(model.pi.parameters(), lr=1e-3, weight_decay=1e-4)
-        _, accuracy = fit(model, opt, xs[train], y[train], args.epochs, 512, torch.Generator().manual_seed(0))
+        hard = np.eye(N_ACTIONS, dtype=np.float32)[y[train]]
+        _, accuracy = fit(model, opt, xs[train], y[train], hard, args.epochs, 512, torch.Generator().manual_seed(0))
         with torch.no_grad():
             held = float((model.pi(torch.from_numpy(xs[~train])).argmax(-1).numpy() == y[~train]).mean())
         print(f"  {name:<26} train {100 * accuracy:5.1f} %   held out {100 * held:5.1f} %")

@@ -93,7 +93,8 @@ class FixedWingAvoidEnv(gym.Env):
         learned methods' state, ``fwcli.mdp.policy_state`` (K + 2,), instead of the depth dict
     memory : with an encoder, append ``fwcli.mdp.memory_features`` (bank, previous action)
     labels : put the privileged expert's action for every observation in ``info["expert_action"]``
-        (DAgger's labels; -1 after the episode's end)
+        (DAgger's labels; -1 after the episode's end) and its per-action costs in
+        ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end)
     """
 
     metadata = {"render_modes": []}
@@ -172,7 +173,7 @@ class FixedWingAvoidEnv(gym.Env):
         if self._expert is not None:
             self._expert.see_scene(self.sim.scene)
             self._expert.reset(self.mission, spec)
-            info["expert_action"] = self._expert.label(self._obs, None)
+            info.update(self._labels(self._obs, None))
         return self._observation(self._obs), info
 
     def step(self, action):
@@ -202,8 +203,15 @@ class FixedWingAvoidEnv(gym.Env):
         info = {"outcome": outcome, "reward_terms": terms, "decisions": self._decisions}
         if self._expert is not None:
             ended = terminated or truncated
-            info["expert_action"] = -1 if ended else self._expert.label(obs, self._waypoint)
+            info.update(self._labels(None if ended else obs, self._waypoint))
         return self._observation(obs), float(sum(terms.values())), terminated, truncated, info
+
+    def _labels(self, obs: Observation | None, waypoint: Waypoint | None) -> dict:
+        """The expert's action and per-action costs for ``obs`` (-1 and NaN after the end)."""
+        if obs is None:
+            return {"expert_action": -1, "expert_costs": np.full(N_ACTIONS, np.nan)}
+        costs = self._expert.label_costs(obs, waypoint)
+        return {"expert_action": int(np.argmin(costs)), "expert_costs": costs}
 
 
 class MultiWorldEnv(FixedWingAvoidEnv):

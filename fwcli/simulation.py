@@ -88,8 +88,10 @@ class Simulation:
         self._depth_rng = np.random.default_rng([spec.seed, spec.index])
         x, y = spec.start_xy
         altitude = self.mission.altitude_of(self.mission.path(spec.path))
+        # The turbulence's draws too are a function of the episode alone.
+        turbulence_seed = int(np.random.default_rng([spec.seed, spec.index, 0x717]).integers(2**31))
         self.aircraft = X8(x, y, altitude, spec.heading_rad, self.mission.airspeed_mps,
-                           self.scene.geo, self.rates, self.gains)
+                           self.scene.geo, self.rates, self.gains, self.mission.wind, turbulence_seed)
         self._rows = []
         self._command = None
         self._state = self.aircraft.state()

@@ -7,11 +7,12 @@ import csv
 
 import gymnasium as gym
 import numpy as np
+import pytest
 import torch
 from gymnasium import spaces
 
-from fwcli.learning.dagger import Aggregate, DaggerConfig, fit, mixture_actions, train_dagger
-from fwcli.methods.ipo import ActorCritic
+from fwcli.learning.dagger import Aggregate, DaggerConfig, fit, mixture_actions, soft_targets, train_dagger
+from fwcli.methods.ipo import ActorCritic, Standardize
 
 LIMIT = 6
 
@@ -28,6 +29,11 @@ class Corridor(gym.Env):
     def expert(state: np.ndarray) -> np.ndarray:
         return np.where(np.asarray(state)[..., 0] > 0, 0, 1)
 
+    def costs(self) -> np.ndarray:
+        """Steps to go after each action (as ``Expert.action_costs``: the argmin is the expert's)."""
+        after = np.array([self.x + {0: 1, 1: -1}.get(a, 0) for a in range(8)])
+        return np.abs(self.goal - after).astype(np.float64)
+
     def _obs(self) -> np.ndarray:
         return np.array([(self.goal - self.x) / LIMIT], dtype=np.float32)
 
@@ -36,7 +42,7 @@ class Corridor(gym.Env):
         self.x, self.t = 0, 0
         self.goal = int(self.np_random.choice([-4, -3, -2, 2, 3, 4]))
         obs = self._obs()
-        return obs, {"expert_action": int(self.expert(obs))}
+        return obs, {"expert_action": int(self.expert(obs)), "expert_costs": self.costs()}
 
     def step(self, action):
         self.x += {0: 1, 1: -1}.get(int(action), 0)
@@ -47,7 +53,8 @@ class Corridor(gym.Env):
         if truncated:
             outcome = "timeout"
         ended = outcome is not None
-        info = {"outcome": outcome, "expert_action": -1 if ended else int(self.expert(obs))}
+        info = {"outcome": outcome, "expert_action": -1 if ended else int(self.expert(obs)),
+                "expert_costs": np.full(8, np.nan) if ended else self.costs()}
         return obs, float(outcome == "success"), outcome not in (None, "timeout"), truncated, info
 
 
@@ -65,10 +72,46 @@ def test_the_aggregate_keeps_every_batch_in_order():
     batches = [(np.full((n, 2), k, dtype=np.float32), np.full(n, k)) for k, n in enumerate((3, 1500, 7))]
     for s, y in batches:
         data.add(s, y)
-    states, labels = data.arrays()
+    states, labels, targets = data.arrays()
     assert data.n == 1510 and len(states) == 1510
     assert np.array_equal(labels, np.concatenate([y for _, y in batches]))
     assert np.array_equal(states[:, 0], labels.astype(np.float32))
+    assert np.array_equal(targets.argmax(axis=1), labels) and np.all(targets.sum(axis=1) == 1.0)
+
+
+def test_soft_targets_weigh_each_action_by_its_cost_gap():
+    costs = np.array([[30.0, 10.0, np.inf, 20.0, 10.0, np.inf, np.inf, 50.0]])
+    w = np.exp(-np.array([20.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 40.0]) / 10.0) * np.array([1, 1, 0, 1, 1, 0, 0, 1])
+    np.testing.assert_allclose(soft_targets(costs, 10.0)[0], w / w.sum(), rtol=1e-6)
+    # T = 0: the expert's own choice, ties to the lowest action, as its argmin takes.
+    assert soft_targets(costs, 0.0)[0].tolist() == [0, 1, 0, 0, 0, 0, 0, 0]
+    # Costs near -1e6 (sequences that reach the goal) lose no precision: only gaps count.
+    np.testing.assert_allclose(soft_targets(costs - 1e6, 10.0), soft_targets(costs, 10.0), rtol=1e-6)
+
+
+def test_fit_to_a_soft_target_reproduces_the_distribution():
+    """Cross-entropy to a distribution q is least where the policy is q: one input state, and
+    the trained policy's probabilities come out as q."""
+    torch.manual_seed(0)
+    q = np.array([0.5, 0.3, 0.2, 0, 0, 0, 0, 0], dtype=np.float32)
+    x = np.zeros((256, 1), dtype=np.float32)
+    model = ActorCritic(1, 8, 16)
+    opt = torch.optim.Adam(model.pi.parameters(), lr=1e-2)
+    fit(model, opt, x, np.zeros(256, dtype=np.int64), np.tile(q, (256, 1)), 200, 256, torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        p = torch.softmax(model.pi(torch.zeros(1, 1)), -1)[0].numpy()
+    np.testing.assert_allclose(p[:3], q[:3], atol=0.01)
+
+
+def test_standardize_maps_its_states_to_zero_mean_unit_scale():
+    rng = np.random.default_rng(0)
+    states = np.column_stack([rng.normal(5.0, 3.0, 1000), np.full(1000, 2.0), rng.uniform(0, 0.01, 1000)])
+    layer = Standardize(3)
+    layer.fit(states.astype(np.float32))
+    out = layer(torch.from_numpy(states.astype(np.float32))).numpy()
+    np.testing.assert_allclose(out[:, [0, 2]].mean(axis=0), 0.0, atol=1e-4)
+    np.testing.assert_allclose(out[:, [0, 2]].std(axis=0), 1.0, atol=1e-3)
+    assert np.allclose(out[:, 1], 0.0)  # a constant feature: centred, its scale left at 1
 
 
 def test_fit_reduces_cross_entropy_to_the_labels():
@@ -77,14 +120,16 @@ def test_fit_reduces_cross_entropy_to_the_labels():
     y = Corridor.expert(x)
     model = ActorCritic(1, 8, 32)
     opt = torch.optim.Adam(model.pi.parameters(), lr=1e-2)
-    loss, accuracy = fit(model, opt, x, y, 30, 64, torch.Generator().manual_seed(0))
+    loss, accuracy = fit(model, opt, x, y, np.eye(8, dtype=np.float32)[y], 30, 64, torch.Generator().manual_seed(0))
     # Untrained: near-uniform over 8 actions, cross-entropy ln 8 = 2.08.
     assert loss < 0.2 and accuracy > 0.97
 
 
-def test_a_student_learns_the_scripted_expert_and_every_label_is_the_experts_for_its_state(tmp_path):
+@pytest.mark.parametrize("temperature, normalize", [(0.0, False), (0.5, True)])
+def test_a_student_learns_the_scripted_expert_and_every_label_is_the_experts_for_its_state(
+        tmp_path, temperature, normalize):
     config = DaggerConfig(episodes=240, episodes_per_iteration=40, beta_decay=0.5, epochs=20, lr=3e-3,
-                          minibatch=64, hidden=32, seed=0)
+                          minibatch=64, hidden=32, label_temperature_m=temperature, normalize=normalize, seed=0)
     env_fns = [Corridor, Corridor]
     train_dagger(config, tmp_path, env_fns)
     with (tmp_path / "log.csv").open() as fh:
@@ -97,12 +142,16 @@ def test_a_student_learns_the_scripted_expert_and_every_label_is_the_experts_for
     assert float(rows[-1]["beta"]) == 0.5**5
     assert float(rows[-1]["success_rate"]) >= 0.95 and float(rows[-1]["agreement"]) >= 0.95
     with np.load(tmp_path / "aggregate.npz") as saved:
-        states, labels = saved["states"], saved["labels"]
+        states, labels, targets = saved["states"], saved["labels"], saved["targets"]
     assert len(labels) == int(rows[-1]["samples"]) == int(rows[-1]["steps"])
     # No label is an end-of-episode placeholder, and each is the expert's action for its state
     # (an off-by-one across the vector env's autoreset would pair a state with the next one's).
     assert labels.min() >= 0
     assert np.array_equal(labels, Corridor.expert(states))
+    # The targets are the soft targets of the costs of each state (steps to go after each action).
+    d = np.rint(states[:, 0] * LIMIT)
+    costs = np.abs(d[:, None] - np.array([1, -1, 0, 0, 0, 0, 0, 0])[None, :])
+    np.testing.assert_allclose(targets, soft_targets(costs, temperature), rtol=1e-6)
 
 
 def test_a_killed_run_resumes_from_its_last_iteration(tmp_path):

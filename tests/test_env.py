@@ -204,6 +204,11 @@ def test_the_memory_state_and_the_labels_are_what_the_flying_policy_and_the_expe
     assert state[-8:].tolist() == [0.0] * 5 + [1.0, 0.0, 0.0]
     assert state[-9] == pytest.approx(obs.bank_rad / (math.pi / 4), abs=1e-6)
     assert info["expert_action"] == expert.label(obs, env._waypoint)
+    # The costs behind the label: it is their argmin, and they are the expert's for this state.
+    costs = info["expert_costs"]
+    assert costs.shape == (8,) and np.isfinite(costs).any()
+    assert info["expert_action"] == int(np.argmin(costs))
+    np.testing.assert_array_equal(costs, expert.label_costs(obs, env._waypoint))
 
     seen = []
 

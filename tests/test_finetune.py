@@ -98,7 +98,8 @@ def test_bad_fine_tuning_options_are_one_line_errors(cli, tmp_path):
     for args, says in ((("--method", "dagger", "--init", "dagger"), "--init and --imitation apply"),
                        (("--method", "ipo", "--imitation", "teacher"), "--imitation must be one of"),
                        (("--method", "ipo", "--init", str(tmp_path / "nothing")), "neither a shipped policy"),
-                       (("--method", "ipo", "--memory"), "--memory applies to --method dagger")):
+                       (("--method", "ipo", "--memory"), "--memory and --label-temperature apply to --method dagger"),
+                       (("--method", "ppo", "--label-temperature", "2"), "apply to --method dagger only")):
         r = cli("train", *args, "--episodes", "1", "--out", str(tmp_path / "run"))
         assert r.code == 2, (args, r.err)
         assert says in r.err and len(r.err.strip().splitlines()) == 1, r.err

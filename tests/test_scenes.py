@@ -174,6 +174,8 @@ def test_bad_meshes_give_one_line_and_exit_2(tmp_path, cli, name, content, needl
         (MISSION.format(sx=40).replace("[[paths]]", "[randomisation]\npath = 'sometimes'\n[[paths]]"),
          "'path' must be one of"),
         (MISSION.format(sx=40).replace('expected = [[40, 200], [760, 200]]', 'expected = [[40, 200]]'), "at least 2"),
+        (MISSION.format(sx=40).replace("[[paths]]", "[wind]\nturbulence = 'gale'\n[[paths]]"),
+         "'turbulence' must be one of none, light, moderate, severe"),
     ],
 )
 def test_bad_missions_give_one_line_and_exit_2(tmp_path, cli, text, needle):

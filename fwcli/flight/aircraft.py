@@ -18,6 +18,7 @@ import jsbsim
 from fwcli.config import AIRSPEED_RANGE_MPS
 from fwcli.errors import SimError
 from fwcli.flight.autopilot import Autopilot, AutopilotGains, psi_to_heading
+from fwcli.flight.wind import Wind, settle_in_wind, start_gust, start_turbulence
 
 FT = 0.3048
 _WGS84_A = 6378137.0
@@ -162,6 +163,8 @@ class X8:
     x_m, y_m, z_m : start position in the scene frame (z above the scene's ground reference)
     heading_rad : initial heading, CCW from +x (east)
     airspeed_mps : trim airspeed; the autopilot then holds it
+    wind : steady wind, turbulence and gust (``fwcli.flight.wind``); calm by default
+    seed : the turbulence's random seed (a function of the episode, for determinism)
     """
 
     def __init__(
@@ -174,6 +177,8 @@ class X8:
         geo: GeoReference = GeoReference(),
         rates: Rates = Rates(),
         gains: AutopilotGains = AutopilotGains(),
+        wind: Wind = Wind(),
+        seed: int = 0,
     ):
         if not all(math.isfinite(v) for v in (x_m, y_m, z_m, heading_rad, airspeed_mps)):
             raise ValueError("start position, heading and airspeed must be finite")
@@ -208,6 +213,11 @@ class X8:
             "pitch_trim": fdm["fcs/pitch-trim-cmd-norm"],
             "elevator_rad": fdm["fcs/elevator-pos-rad"],
         }
+        if wind.speed_mps > 0:
+            settle_in_wind(fdm, wind)
+        start_turbulence(fdm, wind, seed)
+        self.wind = wind
+        self._gust_step = round(wind.gust_at_s * rates.physics_hz) if wind.gust_mps > 0 else -1
         self.autopilot = Autopilot(fdm, gains, geo.ground_elevation_m)
         self.autopilot.engage(heading_rad, z_m, airspeed_mps)
 
@@ -224,6 +234,8 @@ class X8:
 
     def step(self) -> None:
         """Advance one physics step. NaN and divergence are caught by ``state()``."""
+        if self.steps == self._gust_step:
+            start_gust(self._fdm, self.wind)
         self._run()
         self.steps += 1
 

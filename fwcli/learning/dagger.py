@@ -5,7 +5,11 @@ Each iteration flies ``episodes_per_iteration`` episodes on the world stream und
 at every decision the expert's action with probability beta_i (1 in the first iteration, then
 ``beta_decay`` ** i), else the student's. Every visited state is labelled with the expert's
 action (the env computes it, ``labels=True``), the labels are added to everything gathered so
-far, and the student is trained again on the whole by cross-entropy. The student sees what the
+far, and the student is trained again on the whole by cross-entropy. The target is the expert's
+choice, or with ``label_temperature_m`` > 0 a soft one: every action weighted by
+exp(-(its cost - the best cost) / T), its cost being the metres to go after its best clear
+sequence (``Expert.action_costs``). Where two actions are all but equally good the expert's
+pick between them is noise the student cannot see from a frame; the soft target says so. The student sees what the
 paper's policy sees, ``fwcli.mdp.policy_state`` (with ``memory``: also the bank and the previous
 action), and is the actor of the IPO actor-critic, so ``ipo --init dagger`` can start from it.
 
@@ -49,11 +53,20 @@ class DaggerConfig:
     weight_decay: float = 1e-4
     hidden: int = 256
     episodes_per_world: int = 4
+    label_temperature_m: float = 1.0
+    """T of the soft targets, metres to go; 0: the expert's action alone (one-hot). Turns of
+    30, 45 and 60 deg fly the same first second (the bank command saturates), so they tie
+    exactly and share their weight; the three kinds of move (straight, left, right) differ by
+    a few metres in most states (docs/dagger.md)."""
+    normalize: bool = True
+    """Standardise the state by the statistics of the first iteration's states."""
     seed: int = 0
 
     def __post_init__(self) -> None:
         if self.episodes < 1 or self.episodes_per_iteration < 1 or not 0 <= self.beta_decay <= 1:
             raise ValueError("episodes >= 1, episodes_per_iteration >= 1, 0 <= beta_decay <= 1")
+        if self.label_temperature_m < 0:
+            raise ValueError("label_temperature_m >= 0")
 
     def beta(self, iteration: int) -> float:
         return self.beta_decay ** iteration
@@ -62,29 +75,45 @@ class DaggerConfig:
         return asdict(self)
 
 
-class Aggregate:
-    """Every labelled state so far, in arrays that grow by doubling."""
+def soft_targets(costs: np.ndarray, temperature_m: float) -> np.ndarray:
+    """(N, 8) target distributions from (N, 8) per-action costs (inf: not clear): one-hot on
+    the cheapest (ties to the lowest action) when ``temperature_m`` is 0, else a softmax of
+    -(cost - best) / T over the finite ones."""
+    best = np.argmin(costs, axis=1)
+    if temperature_m == 0:
+        return np.eye(costs.shape[1], dtype=np.float32)[best]
+    gap = costs - costs[np.arange(len(costs)), best][:, None]
+    weights = np.where(np.isfinite(gap), np.exp(-np.where(np.isfinite(gap), gap, 0.0) / temperature_m), 0.0)
+    return (weights / weights.sum(axis=1, keepdims=True)).astype(np.float32)
 
-    def __init__(self, state_dim: int):
+
+class Aggregate:
+    """Every labelled state so far (state, the expert's action, the target distribution), in
+    arrays that grow by doubling."""
+
+    def __init__(self, state_dim: int, n_actions: int = 8):
         self.states = np.zeros((0, state_dim), dtype=np.float32)
         self.labels = np.zeros(0, dtype=np.int64)
+        self.targets = np.zeros((0, n_actions), dtype=np.float32)
         self.n = 0
 
-    def add(self, states: np.ndarray, labels: np.ndarray) -> None:
+    def add(self, states: np.ndarray, labels: np.ndarray, targets: np.ndarray | None = None) -> None:
+        """``targets`` default to the one-hot of ``labels``."""
+        if targets is None:
+            targets = np.eye(self.targets.shape[1], dtype=np.float32)[labels]
         need = self.n + len(states)
         if need > len(self.states):
             size = max(need, 2 * len(self.states), 1024)
-            grown = np.zeros((size, self.states.shape[1]), dtype=np.float32)
-            grown[:self.n] = self.states[:self.n]
-            labels_grown = np.zeros(size, dtype=np.int64)
-            labels_grown[:self.n] = self.labels[:self.n]
-            self.states, self.labels = grown, labels_grown
+            self.states, self.labels, self.targets = (
+                np.concatenate([a[:self.n], np.zeros((size - self.n, *a.shape[1:]), dtype=a.dtype)])
+                for a in (self.states, self.labels, self.targets))
         self.states[self.n:need] = states
         self.labels[self.n:need] = labels
+        self.targets[self.n:need] = targets
         self.n = need
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.states[:self.n], self.labels[:self.n]
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.states[:self.n], self.labels[:self.n], self.targets[:self.n]
 
 
 def mixture_actions(student: np.ndarray, expert: np.ndarray, beta: float,
@@ -100,19 +129,19 @@ def student_actions(model: ActorCritic, states: np.ndarray) -> np.ndarray:
         return torch.argmax(model.pi(torch.from_numpy(states)), dim=-1).numpy()
 
 
-def fit(model: ActorCritic, opt: torch.optim.Optimizer, states: np.ndarray, labels: np.ndarray, epochs: int,
-        minibatch: int, generator: torch.Generator) -> tuple[float, float]:
-    """Cross-entropy of the actor on the labels, ``epochs`` passes; returns the last pass's mean
-    loss and the accuracy on all labels after it."""
-    x, y = torch.from_numpy(states), torch.from_numpy(labels)
-    loss_fn = nn.CrossEntropyLoss()
+def fit(model: ActorCritic, opt: torch.optim.Optimizer, states: np.ndarray, labels: np.ndarray,
+        targets: np.ndarray, epochs: int, minibatch: int, generator: torch.Generator) -> tuple[float, float]:
+    """Cross-entropy of the actor to the target distributions, ``epochs`` passes; returns the
+    last pass's mean loss and the accuracy on the expert's actions after it."""
+    x, y, p = torch.from_numpy(states), torch.from_numpy(labels), torch.from_numpy(targets)
+    loss_fn = nn.CrossEntropyLoss()  # with class probabilities as the target
     mean = 0.0
     for _ in range(epochs):
         order = torch.randperm(len(y), generator=generator)
         total = 0.0
         for start in range(0, len(y), minibatch):
             idx = order[start:start + minibatch]
-            loss = loss_fn(model.pi(x[idx]), y[idx])
+            loss = loss_fn(model.pi(x[idx]), p[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -127,6 +156,8 @@ def fit(model: ActorCritic, opt: torch.optim.Optimizer, states: np.ndarray, labe
 class Rollouts:
     states: np.ndarray
     labels: np.ndarray
+    costs: np.ndarray
+    """The expert's per-action costs (``Expert.action_costs``) at each state."""
     student: np.ndarray
     """The student's own choice at each state (before this iteration's training)."""
     episodes: int
@@ -135,12 +166,13 @@ class Rollouts:
     mean_return: float
 
 
-def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, labels: np.ndarray, beta: float,
-             episodes: int, rng: np.random.Generator, ep_return: np.ndarray) -> tuple[Rollouts, np.ndarray, np.ndarray]:
+def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, info: dict, beta: float,
+             episodes: int, rng: np.random.Generator, ep_return: np.ndarray) -> tuple[Rollouts, np.ndarray, dict]:
     """Step every env under the mixture until ``episodes`` episodes have ended. Returns the
-    labelled states and the envs' current observations and labels (episodes carry on into the
-    next iteration, as a vector env does)."""
-    states, taught, chosen = [], [], []
+    labelled states and the envs' current observations and info, which holds their labels
+    (episodes carry on into the next iteration, as a vector env does)."""
+    states, taught, costs, chosen = [], [], [], []
+    labels = np.asarray(info["expert_action"], dtype=np.int64)
     done_count = successes = expert_steps = steps = 0
     returns: list[float] = []
     while done_count < episodes:
@@ -148,6 +180,7 @@ def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, la
         action, from_expert = mixture_actions(student, labels, beta, rng)
         states.append(obs.copy())
         taught.append(labels.copy())
+        costs.append(np.asarray(info["expert_costs"], dtype=np.float64))
         chosen.append(student)
         expert_steps += int(from_expert.sum())
         steps += len(action)
@@ -159,9 +192,9 @@ def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, la
             successes += info["final_info"]["outcome"][i] == "success"
             returns.append(float(ep_return[i]))
             ep_return[i] = 0.0
-    out = Rollouts(np.concatenate(states), np.concatenate(taught), np.concatenate(chosen), done_count, successes,
-                   expert_steps / max(steps, 1), float(np.mean(returns)) if returns else 0.0)
-    return out, obs, labels
+    out = Rollouts(np.concatenate(states), np.concatenate(taught), np.concatenate(costs), np.concatenate(chosen),
+                   done_count, successes, expert_steps / max(steps, 1), float(np.mean(returns)) if returns else 0.0)
+    return out, obs, info
 
 
 def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, manifest: dict | None = None) -> Path:
@@ -170,13 +203,14 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     torch.manual_seed(config.seed)
     envs = vector_env(env_fns)
     state_dim = envs.single_observation_space.shape[0]
-    model = ActorCritic(state_dim, envs.single_action_space.n, config.hidden)
-    policy_config = {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": model.hidden,
-                     "memory": config.memory}
+    n_actions = int(envs.single_action_space.n)
+    model = ActorCritic(state_dim, n_actions, config.hidden, config.normalize)
+    policy_config = {"state_dim": state_dim, "n_actions": n_actions, "hidden": model.hidden,
+                     "memory": config.memory, "normalize": config.normalize}
     opt = torch.optim.AdamW(model.pi.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     generator = torch.Generator().manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    data = Aggregate(state_dim)
+    data = Aggregate(state_dim, n_actions)
     iteration = episodes_done = steps = 0
     wall = 0.0
     data_path = out / "aggregate.npz"
@@ -190,20 +224,21 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
                                                  int(state["steps"]), float(state["wall_s"]))
         with np.load(data_path) as saved:  # written before the checkpoint: it may hold more
             n = int(state["samples"])
-            data.add(saved["states"][:n], saved["labels"][:n])
+            data.add(saved["states"][:n], saved["labels"][:n], saved["targets"][:n])
     run.resume("iteration", iteration)
     # A resumed run starts its envs afresh (their seeds move on with the iteration).
     obs, info = envs.reset(seed=config.seed + 1000 * iteration)
-    labels = np.asarray(info["expert_action"], dtype=np.int64)
     ep_return = np.zeros(len(env_fns))
     while episodes_done < config.episodes:
         t0 = time.perf_counter()
         beta = config.beta(iteration)
         before = episodes_done
         batch = min(config.episodes_per_iteration, config.episodes - episodes_done)
-        got, obs, labels = roll_out(envs, model, obs, labels, beta, batch, rng, ep_return)
+        got, obs, info = roll_out(envs, model, obs, info, beta, batch, rng, ep_return)
         agreement = float((got.student == got.labels).mean())
-        data.add(got.states, got.labels)
+        if config.normalize and data.n == 0:
+            model.pi[0].fit(got.states)
+        data.add(got.states, got.labels, soft_targets(got.costs, config.label_temperature_m))
         loss, accuracy = fit(model, opt, *data.arrays(), config.epochs, config.minibatch, generator)
         iteration += 1
         episodes_done += got.episodes
@@ -231,5 +266,5 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
 
 
 def _save_aggregate(run: TrainingRun, data: Aggregate, path: Path) -> None:
-    states, labels = data.arrays()
-    run.checkpoint(lambda fh: np.savez(fh, states=states, labels=labels), path)
+    states, labels, targets = data.arrays()
+    run.checkpoint(lambda fh: np.savez(fh, states=states, labels=labels, targets=targets), path)

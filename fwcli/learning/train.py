@@ -26,13 +26,15 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  distance_only: bool = False, n_envs: int = 2,
                  on_update: Callable[[dict], None] | None = None, worlds: str = "stream",
                  episodes_per_world: int = 4, memory: bool = False, init: str | None = None,
-                 imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5) -> Path:
+                 imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
+                 label_temperature_m: float | None = None) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on
     the training worlds (``worlds``: 'stream' or 'fixed') into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
     action. ``init`` (ipo, ppo): a shipped policy's name or a weights stem to start from, the
     critic trained alone for ``critic_warmup`` updates first; ``imitation``: IPO's soft
-    imitation term ('buffer', 'expert' or 'none') at ``imitation_weight``."""
+    imitation term ('buffer', 'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``:
+    dagger's soft targets (None: ``DaggerConfig``'s; 0: the expert's action alone)."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
@@ -50,6 +52,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
 
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=True) for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, episodes_per_world=episodes_per_world, seed=seed)
+        if label_temperature_m is not None:
+            config = replace(config, label_temperature_m=label_temperature_m)
         return train_dagger(config, out, env_fns, on_update, manifest)
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train
@@ -63,8 +67,9 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert")
                    for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem)
-    if memory or init is not None or imitation != "none":
-        raise ValueError("--memory is dagger's option; --init and --imitation are ipo's and ppo's")
+    if memory or label_temperature_m is not None or init is not None or imitation != "none":
+        raise ValueError("--memory and --label-temperature are dagger's options; "
+                         "--init and --imitation are ipo's and ppo's")
     env_fns = [make_env(worlds, i, seed, reward, episodes_per_world) for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 

@@ -100,17 +100,19 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
     torch.manual_seed(config.seed)
     envs = vector_env(env_fns)
     state_dim = envs.single_observation_space.shape[0]
-    hidden = config.hidden
+    hidden, normalize = config.hidden, False
     if init is not None:
-        hidden = int(read_manifest(init)["config"]["hidden"])
-    model = ActorCritic(state_dim, envs.single_action_space.n, hidden)
+        init_config = read_manifest(init)["config"]
+        hidden, normalize = int(init_config["hidden"]), bool(init_config.get("normalize", False))
+    model = ActorCritic(state_dim, envs.single_action_space.n, hidden, normalize)
     if init is not None:
         load_weights(model, init)
     try:
         memory = bool(envs.get_attr("memory")[0])
     except AttributeError:  # an env of another kind (the tests' toy worlds)
         memory = False
-    policy_config = {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": hidden, "memory": memory}
+    policy_config = {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": hidden, "memory": memory,
+                     "normalize": normalize}
     buffer = SuccessBuffer(config.buffer_size)
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
     progress = Progress()

@@ -130,8 +130,12 @@ class Expert:
     def label(self, obs: Observation, waypoint: Waypoint | None) -> int:
         """The action for ``obs`` when the aircraft flies to ``waypoint`` (whoever chose it):
         the label of a state another policy visited (DAgger)."""
+        return int(np.argmin(self.label_costs(obs, waypoint)))
+
+    def label_costs(self, obs: Observation, waypoint: Waypoint | None) -> np.ndarray:
+        """``action_costs`` of a state another policy visited, flying to ``waypoint``."""
         self._waypoint = waypoint
-        return self.action(obs)
+        return self.action_costs(obs)
 
     def act(self, obs: Observation) -> Waypoint:
         self._waypoint = action_to_waypoint(self.action(obs), obs, self._waypoint, self._distance)
@@ -141,14 +145,23 @@ class Expert:
 
     def action(self, obs: Observation) -> int:
         """The first action of the best ``depth``-long sequence (the label a student copies)."""
+        return int(np.argmin(self.action_costs(obs)))
+
+    def action_costs(self, obs: Observation) -> np.ndarray:
+        """(8,): per first action, the cost (metres to go) of its best sequence that stays clear;
+        inf where none does. When no sequence stays clear, only the action of the one that
+        stays clear longest, then passes widest, is finite (its cost 0)."""
         cost, margin, survived = self._score(obs)
         clear = margin >= self.config.min_clearance_m
+        per_action = np.full(N_ACTIONS, np.inf)
         if not clear.any():
             self.blocked += 1
-            # Nothing stays clear: the sequence that stays clear longest, then passes widest.
-            cost = -(survived + 1e-3 * np.minimum(margin, 100.0))
-            clear[:] = True
-        return int(self._sequences[int(np.argmin(np.where(clear, cost, np.inf))), 0])
+            best = np.argmax(survived + 1e-3 * np.minimum(margin, 100.0))
+            per_action[self._sequences[best, 0]] = 0.0
+            return per_action
+        # Ties go to the lowest action, as an argmin over the sequences in order would.
+        np.minimum.at(per_action, self._sequences[:, 0], np.where(clear, cost, np.inf))
+        return per_action
 
     def predicted_ends(self, obs: Observation) -> np.ndarray:
         """(8^depth, 2): where the kinematic model puts the aircraft after each sequence."""

@@ -83,16 +83,37 @@ class IPOConfig:
         return asdict(self)
 
 
-class ActorCritic(nn.Module):
-    """Separate MLPs for the policy (8 logits) and the value, over the flat state."""
+class Standardize(nn.Module):
+    """(x - mean) / scale per feature, from fixed statistics (buffers, saved with the weights):
+    without it the two target features drown among 256 latent dimensions of their own scale."""
 
-    def __init__(self, state_dim: int, n_actions: int = 8, hidden: int = 256):
+    def __init__(self, dim: int):
         super().__init__()
-        self.state_dim, self.n_actions, self.hidden = state_dim, n_actions, hidden
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("scale", torch.ones(dim))
+
+    def fit(self, states: np.ndarray) -> None:
+        """Take the statistics of ``states`` (N, dim); constant features keep a scale of 1."""
+        std = states.std(axis=0)
+        self.mean.copy_(torch.from_numpy(states.mean(axis=0)))
+        self.scale.copy_(torch.from_numpy(np.where(std > 1e-6, std, 1.0)))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) / self.scale
+
+
+class ActorCritic(nn.Module):
+    """Separate MLPs for the policy (8 logits) and the value, over the flat state; with
+    ``normalize``, both read it through one ``Standardize`` (``actor.pi[0]``)."""
+
+    def __init__(self, state_dim: int, n_actions: int = 8, hidden: int = 256, normalize: bool = False):
+        super().__init__()
+        self.state_dim, self.n_actions, self.hidden, self.normalize = state_dim, n_actions, hidden, normalize
+        first = [Standardize(state_dim)] if normalize else []
 
         def mlp(out: int) -> nn.Sequential:
-            return nn.Sequential(nn.Linear(state_dim, hidden), nn.Tanh(), nn.Linear(hidden, hidden), nn.Tanh(),
-                                 nn.Linear(hidden, out))
+            return nn.Sequential(*first, nn.Linear(state_dim, hidden), nn.Tanh(), nn.Linear(hidden, hidden),
+                                 nn.Tanh(), nn.Linear(hidden, out))
 
         self.pi = mlp(n_actions)
         self.v = mlp(1)

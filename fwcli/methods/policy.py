@@ -69,7 +69,7 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
 
         method = load_sb3_policy(name, stem, manifest, load_encoder())
     else:
-        model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"])
+        model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
         # The latent must come from the encoder the policy was trained on.
         load_weights(model, stem, manifest)
         method = PolicyMethod(name, model, load_encoder(), bool(cfg.get("memory", False)))

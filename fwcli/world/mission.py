@@ -13,6 +13,7 @@ import numpy as np
 
 from fwcli.config import AIRSPEED_RANGE_MPS, Table, read_toml
 from fwcli.errors import UserError
+from fwcli.flight.wind import TURBULENCE, Wind
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.scene import Scene, load_scene, shipped_mission_dir
 
@@ -63,6 +64,8 @@ class Mission:
     decision_period_s: float = 1.0
     waypoint_distance_m: float = 60.0
     """lambda: how far ahead an action's waypoint is placed."""
+    wind: Wind = Wind()
+    """Steady wind, turbulence and gust (``[wind]``); calm by default."""
     source: Path | None = None
 
     def path(self, name: str) -> MissionPath:
@@ -123,6 +126,7 @@ def parse_mission(path: Path) -> Mission:
     else:
         rand = Randomisation()
     mission = Mission(
+        wind=parse_wind(t.table("wind"), str(path)) if t.has("wind") else Wind(),
         name=t.string("name", path.stem),
         scene_ref=t.string("scene"),
         altitude_m=t.number("altitude_m", low=5.0, high=2000.0, unit="m"),
@@ -139,6 +143,25 @@ def parse_mission(path: Path) -> Mission:
     )
     t.finish()
     return mission
+
+
+def parse_wind(w: Table, where: str) -> Wind:
+    """``[wind]``: speed_mps, from_deg (compass, where it blows from), turbulence, and a gust."""
+    turbulence = w.string("turbulence", "none")
+    if turbulence not in TURBULENCE:
+        raise UserError(f"{where} [wind]: 'turbulence' must be one of {', '.join(TURBULENCE)}, got '{turbulence}'")
+    wind = Wind(
+        speed_mps=w.number("speed_mps", 0.0, low=0.0, high=20.0, unit="m/s"),
+        from_deg=w.number("from_deg", 0.0, low=0.0, high=360.0, unit="deg"),
+        turbulence=turbulence,
+        gust_mps=w.number("gust_mps", 0.0, low=0.0, high=20.0, unit="m/s"),
+        gust_from_deg=w.number("gust_from_deg", 0.0, low=0.0, high=360.0, unit="deg"),
+        gust_at_s=w.number("gust_at_s", 5.0, low=0.0, high=3600.0, unit="s"),
+        gust_ramp_s=w.number("gust_ramp_s", 1.0, low=0.1, high=60.0, unit="s"),
+        gust_hold_s=w.number("gust_hold_s", 2.0, low=0.0, high=600.0, unit="s"),
+    )
+    w.finish()
+    return wind
 
 
 def scene_for(mission: Mission) -> Scene:
@@ -204,6 +227,20 @@ def mission_toml(mission: Mission) -> str:
         f"heading_jitter_deg = {r.heading_jitter_deg:g}  # initial heading off by up to +- this",
         f'path = "{r.path}"  # which path an episode flies: "uniform" (seeded draw) or "cycle"',
     ]
+    w = mission.wind
+    if not w.calm:
+        out += [
+            "",
+            "[wind]  # JSBSim's atmosphere; directions are compass bearings the air comes from",
+            f"speed_mps = {w.speed_mps:g}",
+            f"from_deg = {w.from_deg:g}",
+            f'turbulence = "{w.turbulence}"  # none, light, moderate or severe (MIL-F-8785C)',
+            f"gust_mps = {w.gust_mps:g}  # one 1 - cos gust; 0: none",
+            f"gust_from_deg = {w.gust_from_deg:g}",
+            f"gust_at_s = {w.gust_at_s:g}",
+            f"gust_ramp_s = {w.gust_ramp_s:g}",
+            f"gust_hold_s = {w.gust_hold_s:g}",
+        ]
     for p in mission.paths:
         pts = ", ".join(f"[{x:.1f}, {y:.1f}]" for x, y in p.expected)
         out += [
