@@ -17,6 +17,7 @@ from fwcli.errors import SimError
 from fwcli.flight import X8, AutopilotGains, FlightState, Rates
 from fwcli.flight.guidance import course_to
 from fwcli.mdp import Bank, Command, EpisodeSpec, Observation, Waypoint
+from fwcli.perception.noise import NoisyDepth
 from fwcli.perception.sources import make_depth_source
 from fwcli.world.camera import CameraConfig, DepthCamera
 from fwcli.world.collision import CollisionWorld
@@ -63,6 +64,7 @@ class Simulation:
         rates: Rates | None = None,
         gains: AutopilotGains = AutopilotGains(),
         depth_source: str = "oracle",
+        noise=None,
     ):
         self.scene = scene
         self.mission = mission
@@ -70,8 +72,9 @@ class Simulation:
         self.gains = gains
         self.camera = DepthCamera(scene.mesh, camera)
         self.collision = CollisionWorld(scene.mesh)
-        self.depth_source = make_depth_source(depth_source)
-        """Turns the ray-cast depth into the estimate a method sees (None: the oracle)."""
+        self.depth_source = make_depth_source(depth_source) if noise is None else NoisyDepth(noise)
+        """Turns the ray-cast depth into the estimate a method sees (None: the oracle); a
+        ``NoiseConfig`` as ``noise`` makes it the error model with those parameters."""
         self._rgb_camera: RgbCamera | None = None
         self._depth_rng = np.random.default_rng(0)
         self.aircraft: X8 | None = None

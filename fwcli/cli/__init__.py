@@ -30,13 +30,14 @@ def _root() -> None:
 
 
 def _register() -> None:
-    from fwcli.cli import compare, evaluate, fly, methods, perception, report, scene, select, train
+    from fwcli.cli import compare, evaluate, fly, methods, perception, report, scene, select, sweep, train
 
     app.command("evaluate")(evaluate.evaluate)
     app.command("report")(report.report)
     app.command("train")(train.train)
     app.command("select")(select.select)
     app.command("compare")(compare.compare)
+    app.command("sweep")(sweep.sweep)
     app.command("methods")(methods.methods)
     app.command("fly")(fly.fly)
     app.add_typer(scene.app, name="scene")

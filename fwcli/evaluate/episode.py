@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from fwcli.evaluate.metrics import METRIC_COLUMNS, episode_metrics, percentile
-from fwcli.mdp import Bank, EpisodeSpec, Waypoint
+from fwcli.mdp import Bank, Command, EpisodeSpec, Waypoint
 from fwcli.methods.base import Method
 from fwcli.simulation import Simulation
 
@@ -31,8 +31,10 @@ class EpisodeRecord:
     decisions: pd.DataFrame
 
 
-def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int) -> EpisodeRecord:
-    """Fly ``method`` through ``spec`` until success, failure or the mission's time limit."""
+def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int, latency_s: float = 0.0) -> EpisodeRecord:
+    """Fly ``method`` through ``spec`` until success, failure or the mission's time limit.
+    With ``latency_s``, each command is flown that much after the frame it was decided on; the
+    UAV flies on meanwhile under the one before (at the first, on its initial course)."""
     mission = sim.mission
     t_start = time.perf_counter()
     obs = sim.reset(spec)
@@ -43,6 +45,7 @@ def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int) -
     limit_s = mission.max_decisions * mission.decision_period_s
     outcome = None
     decisions, latencies = [], []
+    previous: Command = course_ahead(obs)
     while outcome is None:
         if sim.t_s >= limit_s - 1e-9:
             outcome = "timeout"
@@ -51,7 +54,14 @@ def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int) -
         command = method.act(obs)
         latencies.append(time.perf_counter() - t0)
         decisions.append(_decision_row(obs, command, latencies[-1]))
-        outcome = sim.advance(min(period, limit_s - sim.t_s), command)
+        left = min(period, limit_s - sim.t_s)
+        if latency_s > 0:
+            late = min(latency_s, left)
+            outcome = sim.advance(late, previous)
+            left -= late
+        if outcome is None and left > 1e-9:
+            outcome = sim.advance(left, command)
+        previous = command
         if outcome is None:
             obs = sim.observe()
     trajectory = sim.trajectory()
@@ -72,6 +82,12 @@ def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int) -
         f"{TIMING_PREFIX}episode_s": time.perf_counter() - t_start,
     }
     return EpisodeRecord({c: row[c] for c in episode_columns(method)}, trajectory, pd.DataFrame(decisions))
+
+
+def course_ahead(obs) -> Waypoint:
+    """A waypoint far along the current course: what 'fly on' means before any command."""
+    x, y, _ = obs.position
+    return Waypoint(x + 1e4 * math.cos(obs.course_rad), y + 1e4 * math.sin(obs.course_rad))
 
 
 def _decision_row(obs, command, latency_s: float) -> dict:

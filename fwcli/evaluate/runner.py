@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from fwcli.errors import UserError
+from fwcli.evaluate import conditions as cond
 from fwcli.evaluate.episode import EpisodeRecord, episode_columns, run_episode
 from fwcli.evaluate.rundir import RunDir
 from fwcli.methods.base import Method
@@ -23,7 +24,6 @@ from fwcli.methods.registry import make_method
 from fwcli.models import POLICY_DIR
 from fwcli.provenance import file_sha256, provenance
 from fwcli.simulation import Simulation, episode_spec
-from fwcli.world.camera import CameraConfig
 from fwcli.world.mission import Mission, load_mission, parse_mission, resolve_mission, scene_for
 from fwcli.world.raycast import heightmap
 from fwcli.world.scene import Scene, load_scene
@@ -47,6 +47,8 @@ class RunConfig:
     depth_source: str = "oracle"
     label: str | None = None
     """How reports name the run; None: the method (a --weights run names its weights)."""
+    conditions: dict = field(default_factory=dict)
+    """Flight conditions over the mission and the defaults (``fwcli.evaluate.conditions``)."""
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
@@ -54,8 +56,14 @@ class RunConfig:
 
 
 def load_world(config: RunConfig) -> tuple[Scene, Mission]:
-    """The run's scene and mission: a mission flies over the scene its own ``scene`` key names,
-    unless a scene is given, which must then be that scene."""
+    """The run's scene and mission (its conditions applied): a mission flies over the scene its
+    own ``scene`` key names, unless a scene is given, which must then be that scene."""
+    scene, mission = _load_world(config)
+    cond.check(config.conditions, mission)
+    return scene, cond.apply_to_mission(mission, config.conditions)
+
+
+def _load_world(config: RunConfig) -> tuple[Scene, Mission]:
     if config.mission is None:
         scene = load_scene(config.scene or DEFAULT_SCENE)
         mission, _ = load_mission(scene.name, scene)
@@ -72,7 +80,7 @@ def load_world(config: RunConfig) -> tuple[Scene, Mission]:
 
 
 def plan_run(scene: str | None, mission: str | None, method: str, episodes: int | None, seed: int,
-             options: dict, depth_source: str = "oracle") -> tuple[RunConfig, Scene]:
+             options: dict, depth_source: str = "oracle", conditions: dict | None = None) -> tuple[RunConfig, Scene]:
     """Check everything a run needs before any work, and fill in what the mission decides;
     returns the run's config and its scene."""
     from fwcli.perception.sources import check_depth_source
@@ -80,7 +88,9 @@ def plan_run(scene: str | None, mission: str | None, method: str, episodes: int 
     method_obj = make_method(method, options=options)  # bad names and parameters fail here
     check_depth_source(depth_source)
     config = RunConfig(scene=scene, mission=mission, method=method, episodes=episodes or 1, seed=seed,
-                       method_options=options, depth_source=depth_source, label=weights_label(method_obj))
+                       method_options=options, depth_source=depth_source, label=weights_label(method_obj),
+                       conditions=dict(conditions or {}))
+    cond.noise(config.conditions, depth_source)  # depth conditions over a source they cannot change fail here
     the_scene, the_mission = load_world(config)
     return dataclasses.replace(config, episodes=episodes or the_mission.episodes), the_scene
 
@@ -95,8 +105,9 @@ def weights_label(method: Method) -> str | None:
 
 
 def default_run_dir(config: RunConfig, scene: Scene) -> Path:
-    """runs/SCENE-METHOD[-DEPTH]-sSEED."""
+    """runs/SCENE-METHOD[-DEPTH][-CONDITIONS]-sSEED."""
     suffix = "" if config.depth_source == "oracle" else f"-{config.depth_source}"
+    suffix += f"-{cond.label(config.conditions)}" if config.conditions else ""
     return Path("runs") / f"{scene.name}-{config.method}{suffix}-s{config.seed}"
 
 
@@ -106,19 +117,28 @@ _WORKER: dict = {}
 
 
 def make_simulation(config: RunConfig, scene: Scene, mission: Mission) -> Simulation:
-    return Simulation(scene, mission, CameraConfig(), depth_source=config.depth_source)
+    return Simulation(scene, mission, cond.camera(config.conditions), depth_source=config.depth_source,
+                      noise=cond.noise(config.conditions, config.depth_source))
+
+
+def make_run_method(config: RunConfig) -> Method:
+    return make_method(config.method, cond.camera(config.conditions), config.method_options)
+
+
+def fly_episode(sim: Simulation, method: Method, config: RunConfig, index: int) -> EpisodeRecord:
+    return run_episode(sim, method, episode_spec(sim.mission, index, config.seed), config.seed,
+                       cond.latency_s(config.conditions))
 
 
 def _worker_init(config: RunConfig) -> None:
     scene, mission = load_world(config)
     _WORKER["sim"] = make_simulation(config, scene, mission)
-    _WORKER["method"] = make_method(config.method, CameraConfig(), config.method_options)
+    _WORKER["method"] = make_run_method(config)
     _WORKER["config"] = config
 
 
 def _worker_episode(index: int) -> EpisodeRecord:
-    sim, method, config = _WORKER["sim"], _WORKER["method"], _WORKER["config"]
-    return run_episode(sim, method, episode_spec(sim.mission, index, config.seed), config.seed)
+    return fly_episode(_WORKER["sim"], _WORKER["method"], _WORKER["config"], index)
 
 
 def _failed_record(index: int, config: RunConfig, mission: Mission, columns: list[str],
@@ -155,7 +175,7 @@ def manifest(config: RunConfig, scene: Scene, mission: Mission, method: Method) 
         "method": {"name": config.method, "config": method_config,
                    "decision_period_s": method.decision_period_s or mission.decision_period_s,
                    "weights": getattr(method, "provenance", None)},
-        "camera": dataclasses.asdict(CameraConfig()),
+        "camera": dataclasses.asdict(cond.camera(config.conditions)),
         "rates": dataclasses.asdict(Rates(decision_period_s=mission.decision_period_s)),
         "autopilot": dataclasses.asdict(AutopilotGains()),
         "started_at": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -201,7 +221,7 @@ def run_evaluation(
     if workers < 1:
         raise UserError("--workers must be at least 1")
     scene, mission = load_world(config)
-    method = make_method(config.method, CameraConfig(), config.method_options)
+    method = make_run_method(config)
     sim = make_simulation(config, scene, mission)  # a missing model or bad depth source fails here, once
     run.create()
     if not resume:
@@ -218,7 +238,7 @@ def run_evaluation(
     if workers == 1:
         for i in pending:
             try:
-                rec = run_episode(sim, method, episode_spec(mission, i, config.seed), config.seed)
+                rec = fly_episode(sim, method, config, i)
             except Exception:  # a bug in one episode must not cost the run: logged, marked
                 _log_error(run, i, traceback.format_exc())
                 rec = _failed_record(i, config, mission, columns, "exception (see errors.log)")

@@ -120,7 +120,9 @@ def run_label(manifest: dict) -> str:
     cfg = manifest["config"]
     depth = cfg.get("depth_source", "oracle")
     privileged = " (privileged)" if is_privileged(cfg["method"]) else ""
-    return (cfg.get("label") or cfg["method"]) + privileged + ("" if depth == "oracle" else f" ({depth} depth)")
+    conditions = cfg.get("conditions") or {}
+    where = "" if not conditions else " [" + ", ".join(f"{k}={v}" for k, v in conditions.items()) + "]"
+    return (cfg.get("label") or cfg["method"]) + privileged + ("" if depth == "oracle" else f" ({depth} depth)") + where
 
 
 def distinct_labels(runs: Sequence[tuple[dict, pd.DataFrame]], names: Sequence[str]) -> list[tuple[dict, pd.DataFrame]]:
