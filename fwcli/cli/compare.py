@@ -34,11 +34,13 @@ def compare(
     from fwcli.errors import UserError
     from fwcli.evaluate.compare import Comparison, fly_methods
     from fwcli.learning.seeds import fly_seeds
+    from fwcli.methods import plugins
     from fwcli.provenance import command
     from fwcli.report.compare import training_reports, write_comparison
 
     scene_list = [s.strip() for s in scenes.split(",") if s.strip()]
-    method_list = [m.strip() for m in methods.split(",") if m.strip()]
+    method_list = [plugins.normalise(m.strip()) if plugins.is_reference(m) else m.strip()
+                   for m in methods.split(",") if m.strip()]
     if not scene_list or not method_list:
         raise UserError("--scenes and --methods each need at least one name")
     if len(set(method_list)) < len(method_list) or len(set(scene_list)) < len(scene_list):
@@ -50,7 +52,9 @@ def compare(
     on_interrupt(lambda: f"finished runs are kept under {out}; the same command carries on from them: {command()}")
     runs = fly_methods(c, log=err_console.print)
     seed_runs = None if training is None else fly_seeds(c, training, runs, log=err_console.print)
-    written = write_comparison(runs, method_list, scene_list, out, seed_runs)
+    shown = {m: plugins.short(m) if plugins.is_reference(m) else m for m in method_list}  # tables name plug-ins short
+    runs = {(shown[m], s): path for (m, s), path in runs.items()}
+    written = write_comparison(runs, list(shown.values()), scene_list, out, seed_runs)
     if training is not None:
         written += training_reports(training, out)
     out_console.print((out / "table2.md").read_text())

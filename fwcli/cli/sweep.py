@@ -35,6 +35,7 @@ def sweep(
     from fwcli.errors import UserError
     from fwcli.evaluate.conditions import parse_assignment
     from fwcli.evaluate.sweep import Sweep, fly_sweep
+    from fwcli.methods import plugins
     from fwcli.provenance import command
     from fwcli.report.sweep import sweep_table, write_sweep
 
@@ -44,7 +45,8 @@ def sweep(
         if name in grid:
             raise UserError(f"--param {name} is given twice; list its values in one --param")
         grid[name] = values
-    method_list = [m.strip() for m in methods.split(",") if m.strip()]
+    method_list = [plugins.normalise(m.strip()) if plugins.is_reference(m) else m.strip()
+                   for m in methods.split(",") if m.strip()]
     if not method_list or len(set(method_list)) < len(method_list):
         raise UserError("--methods needs at least one method, none twice")
     root = out or Path("runs/sweep") / f"{Path(scene).stem}-{'-'.join(grid) or 'none'}"

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fwcli.evaluate.runner import RunConfig, load_world, run_evaluation
+from fwcli.methods.plugins import slug
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,6 @@ def fly_methods(c: Comparison, log: Callable[[str], None] = print) -> dict[tuple
     runs = {}
     for scene in c.scenes:
         for m in c.methods:
-            runs[(m, scene)] = c.out / f"{Path(scene).stem}-{m}"
+            runs[(m, scene)] = c.out / f"{Path(scene).stem}-{slug(m)}"
             fly(c.config(scene, m), runs[(m, scene)], c.workers, log, f"{m} on {scene}")
     return runs

@@ -83,8 +83,10 @@ def plan_run(scene: str | None, mission: str | None, method: str, episodes: int 
              options: dict, depth_source: str = "oracle", conditions: dict | None = None) -> tuple[RunConfig, Scene]:
     """Check everything a run needs before any work, and fill in what the mission decides;
     returns the run's config and its scene."""
+    from fwcli.methods import plugins
     from fwcli.perception.sources import check_depth_source
 
+    method = plugins.normalise(method) if plugins.is_reference(method) else method
     method_obj = make_method(method, options=options)  # bad names and parameters fail here
     check_depth_source(depth_source)
     config = RunConfig(scene=scene, mission=mission, method=method, episodes=episodes or 1, seed=seed,
@@ -172,7 +174,7 @@ def manifest(config: RunConfig, scene: Scene, mission: Mission, method: Method) 
         "mission": {"file": str(mission.source), "file_sha256": file_sha256(mission.source),
                     "resolved": {k: v for k, v in dataclasses.asdict(mission).items() if k != "paths"},
                     "paths": [p.name for p in mission.paths]},
-        "method": {"name": config.method, "config": method_config,
+        "method": {"name": config.method, "config": method_config, "plugin": _plugin_provenance(config.method),
                    "decision_period_s": method.decision_period_s or mission.decision_period_s,
                    "weights": getattr(method, "provenance", None)},
         "camera": dataclasses.asdict(cond.camera(config.conditions)),
@@ -180,6 +182,14 @@ def manifest(config: RunConfig, scene: Scene, mission: Mission, method: Method) 
         "autopilot": dataclasses.asdict(AutopilotGains()),
         "started_at": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+
+
+def _plugin_provenance(name: str) -> dict | None:
+    from fwcli.methods import plugins
+    from fwcli.methods.registry import plugin_ref
+
+    ref = plugin_ref(name)
+    return None if ref is None else plugins.provenance(ref)
 
 
 def save_scene_map(run: RunDir, scene: Scene, mission: Mission) -> None:

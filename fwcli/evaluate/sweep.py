@@ -14,6 +14,7 @@ from fwcli.errors import UserError
 from fwcli.evaluate import conditions as cond
 from fwcli.evaluate.compare import fly, is_mission_file
 from fwcli.evaluate.runner import RunConfig, load_world
+from fwcli.methods.plugins import slug
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,7 @@ class Sweep:
                          conditions=dict(point))
 
     def run_dir(self, method: str, point: dict) -> Path:
-        return self.out / "runs" / method / cond.label(point)
+        return self.out / "runs" / slug(method) / cond.label(point)
 
     def spec(self) -> dict:
         """What makes a sweep's runs comparable; a rerun in the same folder must match it."""

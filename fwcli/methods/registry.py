@@ -31,7 +31,7 @@ class MethodEntry:
     help: str
     kind: str
     """'learned', 'planner', 'privileged' (sees the scene: a teacher and a ceiling, not a
-    competitor) or 'reference' (a floor)."""
+    competitor), 'reference' (a floor) or 'plug-in' (someone's own, ``fwcli.methods.plugins``)."""
     trainable: bool = False
     """``fwcli train --method NAME`` makes it."""
 
@@ -63,9 +63,30 @@ def shipped_variants() -> list[str]:
 
 
 def entries() -> list[MethodEntry]:
-    """Every method, registered ones first (in registration order), then the shipped variants."""
+    """Every method, registered ones first (in registration order), then the shipped variants,
+    then the installed packages' plug-ins (entry points ``fwcli.methods``)."""
+    from fwcli.methods import plugins
+
     variants = [MethodEntry(n, _learned(n), _variant_help(n), "learned") for n in shipped_variants()]
-    return [*_TABLE.values(), *variants]
+    taken = {*_TABLE, *(v.name for v in variants)}  # a plug-in cannot take a built-in's name
+    installed = [_plugin_entry(n, ref) for n, ref in plugins.entry_point_methods().items() if n not in taken]
+    return [*_TABLE.values(), *variants, *installed]
+
+
+def plugin_ref(name: str) -> str | None:
+    """The 'module:Class' or 'file.py:Class' a plug-in method flies, or None for a built-in."""
+    from fwcli.methods import plugins
+
+    if plugins.is_reference(name):
+        return name
+    return plugins.entry_point_methods().get(name) if name not in _TABLE else None
+
+
+def _plugin_entry(name: str, ref: str) -> MethodEntry:
+    from fwcli.methods import plugins
+
+    return MethodEntry(name, lambda options, camera: plugins.build(ref, options, camera), f"a plug-in: {ref}",
+                       "plug-in")
 
 
 def method_names() -> list[str]:
@@ -77,6 +98,10 @@ def trainable_methods() -> list[str]:
 
 
 def entry(name: str) -> MethodEntry:
+    from fwcli.methods import plugins
+
+    if plugins.is_reference(name):
+        return _plugin_entry(name, name)
     for e in entries():
         if e.name == name:
             return e

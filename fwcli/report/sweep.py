@@ -13,8 +13,14 @@ import pandas as pd  # noqa: E402
 from fwcli.evaluate import conditions as cond  # noqa: E402
 from fwcli.evaluate.sweep import Sweep  # noqa: E402
 from fwcli.mdp import OUTCOMES  # noqa: E402
+from fwcli.methods.plugins import is_reference, short  # noqa: E402
 from fwcli.report.build import read_run  # noqa: E402
 from fwcli.report.tables import fmt_rate, markdown_table, mcnemar, success_row  # noqa: E402
+
+
+def display(method: str) -> str:
+    """A method as tables name it (a plug-in reference, short)."""
+    return short(method) if is_reference(method) else method
 
 
 def sweep_table(s: Sweep, runs: dict[tuple[str, str], Path]) -> pd.DataFrame:
@@ -28,7 +34,7 @@ def sweep_table(s: Sweep, runs: dict[tuple[str, str], Path]) -> pd.DataFrame:
             df = read_run(runs[(m, cond.label(point))])[1]
             r = success_row(df)
             test = mcnemar(base, df) if point != points[0] else {"p_value": float("nan")}
-            rows.append({"method": m, **point,
+            rows.append({"method": display(m), **point,
                          **{k: r[k] for k in ("episodes", "successes", "success_rate", "ci95_low", "ci95_high")},
                          **{o: r[o] for o in OUTCOMES[1:]}, "p_vs_first": test["p_value"]})
     return pd.DataFrame(rows)
@@ -42,15 +48,16 @@ def write_sweep(s: Sweep, table: pd.DataFrame) -> list[Path]:
           f"Success % with Wilson 95% intervals; {s.episodes} paired episodes (seed {s.seed}) at every point, "
           f"depth source {s.depth_source}. p: McNemar against the same method at the first point "
           f"({cond.label(s.points()[0])}).", ""]
-    header = [*names, *s.methods, *[f"p {m}" for m in s.methods]]
+    shown = [display(m) for m in s.methods]
+    header = [*names, *shown, *[f"p {m}" for m in shown]]
     body = []
     for point in s.points():
         hit = table
         for k, v in point.items():
             hit = hit[hit[k] == v]
         cells = [fmt_rate(int(hit[hit.method == m].successes.iloc[0]), int(hit[hit.method == m].episodes.iloc[0]))
-                 for m in s.methods]
-        ps = [float(hit[hit.method == m].p_vs_first.iloc[0]) for m in s.methods]
+                 for m in shown]
+        ps = [float(hit[hit.method == m].p_vs_first.iloc[0]) for m in shown]
         body.append([*(f"{v:g}" if isinstance(v, float) else v for v in point.values()), *cells,
                      *("-" if p != p else f"{p:.3g}" for p in ps)])
     md.append(markdown_table(header, body))

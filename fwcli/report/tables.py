@@ -122,7 +122,10 @@ def run_label(manifest: dict) -> str:
     privileged = " (privileged)" if is_privileged(cfg["method"]) else ""
     conditions = cfg.get("conditions") or {}
     where = "" if not conditions else " [" + ", ".join(f"{k}={v}" for k, v in conditions.items()) + "]"
-    return (cfg.get("label") or cfg["method"]) + privileged + ("" if depth == "oracle" else f" ({depth} depth)") + where
+    from fwcli.methods.plugins import is_reference, short
+
+    name = cfg.get("label") or (short(cfg["method"]) if is_reference(cfg["method"]) else cfg["method"])
+    return name + privileged + ("" if depth == "oracle" else f" ({depth} depth)") + where
 
 
 def distinct_labels(runs: Sequence[tuple[dict, pd.DataFrame]], names: Sequence[str]) -> list[tuple[dict, pd.DataFrame]]:
