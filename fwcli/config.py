@@ -98,6 +98,11 @@ class Table:
     def has(self, key: str) -> bool:
         return key in self._data
 
+    def raw(self) -> dict:
+        """Every key as it is, unchecked (a record, such as an imported scene's [source])."""
+        self._used.update(self._data)
+        return dict(self._data)
+
     def finish(self) -> None:
         unknown = sorted(set(self._data) - self._used)
         if unknown:

@@ -121,3 +121,53 @@ def survey(
     (out / "survey.md").write_text(text)
     out_console.print(text)
     out_console.print(f"wrote {out / 'survey.csv'} and {out / 'survey.md'}")
+
+
+@app.command("import")
+def import_(
+    dem: Annotated[Path, typer.Option(help="A DEM GeoTIFF (any raster rasterio reads), geographic or projected CRS.", dir_okay=False)],
+    name: Annotated[str, typer.Option(help="Scene name: NAME.glb, NAME.toml and NAME-mission.toml are written.")],
+    buildings: Annotated[Path | None, typer.Option(help="Building footprints: OSM .osm / .osm.pbf or .geojson (height, else building:levels x 3 m, else --default-height).", dir_okay=False)] = None,
+    center: Annotated[str | None, typer.Option(help="Window centre LAT,LON (degrees), with --size.")] = None,
+    size: Annotated[str | None, typer.Option(help="Window size WxH in metres (east-west x north-south), e.g. 2000x1200.")] = None,
+    bbox: Annotated[str | None, typer.Option(help="Window W,S,E,N in degrees (instead of --center/--size; default: the whole raster).")] = None,
+    resolution: Annotated[float | None, typer.Option(help="Grid spacing in metres (default: the raster's own, at least 1 m).")] = None,
+    default_height: Annotated[float, typer.Option(help="Height of a building OSM gives no height or levels for, metres.", min=1.0)] = 10.0,
+    agl: Annotated[float, typer.Option(help="The mission skeleton's flight altitude above the start's ground, metres.", min=5.0)] = 60.0,
+    out: Annotated[Path, typer.Option(help="Directory to write into.", file_okay=False)] = Path("runs/imported"),
+) -> None:
+    """Make a scene of a real place: terrain from a DEM, buildings from OSM, and a mission to edit."""
+    from fwcli.errors import UserError
+    from fwcli.world.mission import load_mission
+    from fwcli.world.terrain import Window, import_scene
+
+    def numbers(text: str, n: int, what: str, sep: str = ",") -> tuple[float, ...]:
+        try:
+            values = tuple(float(v) for v in text.lower().split(sep))
+        except ValueError:
+            values = ()
+        if len(values) != n or not all(math.isfinite(v) for v in values):
+            raise UserError(f"{what} '{text}': give {n} numbers separated by '{sep}'")
+        return values
+
+    if bbox is not None and (center is not None or size is not None):
+        raise UserError("give either --bbox or --center with --size, not both")
+    window = Window(center=numbers(center, 2, "--center") if center else None,
+                    size_m=numbers(size, 2, "--size", "x") if size else None,
+                    bbox=numbers(bbox, 4, "--bbox") if bbox else None)
+    if window.size_m is not None and window.center is None:
+        raise UserError("--size needs --center LAT,LON")
+    if not dem.is_file():
+        raise UserError(f"{dem}: no such file")
+    if buildings is not None and not buildings.is_file():
+        raise UserError(f"{buildings}: no such file")
+    with err_console.status(f"importing {dem.name}"):
+        done = import_scene(dem, name, out, window, resolution, buildings, default_height, agl)
+    for line in done.report:
+        err_console.print(f"[dim]{line}[/]")
+    out_console.print(f"{name}: wrote {done.mesh}, {done.scene_toml}, {done.mission_toml}")
+    try:
+        load_mission(done.mission_toml)
+    except UserError as exc:
+        raise UserError(f"the mission skeleton needs editing: {exc}") from None
+    out_console.print(f"fly it: fwcli evaluate --mission {done.mission_toml} --method mpp")

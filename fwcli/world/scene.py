@@ -142,6 +142,8 @@ def _load_scene_toml(path: Path) -> Scene:
     b.finish()
     if not all(a < c for a, c in zip(lo, hi, strict=True)):
         raise UserError(f"{path} [bounds]: every 'min' coordinate must be below 'max'")
+    if t.has("source"):  # where an imported scene came from: kept for manifests, not checked
+        meta["source"] = t.table("source").raw()
     g = t.table("geo") if t.has("geo") else None
     if g is not None:
         geo = GeoReference(
