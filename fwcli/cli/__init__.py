@@ -30,7 +30,7 @@ def _root() -> None:
 
 
 def _register() -> None:
-    from fwcli.cli import compare, evaluate, fly, methods, perception, report, scene, select, sweep, train
+    from fwcli.cli import compare, evaluate, export, fly, methods, perception, report, scene, select, sweep, train
 
     app.command("evaluate")(evaluate.evaluate)
     app.command("report")(report.report)
@@ -38,6 +38,7 @@ def _register() -> None:
     app.command("select")(select.select)
     app.command("compare")(compare.compare)
     app.command("sweep")(sweep.sweep)
+    app.command("export")(export.export)
     app.command("methods")(methods.methods)
     app.command("fly")(fly.fly)
     app.add_typer(scene.app, name="scene")

@@ -23,6 +23,7 @@ def evaluate(
     method_config: Annotated[Path | None, typer.Option(help="TOML of method parameters (e.g. the planner's).", dir_okay=False)] = None,
     weights: Annotated[Path | None, typer.Option(help="A learned method's policy file to fly instead of the shipped one (e.g. runs/train/ipo-s1/policy.pt).", dir_okay=False)] = None,
     depth_source: Annotated[str | None, typer.Option(help="Depth the method sees: oracle (ray cast, the default), noisy (error model) or mono (our network on the RGB frame).")] = None,
+    runtime: Annotated[str | None, typer.Option(help="A learned policy runs on torch (the default) or exported to ONNX on onnxruntime: onnx, onnx-int8 (exported once into runs/onnx/; pip install -e \".[deploy]\").")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="A flight condition NAME=VALUE over the mission, repeatable, e.g. wind.speed_mps=8 or latency_ms=100 ('fwcli sweep --help' lists them).")] = None,
 ) -> None:
     """Fly a method through a mission's episodes; write episodes.csv, trajectories, summary.md and plots."""
@@ -38,7 +39,7 @@ def evaluate(
     if resume is not None:
         given = {"--scene": scene, "--method": method, "--mission": mission, "--seed": seed, "--out": out,
                  "--method-config": method_config, "--weights": weights, "--depth-source": depth_source,
-                 "--set": set_}
+                 "--set": set_, "--runtime": runtime}
         clash = [flag for flag, value in given.items() if value is not None]
         if clash:
             raise UserError(f"--resume takes the run's own settings from its manifest; drop {', '.join(clash)} "
@@ -58,7 +59,8 @@ def evaluate(
                 raise UserError(f"--set {text}: one value per condition, each condition once (a sweep takes several)")
             conditions[name] = values[0]
         config, the_scene = plan_run(scene, str(mission) if mission else None, method or default_method(),
-                                     episodes, seed or 0, options, depth_source or "oracle", conditions)
+                                     episodes, seed or 0, options, depth_source or "oracle", conditions,
+                                     runtime or "torch")
         run_dir = out or default_run_dir(config, the_scene)
     run = RunDir(run_dir)
     kept = read_run(run_dir)[1].outcome if resume is not None and run.header() is not None else ()

@@ -49,6 +49,8 @@ class RunConfig:
     """How reports name the run; None: the method (a --weights run names its weights)."""
     conditions: dict = field(default_factory=dict)
     """Flight conditions over the mission and the defaults (``fwcli.evaluate.conditions``)."""
+    runtime: str = "torch"
+    """How a learned policy runs: torch, or its exported graph on onnxruntime (onnx, onnx-int8)."""
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
@@ -80,7 +82,8 @@ def _load_world(config: RunConfig) -> tuple[Scene, Mission]:
 
 
 def plan_run(scene: str | None, mission: str | None, method: str, episodes: int | None, seed: int,
-             options: dict, depth_source: str = "oracle", conditions: dict | None = None) -> tuple[RunConfig, Scene]:
+             options: dict, depth_source: str = "oracle", conditions: dict | None = None,
+             runtime: str = "torch") -> tuple[RunConfig, Scene]:
     """Check everything a run needs before any work, and fill in what the mission decides;
     returns the run's config and its scene."""
     from fwcli.methods import plugins
@@ -91,7 +94,12 @@ def plan_run(scene: str | None, mission: str | None, method: str, episodes: int 
     check_depth_source(depth_source)
     config = RunConfig(scene=scene, mission=mission, method=method, episodes=episodes or 1, seed=seed,
                        method_options=options, depth_source=depth_source, label=weights_label(method_obj),
-                       conditions=dict(conditions or {}))
+                       conditions=dict(conditions or {}), runtime=runtime)
+    if runtime != "torch":  # export once here, before any worker needs the graph
+        from fwcli.deploy.runtime import check_runtime, export_dir
+
+        check_runtime(runtime)
+        export_dir(method, options.get("weights"), runtime == "onnx-int8")
     cond.noise(config.conditions, depth_source)  # depth conditions over a source they cannot change fail here
     the_scene, the_mission = load_world(config)
     return dataclasses.replace(config, episodes=episodes or the_mission.episodes), the_scene
@@ -110,6 +118,7 @@ def default_run_dir(config: RunConfig, scene: Scene) -> Path:
     """runs/SCENE-METHOD[-DEPTH][-CONDITIONS]-sSEED."""
     suffix = "" if config.depth_source == "oracle" else f"-{config.depth_source}"
     suffix += f"-{cond.label(config.conditions)}" if config.conditions else ""
+    suffix += f"-{config.runtime}" if config.runtime != "torch" else ""
     return Path("runs") / f"{scene.name}-{config.method}{suffix}-s{config.seed}"
 
 
@@ -124,6 +133,10 @@ def make_simulation(config: RunConfig, scene: Scene, mission: Mission) -> Simula
 
 
 def make_run_method(config: RunConfig) -> Method:
+    if config.runtime != "torch":
+        from fwcli.deploy.runtime import onnx_method
+
+        return onnx_method(config.method, config.method_options.get("weights"), config.runtime == "onnx-int8")
     return make_method(config.method, cond.camera(config.conditions), config.method_options)
 
 

@@ -125,7 +125,9 @@ def run_label(manifest: dict) -> str:
     from fwcli.methods.plugins import is_reference, short
 
     name = cfg.get("label") or (short(cfg["method"]) if is_reference(cfg["method"]) else cfg["method"])
-    return name + privileged + ("" if depth == "oracle" else f" ({depth} depth)") + where
+    runtime = cfg.get("runtime", "torch")
+    return (name + privileged + ("" if depth == "oracle" else f" ({depth} depth)")
+            + ("" if runtime == "torch" else f" ({runtime})") + where)
 
 
 def distinct_labels(runs: Sequence[tuple[dict, pd.DataFrame]], names: Sequence[str]) -> list[tuple[dict, pd.DataFrame]]:

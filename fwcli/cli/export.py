@@ -1,0 +1,41 @@
+"""``fwcli export``: a trained policy as ONNX graphs (and int8), with a manifest and a parity check."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from fwcli.cli.common import err_console, out_console
+
+
+def export(
+    method: Annotated[str, typer.Option(help="A shipped policy of ours: ipo, ppo, dagger or a variant.")] = "dagger",
+    weights: Annotated[Path | None, typer.Option(help="A training run's policy file to export instead of the shipped one.", dir_okay=False)] = None,
+    int8: Annotated[bool, typer.Option(help="Also an int8 graph, onnxruntime's static quantisation calibrated on validation-world frames.")] = False,
+    check: Annotated[int, typer.Option(help="Depth frames (of training worlds, x10 random states each) to check the graphs against torch on; 0: none.", min=0)] = 200,
+    out: Annotated[Path | None, typer.Option(help="Directory for the graphs and export.json (default runs/export/METHOD).", file_okay=False)] = None,
+) -> None:
+    """Export the encoder and the policy: policy.onnx (depth + state features -> action logits),
+    encoder.onnx, actor.onnx, and with --int8 policy-int8.onnx; export.json names the inputs,
+    their shapes and units, and the weights' SHA-256."""
+    from fwcli.deploy.export import check_frames, parity
+    from fwcli.deploy.export import export as run_export
+
+    folder = out or Path("runs/export") / method
+    weights_stem = None if weights is None else weights.with_suffix("")
+    with err_console.status(f"exporting {method}") as status:
+        manifest = run_export(method, folder, int8, weights_stem, on_step=status.update)
+        if check:
+            status.update(f"checking against torch on {check} frames of training worlds")
+        result = parity(method, folder, check_frames(check), weights=weights_stem) if check else None
+    out_console.print(f"wrote {', '.join(manifest['graphs'])} and export.json in {folder}")
+    if result:
+        line = f"against torch on {result['states']} states: fp32 max |logit diff| {result['fp32_max_abs_logit_diff']:.2e}, " \
+               f"actions agree {100 * result['fp32_action_agreement']:.2f} %"
+        if "int8_action_agreement" in result:
+            line += (f"; int8 max |logit diff| {result['int8_max_abs_logit_diff']:.2f}, actions agree "
+                     f"{100 * result['int8_action_agreement']:.2f} % (median gap of torch's top two logits "
+                     f"{result['median_top2_logit_margin']:.2f})")
+        out_console.print(line)

@@ -1,0 +1,192 @@
+"""A trained policy out of PyTorch: ONNX graphs and an int8 one (``fwcli export``).
+
+Three graphs per policy, at a fixed opset: ``policy.onnx``, depth and the rest of the state to
+the 8 action logits in one graph (what flies); ``encoder.onnx``, depth to the latent; and
+``actor.onnx``, the state (``fwcli.mdp.policy_state``) to the logits. ``policy-int8.onnx`` is
+onnxruntime's static quantisation of the first, calibrated on depth frames from the validation
+worlds (seed 4), never the shipped scenes. ``export.json`` says what goes in and out, with
+units, and which weights made them (their SHA-256).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from fwcli.errors import UserError
+
+OPSET = 17
+INSTALL_HINT = 'export and the onnx runtimes need the deploy extra: pip install -e ".[deploy]"'
+CALIBRATION_FRAMES = 150
+
+
+class PolicyGraph(nn.Module):
+    """(B, 1, H, W) depth in metres (NaN: no estimate, read as 0 as the encoder wrapper does)
+    and (B, E) state features -> (B, 8) action logits."""
+
+    def __init__(self, encoder: nn.Module, actor: nn.Module):
+        super().__init__()
+        self.encoder, self.actor = encoder, actor
+
+    def forward(self, depth: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
+        depth = torch.where(torch.isnan(depth), torch.zeros_like(depth), depth)
+        return self.actor(torch.cat([self.encoder(depth), features], dim=1))
+
+
+def _onnx():
+    try:
+        import onnx
+        import onnxruntime
+    except ImportError:
+        raise UserError(INSTALL_HINT) from None
+    return onnx, onnxruntime
+
+
+def policy_parts(name: str, weights: Path | None = None):
+    """(encoder module, actor module, the policy's provenance, the encoder's manifest, whether
+    its state has the memory features) of a shipped policy or of the weights at ``weights``."""
+    from fwcli.methods.policy import PolicyMethod
+    from fwcli.methods.registry import make_method
+    from fwcli.perception.models import ENCODER_STEM
+    from fwcli.perception.weights import read_manifest
+
+    method = make_method(name, options={} if weights is None else {"weights": str(weights)})
+    if not isinstance(method, PolicyMethod):
+        raise UserError(f"--method {name}: only our actor-critic policies (ipo, ppo, dagger and their variants) "
+                        "export; this one is not")
+    return method.encoder.encoder, method.model.pi, method.provenance, read_manifest(ENCODER_STEM), method.memory
+
+
+def export(name: str, out: Path, int8: bool = False, weights: Path | None = None,
+           on_step=lambda _: None) -> dict:
+    """Write the graphs and export.json for policy ``name`` into ``out``; returns the manifest."""
+    onnx, _ = _onnx()
+    from fwcli.mdp import MEMORY_DIM
+    from fwcli.provenance import provenance
+
+    encoder, actor, policy, encoder_manifest, memory = policy_parts(name, weights)
+    encoder, actor = encoder.eval(), actor.eval()
+    cfg = encoder.config
+    h = w = 224
+    n_features = 2 + (MEMORY_DIM if memory else 0)
+    out.mkdir(parents=True, exist_ok=True)
+    depth = torch.full((1, 1, h, w), 50.0)
+    features = torch.zeros((1, n_features))
+    state = torch.zeros((1, encoder.latent_dim + n_features))
+    graphs = {"policy.onnx": (PolicyGraph(encoder, actor), (depth, features), ["depth", "features"]),
+              "encoder.onnx": (encoder, (depth,), ["depth"]),
+              "actor.onnx": (actor, (state,), ["state"])}
+    for file, (module, args, inputs) in graphs.items():
+        on_step(f"exporting {file}")
+        output = "latent" if file == "encoder.onnx" else "logits"
+        torch.onnx.export(module, args, str(out / file), input_names=inputs, output_names=[output],
+                          dynamic_axes={k: {0: "batch"} for k in [*inputs, output]}, opset_version=OPSET,
+                          dynamo=False)
+        onnx.checker.check_model(str(out / file))
+    if int8:
+        on_step("calibrating int8 on validation-world frames")
+        quantize(out / "policy.onnx", out / "policy-int8.onnx", n_features)
+    feature_doc = ["d / 1300 m (capped at 4)", "bearing of the target / pi (CCW positive)"]
+    if memory:
+        feature_doc += ["bank / 45 deg (clipped to +-2)", "one-hot of the previous action (8; all 0 at the start)"]
+    manifest = {
+        **provenance(),
+        "method": name, "opset": OPSET,
+        "graphs": sorted(p.name for p in out.glob("*.onnx")),
+        "inputs": {"depth": {"shape": ["batch", 1, h, w], "dtype": "float32",
+                             "units": f"metres of z-depth; NaN: no estimate; beyond {cfg.max_range_m:g} m reads as it"},
+                   "features": {"shape": ["batch", n_features], "dtype": "float32", "order": feature_doc},
+                   "state (actor.onnx)": {"shape": ["batch", encoder.latent_dim + n_features], "dtype": "float32",
+                                          "units": "the encoder latent, then the features"}},
+        "outputs": {"logits": {"shape": ["batch", 8], "dtype": "float32",
+                               "actions": "0, +30, -30, +45, -45, +60, -60 deg yaw change (CCW), 7 keep the waypoint"},
+                    "latent (encoder.onnx)": {"shape": ["batch", encoder.latent_dim], "dtype": "float32"}},
+        "source": {"policy": policy, "encoder_weights_sha256": encoder_manifest["weights_sha256"]},
+        "int8": {"calibration": f"{CALIBRATION_FRAMES} depth frames of the validation worlds (seed 4)",
+                 "format": "operator format, per-tensor int8 weights, uint8 activations"} if int8 else None,
+    }
+    (out / "export.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def calibration_frames(n: int = CALIBRATION_FRAMES) -> np.ndarray:
+    """(n, 1, 224, 224) float32 depth frames from the validation worlds (never the shipped scenes)."""
+    from fwcli.learning.worlds import VALIDATION_SEED
+    from fwcli.perception.dataset import CollectConfig, collect
+
+    per_scene = -(-n // 3)
+    frames = collect(CollectConfig(seeds=(VALIDATION_SEED,), frames_per_scene=per_scene, sample_seed=1))["depth"]
+    return frames[:n, None].astype(np.float32)
+
+
+def random_features(n: int, n_features: int, rng: np.random.Generator) -> np.ndarray:
+    """Plausible state features: a target within 0-2.6 km at any bearing, a bank within +-45
+    deg, a random previous action."""
+    f = np.zeros((n, n_features), dtype=np.float32)
+    f[:, 0] = rng.uniform(0.0, 2.0, n)
+    f[:, 1] = rng.uniform(-1.0, 1.0, n)
+    if n_features > 2:
+        f[:, 2] = rng.uniform(-1.0, 1.0, n)
+        f[np.arange(n), 3 + rng.integers(0, 8, n)] = 1.0
+    return f
+
+
+def quantize(fp32: Path, int8: Path, n_features: int) -> None:
+    from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
+
+    frames = calibration_frames(CALIBRATION_FRAMES)
+    features = random_features(len(frames), n_features, np.random.default_rng(0))
+
+    class Reader(CalibrationDataReader):
+        def __init__(self):
+            self.items = iter([{"depth": frames[i:i + 1], "features": features[i:i + 1]} for i in range(len(frames))])
+
+        def get_next(self):
+            return next(self.items, None)
+
+    # Of the formats tried on the shipped student (QDQ per channel, symmetric int8 activations,
+    # percentile calibration, Conv only), operator-format per-tensor agreed with torch most.
+    quantize_static(str(fp32), str(int8), Reader(), quant_format=QuantFormat.QOperator, per_channel=False,
+                    activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8)
+
+
+def check_frames(n_frames: int) -> np.ndarray:
+    """(n, 1, 224, 224) depth frames of training worlds (seed 1; the int8 calibration used 4)."""
+    from fwcli.perception.dataset import CollectConfig, collect
+
+    frames = collect(CollectConfig(seeds=(1,), frames_per_scene=-(-n_frames // 3), sample_seed=2))["depth"]
+    return frames[:n_frames, None].astype(np.float32)
+
+
+def parity(name: str, folder: Path, frames: np.ndarray, per_frame: int = 10, weights: Path | None = None) -> dict:
+    """Torch against the exported graphs on ``len(frames)`` x ``per_frame`` states (each frame
+    with random state features): the largest logit difference and the share of equal actions,
+    fp32 and (if exported) int8, and the median gap between torch's two largest logits (how
+    near a tie the policy's choices are, which is what an int8 error can flip)."""
+    from fwcli.deploy.runtime import session
+
+    encoder, actor, _, _, memory = policy_parts(name, weights)
+    n_features = 2 + (9 if memory else 0)
+    with torch.no_grad():  # torch's latent once per frame, its actor once per state
+        latent = torch.cat([encoder.eval()(torch.from_numpy(np.nan_to_num(frames[i:i + 32], nan=0.0)))
+                            for i in range(0, len(frames), 32)])
+        frames = np.repeat(frames.astype(np.float32), per_frame, axis=0)
+        features = random_features(len(frames), n_features, np.random.default_rng(1))
+        reference = actor.eval()(torch.cat([latent.repeat_interleave(per_frame, 0),
+                                            torch.from_numpy(features)], dim=1)).numpy()
+    top2 = np.sort(reference, axis=1)[:, -2:]
+    out = {"states": len(frames), "median_top2_logit_margin": float(np.median(top2[:, 1] - top2[:, 0]))}
+    for file in ("policy.onnx", "policy-int8.onnx"):
+        if not (folder / file).is_file():
+            continue
+        s = session(folder / file)
+        logits = np.concatenate([s.run(None, {"depth": frames[i:i + 256], "features": features[i:i + 256]})[0]
+                                 for i in range(0, len(frames), 256)])
+        key = "int8" if "int8" in file else "fp32"
+        out[f"{key}_max_abs_logit_diff"] = float(np.abs(logits - reference).max())
+        out[f"{key}_action_agreement"] = float(np.mean(logits.argmax(1) == reference.argmax(1)))
+    return out

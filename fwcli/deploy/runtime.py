@@ -1,0 +1,78 @@
+"""Flying an exported policy with onnxruntime (``fwcli evaluate --runtime onnx|onnx-int8``).
+
+The graphs are exported once per policy weights into ``runs/onnx/NAME-SHA8`` (the first eight
+hex digits of the weights' SHA-256) and reused; a run's workers load them from there.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from fwcli.errors import UserError
+from fwcli.mdp import Command, Observation, action_to_waypoint, memory_features, target_features
+from fwcli.methods.base import LearnedMethod
+
+RUNTIMES = ("torch", "onnx", "onnx-int8")
+EXPORT_ROOT = Path("runs/onnx")
+
+
+def session(path: Path):
+    """An onnxruntime session on one thread: one episode per worker, one worker per core."""
+    from fwcli.deploy.export import _onnx
+
+    _, ort = _onnx()
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = 1
+    options.inter_op_num_threads = 1
+    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+
+
+class OnnxPolicy(LearnedMethod):
+    """An exported policy graph: depth and the state features in, the most probable action out."""
+
+    def __init__(self, name: str, graph: Path, memory: bool):
+        super().__init__(name, encoder=None, memory=memory)
+        self.graph = graph
+        self._session = session(graph)
+
+    def act(self, obs: Observation) -> Command:
+        features = target_features(obs)
+        if self.memory:
+            features = np.concatenate([features, memory_features(obs.bank_rad, self._previous)])
+        logits = self._session.run(None, {"depth": obs.depth[None, None].astype(np.float32),
+                                          "features": features[None].astype(np.float32)})[0]
+        action = int(np.argmax(logits[0]))
+        self._previous = action
+        self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)
+        return self._waypoint
+
+
+def check_runtime(runtime: str) -> None:
+    if runtime not in RUNTIMES:
+        raise UserError(f"--runtime must be one of {', '.join(RUNTIMES)}, got '{runtime}'")
+
+
+def export_dir(name: str, weights: str | None, int8: bool, on_step=lambda _: None) -> Path:
+    """The folder of the policy's exported graphs, exporting them first when they are missing."""
+    from fwcli.deploy.export import export, policy_parts
+
+    _, _, provenance, _, _ = policy_parts(name, None if weights is None else Path(weights))
+    folder = EXPORT_ROOT / f"{name}-{provenance['weights_sha256'][:8]}"
+    need = "policy-int8.onnx" if int8 else "policy.onnx"
+    if not (folder / need).is_file() or not (folder / "export.json").is_file():
+        export(name, folder, int8=int8 or (folder / "policy-int8.onnx").is_file(),
+               weights=None if weights is None else Path(weights), on_step=on_step)
+    return folder.resolve()
+
+
+def onnx_method(name: str, weights: str | None, int8: bool) -> OnnxPolicy:
+    folder = export_dir(name, weights, int8)
+    manifest = json.loads((folder / "export.json").read_text())
+    memory = manifest["inputs"]["features"]["shape"][1] > 2
+    graph = folder / ("policy-int8.onnx" if int8 else "policy.onnx")
+    method = OnnxPolicy(name, graph, memory)
+    method.provenance = {**manifest["source"]["policy"], "onnx": str(graph), "runtime": "onnx-int8" if int8 else "onnx"}
+    return method

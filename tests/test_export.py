@@ -1,0 +1,80 @@
+"""``fwcli export`` and ``--runtime onnx``: the graphs match torch, fly the same episodes, and
+int8 keeps every action whose logit margin its error cannot bridge."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+pytest.importorskip("onnxruntime", reason='the deploy extra: pip install -e ".[deploy]"')
+
+from fwcli.deploy import export as ex  # noqa: E402
+from fwcli.world.camera import DepthCamera  # noqa: E402
+from fwcli.world.scene import load_scene  # noqa: E402
+
+
+def valley_frames(n: int) -> np.ndarray:
+    """(n, 1, 224, 224) depth frames from random poses over the Valley (a check, not calibration)."""
+    scene = load_scene("valley")
+    camera = DepthCamera(scene.mesh)
+    rng = np.random.default_rng(0)
+    frames = [camera.render((rng.uniform(100, 1100), rng.uniform(200, 500), rng.uniform(40, 70)),
+                            rng.uniform(-0.5, 0.5), 0.0, rng.uniform(-math.pi, math.pi)) for _ in range(n)]
+    return np.stack(frames)[:, None]
+
+
+def test_the_exported_graphs_match_torch_on_2000_states(tmp_path):
+    manifest = ex.export("dagger", tmp_path)
+    assert set(manifest["graphs"]) == {"policy.onnx", "encoder.onnx", "actor.onnx"}
+    assert manifest["inputs"]["features"]["shape"] == ["batch", 11] and manifest["opset"] == ex.OPSET
+    shipped = json.loads((ex.Path(__file__).parents[1] / "fwcli/models/policies/dagger.json").read_text())
+    assert manifest["source"]["policy"]["weights_sha256"] == shipped["weights_sha256"]
+    result = ex.parity("dagger", tmp_path, valley_frames(100), per_frame=20)
+    assert result["states"] == 2000
+    assert result["fp32_max_abs_logit_diff"] < 1e-4 and result["fp32_action_agreement"] >= 0.999
+
+
+def test_int8_keeps_every_action_its_error_cannot_flip(tmp_path, monkeypatch):
+    """Where torch's two best logits are further apart than twice int8's largest logit error,
+    int8 must choose as torch does: its agreement is at least that share of states."""
+    from fwcli.deploy.runtime import session
+
+    monkeypatch.setattr(ex, "CALIBRATION_FRAMES", 30)
+    ex.export("dagger", tmp_path, int8=True)
+    frames = valley_frames(60)
+    features = ex.random_features(len(frames), 11, np.random.default_rng(3))
+    fp32 = session(tmp_path / "policy.onnx").run(None, {"depth": frames, "features": features})[0]
+    int8 = session(tmp_path / "policy-int8.onnx").run(None, {"depth": frames, "features": features})[0]
+    err = np.abs(int8 - fp32).max()
+    top2 = np.sort(fp32, axis=1)[:, -2:]
+    safe = top2[:, 1] - top2[:, 0] > 2 * err
+    assert np.array_equal(int8[safe].argmax(1), fp32[safe].argmax(1))
+
+
+def test_runtime_onnx_flies_the_same_episodes_as_torch(cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the graphs are exported into ./runs/onnx
+    for runtime in ("torch", "onnx"):
+        r = cli("evaluate", "--scene", "valley", "--method", "dagger", "--episodes", "2", "--runtime", runtime,
+                "--out", f"{runtime}")
+        assert r.code == 0, r.err
+    a, b = (pd.read_csv(tmp_path / rt / "episodes.csv") for rt in ("torch", "onnx"))
+    keep = [c for c in a.columns if not c.startswith("time_")]
+    pd.testing.assert_frame_equal(a[keep], b[keep])
+    assert json.loads((tmp_path / "onnx" / "manifest.json").read_text())["config"]["runtime"] == "onnx"
+
+
+def test_what_cannot_export_is_refused_in_one_line(cli, tmp_path, monkeypatch):
+    import sys
+
+    r = cli("export", "--method", "mpp", "--out", str(tmp_path / "x"), "--check", "0")
+    assert r.code == 2 and "only our actor-critic policies" in r.err and len(r.err.strip().splitlines()) == 1
+    r = cli("evaluate", "--scene", "valley", "--method", "dagger", "--runtime", "tensorrt",
+            "--out", str(tmp_path / "y"))
+    assert r.code == 2 and "--runtime must be one of torch, onnx, onnx-int8" in r.err
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)
+    r = cli("export", "--method", "dagger", "--out", str(tmp_path / "z"), "--check", "0")
+    assert r.code == 2 and 'pip install -e ".[deploy]"' in r.err
