@@ -1,0 +1,63 @@
+"""Decision latency, depth to action, on one thread: torch eager against the exported graphs on
+onnxruntime (fp32 and int8), in one run (the ratios are what to read on a noisy machine).
+
+    python benchmarks/bench_runtime.py [--method dagger] [--frames 300]
+
+Times one decision (depth frame and state features in, action out) for each runtime over the
+same frames of the Valley, in turn per frame so drift in the machine's speed hits all alike;
+prints p50 / p95 in ms and each runtime's p50 over torch's. The graphs come from
+``fwcli.deploy.runtime.export_dir`` (exported once into runs/onnx/).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+import torch
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--method", default="dagger")
+    parser.add_argument("--frames", type=int, default=300)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    from fwcli.deploy.export import PolicyGraph, policy_parts, random_features
+    from fwcli.deploy.runtime import export_dir, session
+    from fwcli.world.camera import DepthCamera
+    from fwcli.world.scene import load_scene
+
+    encoder, actor, _, _, memory = policy_parts(args.method)
+    graph = PolicyGraph(encoder.eval(), actor.eval())
+    folder = export_dir(args.method, None, int8=True)
+    runs = {"onnx fp32": session(folder / "policy.onnx"), "onnx int8": session(folder / "policy-int8.onnx")}
+    scene = load_scene("valley")
+    camera = DepthCamera(scene.mesh)
+    rng = np.random.default_rng(0)
+    frames = [camera.render((rng.uniform(100, 1100), rng.uniform(200, 500), 50.0), 0.0, 0.0,
+                            rng.uniform(-math.pi, math.pi))[None, None].astype(np.float32) for _ in range(args.frames)]
+    features = random_features(args.frames, 2 + (9 if memory else 0), rng)
+    times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}}
+    for i, depth in enumerate(frames):
+        f = features[i:i + 1]
+        t0 = time.perf_counter()
+        with torch.no_grad():
+            int(graph(torch.from_numpy(depth), torch.from_numpy(f)).argmax())
+        times["torch eager"].append(time.perf_counter() - t0)
+        for name, s in runs.items():
+            t0 = time.perf_counter()
+            int(s.run(None, {"depth": depth, "features": f})[0].argmax())
+            times[name].append(time.perf_counter() - t0)
+    base = np.median(times["torch eager"])
+    print(f"{args.method}: one decision (depth -> action), 1 thread, {args.frames} Valley frames")
+    for name, t in times.items():
+        t = 1e3 * np.asarray(t[10:])  # the first calls warm caches
+        print(f"  {name:<12} p50 {np.median(t):6.2f} ms  p95 {np.percentile(t, 95):6.2f} ms  "
+              f"p50 / torch {np.median(t) / (1e3 * base):.2f}")
+
+
+if __name__ == "__main__":
+    main()
