@@ -96,6 +96,7 @@ def test_compare_refuses_unknown_methods_and_scenes(cli, tmp_path):
     assert not (tmp_path / "y" / "valley-direct").exists()
 
 
+@pytest.mark.slow  # 50 s
 def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(cli, tmp_path):
     import json
     import shutil
@@ -167,6 +168,7 @@ def test_ship_policy_copies_weights_and_manifest_that_load(tmp_path, monkeypatch
     assert policy.load_policy("ipo-ent0.05").provenance["weights_sha256"] == manifest["weights_sha256"]
 
 
+@pytest.mark.slow  # 30 s
 def test_runs_of_other_weights_are_labelled_and_kept_apart(cli, tmp_path):
     """Two --weights runs of one method are two rows and a real paired test, not 'ipo vs ipo'."""
     import shutil

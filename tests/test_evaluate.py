@@ -42,6 +42,7 @@ def test_one_and_two_workers_give_identical_episodes(world, tmp_path):
     assert (tmp_path / "w1" / "episodes.csv").read_text().count("\n") == 5
 
 
+@pytest.mark.slow  # 50 s; resume stays covered by test_resume_refuses_other_settings_and_extends_to_more_episodes
 def test_killed_run_resumes_to_the_uninterrupted_result(world, tmp_path):
     scene, mission = world
     config = RunConfig(scene=str(scene), mission=str(mission), method="mpp", episodes=6, seed=1)
@@ -75,10 +76,10 @@ def test_an_episode_that_raises_is_marked_sim_error_and_the_run_goes_on(world, t
     scene, mission = world
     real = runner.run_episode
 
-    def flaky(sim, method, spec, seed):
+    def flaky(sim, method, spec, seed, *rest):
         if spec.index == 1:
             raise RuntimeError("injected failure")
-        return real(sim, method, spec, seed)
+        return real(sim, method, spec, seed, *rest)
 
     monkeypatch.setattr(runner, "run_episode", flaky)
     config = RunConfig(scene=str(scene), mission=str(mission), method="direct", episodes=3, seed=0)

@@ -133,6 +133,7 @@ def easy_world(tmp_path):
     return scene, mission
 
 
+@pytest.mark.slow  # 70 s; the IPO terms are unit-tested above, training end to end in test_baselines
 def test_a_short_training_run_learns_to_reach_the_target(tmp_path, monkeypatch):
     """On an empty world with the target up to 70 deg off the initial heading, a policy that
     turns towards it succeeds; a uniform random one rarely does."""
@@ -166,7 +167,7 @@ def test_a_short_training_run_learns_to_reach_the_target(tmp_path, monkeypatch):
 
     trained = ActorCritic(PooledDepth.latent_dim + 2, 8, 64)
     manifest = load_weights(trained, tmp_path / "run" / "policy")
-    assert manifest["config"] == {"state_dim": 18, "n_actions": 8, "hidden": 64, "memory": False}
+    assert manifest["config"] == {"state_dim": 18, "n_actions": 8, "hidden": 64, "memory": False, "normalize": False}
     assert len(read_manifest(tmp_path / "run" / "policy")["curve"]["episodes"]) == len(log)
     untrained = ActorCritic(PooledDepth.latent_dim + 2, 8, 64)
 

@@ -118,7 +118,8 @@ def test_avoids_a_single_wall_across_the_path(tmp_path):
     assert all(rec.trajectory[(rec.trajectory.x_m - 500).abs() < 5].y_m.abs().min() > 40.0 for rec in records)
 
 
-@pytest.mark.parametrize("altitude", [15.0, 20.0, 30.0])
+@pytest.mark.parametrize("altitude", [pytest.param(15.0, marks=pytest.mark.slow), 20.0,
+                                      pytest.param(30.0, marks=pytest.mark.slow)])
 def test_low_flight_over_an_empty_plane_is_not_blocked_by_the_ground(tmp_path, altitude):
     """The ground below flight level is no obstacle to level primitives: 1100 m east over a flat
     plane at 15-30 m, every episode reaches the target with no emergency turn."""
