@@ -119,7 +119,9 @@ def default_run_dir(config: RunConfig, scene: Scene) -> Path:
     suffix = "" if config.depth_source == "oracle" else f"-{config.depth_source}"
     suffix += f"-{cond.label(config.conditions)}" if config.conditions else ""
     suffix += f"-{config.runtime}" if config.runtime != "torch" else ""
-    return Path("runs") / f"{scene.name}-{config.method}{suffix}-s{config.seed}"
+    from fwcli.methods.plugins import slug
+
+    return Path("runs") / f"{scene.name}-{slug(config.method)}{suffix}-s{config.seed}"
 
 
 # -- workers ---------------------------------------------------------------------------------
