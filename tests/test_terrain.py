@@ -177,3 +177,29 @@ def test_without_the_extra_import_says_how_to_install_it(cli, tmp_path, monkeypa
     monkeypatch.setitem(sys.modules, "rasterio", None)  # as if the terrain extra were not installed
     r = cli("scene", "import", "--dem", str(dem), "--name", "x", "--out", str(tmp_path / "out"))
     assert r.code == 2 and 'pip install -e ".[terrain]"' in r.err and len(r.err.strip().splitlines()) == 1
+
+
+def test_geojson_footprints_import_like_osm(cli, tmp_path):
+    """The same two buildings as GeoJSON polygons (properties height / building:levels)."""
+    import json
+    import re
+
+    osm = tmp_path / "two.osm"
+    expected = osm_buildings(osm, APEX)
+    nodes = {int(i): (float(lon), float(lat)) for i, lat, lon in
+             re.findall(r'<node id="(\d+)" lat="([-\d.]+)" lon="([-\d.]+)"', osm.read_text())}
+    features = []
+    for way, props in zip(re.findall(r"<way .*?</way>", osm.read_text()), ({"height": 25}, {"building:levels": 4}),
+                          strict=True):
+        ring = [list(nodes[int(r)]) for r in re.findall(r'<nd ref="(\d+)"/>', way)]
+        features.append({"type": "Feature", "properties": {"building": "yes", **props},
+                         "geometry": {"type": "Polygon", "coordinates": [ring]}})
+    (tmp_path / "two.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    dem = write_geographic(tmp_path / "flat.tif", cone=False)
+    r = cli("scene", "import", "--dem", str(dem), "--buildings", str(tmp_path / "two.geojson"), "--name", "town",
+            "--center", f"{APEX[1]},{APEX[0]}", "--size", "1600x1400", "--resolution", "10",
+            "--out", str(tmp_path / "out"))
+    assert r.code == 0, r.err
+    scene = load_scene(tmp_path / "out" / "town.toml")
+    for cx, cy, _, height in expected:
+        assert ground_at(scene, [[800.0 + cx, 700.0 + cy]])[0] - BASE_M == pytest.approx(height, abs=0.05)
