@@ -8,10 +8,12 @@ action (the env computes it, ``labels=True``), the labels are added to everythin
 far, and the student is trained again on the whole by cross-entropy. The target is the expert's
 choice, or with ``label_temperature_m`` > 0 a soft one: every action weighted by
 exp(-(its cost - the best cost) / T), its cost being the metres to go after its best clear
-sequence (``Expert.action_costs``). Where two actions are all but equally good the expert's
-pick between them is noise the student cannot see from a frame; the soft target says so. The student sees what the
-paper's policy sees, ``fwcli.mdp.policy_state`` (with ``memory``: also the bank and the previous
-action), and is the actor of the IPO actor-critic, so ``ipo --init dagger`` can start from it.
+sequence (``Expert.action_costs``). Where two actions are all but equally good, the expert's
+pick between them is noise the student cannot see from a frame; the soft target says so.
+
+The student sees what the paper's policy sees, ``fwcli.mdp.policy_state`` (with ``memory``:
+also the bank and the previous action), and is the actor of the IPO actor-critic, so
+``ipo --init dagger`` can start from it.
 
 The student's agreement with the expert on each iteration's new states, measured before it is
 trained on them, is its accuracy on worlds it has never seen; the log records it.
@@ -224,7 +226,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
                                                  int(state["steps"]), float(state["wall_s"]))
         with np.load(data_path) as saved:  # written before the checkpoint: it may hold more
             n = int(state["samples"])
-            data.add(saved["states"][:n], saved["labels"][:n], saved["targets"][:n])
+            targets = saved["targets"][:n] if "targets" in saved else None  # a run from before soft targets
+            data.add(saved["states"][:n], saved["labels"][:n], targets)
     run.resume("iteration", iteration)
     # A resumed run starts its envs afresh (their seeds move on with the iteration).
     obs, info = envs.reset(seed=config.seed + 1000 * iteration)
