@@ -27,6 +27,7 @@ def main() -> None:
     torch.set_num_threads(1)
     from fwcli.deploy.export import PolicyGraph, policy_parts, random_features
     from fwcli.deploy.runtime import export_dir, session
+    from fwcli.mdp import MEMORY_DIM
     from fwcli.world.camera import DepthCamera
     from fwcli.world.scene import load_scene
 
@@ -39,7 +40,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     frames = [camera.render((rng.uniform(100, 1100), rng.uniform(200, 500), 50.0), 0.0, 0.0,
                             rng.uniform(-math.pi, math.pi))[None, None].astype(np.float32) for _ in range(args.frames)]
-    features = random_features(args.frames, 2 + (9 if memory else 0), rng)
+    features = random_features(args.frames, 2 + (MEMORY_DIM if memory else 0), rng)
     times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}}
     for i, depth in enumerate(frames):
         f = features[i:i + 1]

@@ -18,6 +18,7 @@ import torch
 from torch import nn
 
 from fwcli.errors import UserError
+from fwcli.mdp import MEMORY_DIM
 
 OPSET = 17
 INSTALL_HINT = 'export and the onnx runtimes need the deploy extra: pip install -e ".[deploy]"'
@@ -65,7 +66,6 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
            on_step=lambda _: None) -> dict:
     """Write the graphs and export.json for policy ``name`` into ``out``; returns the manifest."""
     onnx, _ = _onnx()
-    from fwcli.mdp import MEMORY_DIM
     from fwcli.provenance import provenance
 
     encoder, actor, policy, encoder_manifest, memory = policy_parts(name, weights)
@@ -170,7 +170,7 @@ def parity(name: str, folder: Path, frames: np.ndarray, per_frame: int = 10, wei
     from fwcli.deploy.runtime import session
 
     encoder, actor, _, _, memory = policy_parts(name, weights)
-    n_features = 2 + (9 if memory else 0)
+    n_features = 2 + (MEMORY_DIM if memory else 0)
     with torch.no_grad():  # torch's latent once per frame, its actor once per state
         latent = torch.cat([encoder.eval()(torch.from_numpy(np.nan_to_num(frames[i:i + 32], nan=0.0)))
                             for i in range(0, len(frames), 32)])
