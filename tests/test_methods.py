@@ -62,7 +62,7 @@ def test_the_table_drives_the_cli_choices(cli):
     assert trainable_methods() == ["ipo", "ppo", "trpo", "a3c", "dqn", "ddpg", "dagger"]
     names = method_names()
     assert {"mpp", "direct", "ipo-distonly"} <= set(names) and len(names) == len(set(names))
-    assert all(e.kind in ("learned", "planner", "privileged", "reference") for e in entries())
+    assert all(e.kind in ("learned", "planner", "privileged", "reference", "remote", "plug-in") for e in entries())
     r = cli("train", "--method", "mpp", "--episodes", "1")
     assert r.code == 2 and "choose from ipo, ppo, trpo, a3c, dqn, ddpg, dagger" in r.err
     r = cli("evaluate", "--method", "teleport")

@@ -30,7 +30,20 @@ def _root() -> None:
 
 
 def _register() -> None:
-    from fwcli.cli import compare, evaluate, export, fly, methods, perception, report, scene, select, sweep, train
+    from fwcli.cli import (
+        compare,
+        evaluate,
+        export,
+        fly,
+        methods,
+        perception,
+        report,
+        scene,
+        select,
+        serve,
+        sweep,
+        train,
+    )
 
     app.command("evaluate")(evaluate.evaluate)
     app.command("report")(report.report)
@@ -39,6 +52,7 @@ def _register() -> None:
     app.command("compare")(compare.compare)
     app.command("sweep")(sweep.sweep)
     app.command("export")(export.export)
+    app.command("serve")(serve.serve)
     app.command("methods")(methods.methods)
     app.command("fly")(fly.fly)
     app.add_typer(scene.app, name="scene")

@@ -24,6 +24,8 @@ def evaluate(
     weights: Annotated[Path | None, typer.Option(help="A learned method's policy file to fly instead of the shipped one (e.g. runs/train/ipo-s1/policy.pt).", dir_okay=False)] = None,
     depth_source: Annotated[str | None, typer.Option(help="Depth the method sees: oracle (ray cast, the default), noisy (error model) or mono (our network on the RGB frame).")] = None,
     runtime: Annotated[str | None, typer.Option(help="A learned policy runs on torch (the default) or exported to ONNX on onnxruntime: onnx, onnx-int8 (exported once into runs/onnx/; pip install -e \".[deploy]\").")] = None,
+    policy_endpoint: Annotated[str | None, typer.Option(help="Fly the policy a policy server answers at this address (fwcli serve; e.g. tcp://127.0.0.1:5555) instead of --method: hardware-in-the-loop.")] = None,
+    policy_timeout_ms: Annotated[int, typer.Option(help="With --policy-endpoint: how long to wait for an answer before the episode ends as sim_error.", min=1)] = 2000,
     set_: Annotated[list[str] | None, typer.Option("--set", help="A flight condition NAME=VALUE over the mission, repeatable, e.g. wind.speed_mps=8 or latency_ms=100 ('fwcli sweep --help' lists them).")] = None,
 ) -> None:
     """Fly a method through a mission's episodes; write episodes.csv, trajectories, summary.md and plots."""
@@ -39,7 +41,7 @@ def evaluate(
     if resume is not None:
         given = {"--scene": scene, "--method": method, "--mission": mission, "--seed": seed, "--out": out,
                  "--method-config": method_config, "--weights": weights, "--depth-source": depth_source,
-                 "--set": set_, "--runtime": runtime}
+                 "--set": set_, "--runtime": runtime, "--policy-endpoint": policy_endpoint}
         clash = [flag for flag, value in given.items() if value is not None]
         if clash:
             raise UserError(f"--resume takes the run's own settings from its manifest; drop {', '.join(clash)} "
@@ -48,6 +50,10 @@ def evaluate(
         check_output_dir(run_dir, "run directory")
     else:
         options = method_options(method_config)
+        if policy_endpoint is not None:
+            if method not in (None, "remote") or weights is not None or runtime not in (None, "torch"):
+                raise UserError("--policy-endpoint flies the server's policy: drop --method, --weights and --runtime")
+            method, options = "remote", {"endpoint": policy_endpoint, "timeout_ms": policy_timeout_ms}
         if weights is not None:
             options["weights"] = str(weights.resolve())
         if out is not None:

@@ -205,4 +205,16 @@ register("dagger", _learned("dagger"), "the DAgger student: the paper's state an
 register("mpp", _planner, "the sampling-based motion-primitive planner (Paranjape et al. 2015)", kind="planner")
 register("expert", _expert, "privileged: sees the whole scene and flies the 8 actions by look-ahead over a "
          "cost-to-go map (a teacher and a ceiling, not a competitor)", kind="privileged")
+def _remote(options: dict[str, Any], camera: CameraConfig) -> Method:
+    from fwcli.deploy.serve import RemotePolicy
+
+    unknown = set(options) - {"endpoint", "timeout_ms"}
+    if unknown or "endpoint" not in options:
+        raise UserError("method 'remote' takes 'endpoint' (tcp://HOST:PORT) and 'timeout_ms'; "
+                        "fly it with fwcli evaluate --policy-endpoint")
+    return RemotePolicy(str(options["endpoint"]), int(options.get("timeout_ms", 2000)))
+
+
+register("remote", _remote, "a policy answered by a policy server (fwcli serve; evaluate --policy-endpoint)",
+         kind="remote")
 register("direct", _direct, "fly straight at the target, ignoring the camera (a floor to beat)", kind="reference")

@@ -1,0 +1,187 @@
+"""The policy on the other side of a socket: the edge computer's half of hardware-in-the-loop
+(``fwcli serve``) and the simulator's half (``fwcli evaluate --policy-endpoint``).
+
+ZeroMQ request-reply: one request, one answer, in order, which is what a decision is; ZeroMQ
+reconnects by itself and frames messages, so neither side parses a byte stream. The message
+is msgpack: a small map with a version, the depth frame as raw little-endian float32 bytes with
+its shape (no per-pixel encoding, 200 KB a frame), and the state features as a list. msgpack is
+typed, self-describing and has a library in every language an edge board runs, which a raw
+numpy buffer with a home-made header would not. A bad request gets an error answer, and the
+server goes on; the client gives up after a deadline and the episode ends as ``sim_error``.
+
+    request  {"v": 1, "depth": <bytes>, "shape": [224, 224], "features": [d, bearing, ...]}
+    answer   {"v": 1, "action": 3, "logits": [...]}   or   {"v": 1, "error": "why"}
+    hello    {"v": 1, "hello": true}  ->  {"v": 1, "name": "dagger", "features": 11}
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from fwcli.errors import UserError
+from fwcli.mdp import Command, Observation, action_to_waypoint, memory_features, target_features
+from fwcli.methods.base import LearnedMethod
+
+VERSION = 1
+MAX_MESSAGE_BYTES = 4 * 224 * 224 * 4
+"""Four frames' worth: anything larger is refused unread."""
+FRAME_SHAPE = (224, 224)
+INSTALL_HINT = 'serving needs the deploy extra: pip install -e ".[deploy]"'
+
+
+def _libs():
+    try:
+        import msgpack
+        import zmq
+    except ImportError:
+        raise UserError(INSTALL_HINT) from None
+    return zmq, msgpack
+
+
+class PolicyServer:
+    """Answers decisions for one policy: ``decide(depth (1,1,H,W), features (1,E)) -> logits``."""
+
+    def __init__(self, name: str, decide: Callable[[np.ndarray, np.ndarray], np.ndarray], n_features: int):
+        self.name, self.decide, self.n_features = name, decide, n_features
+        self.served = 0
+
+    def answer(self, raw: bytes) -> dict:
+        """The reply to one raw request; never raises."""
+        _, msgpack = _libs()
+        if len(raw) > MAX_MESSAGE_BYTES:
+            return {"v": VERSION, "error": f"message of {len(raw)} bytes is over the {MAX_MESSAGE_BYTES}-byte limit"}
+        try:
+            msg = msgpack.unpackb(raw, raw=False)
+        except Exception as exc:  # garbage or truncated: say so and go on
+            return {"v": VERSION, "error": f"not a msgpack message ({type(exc).__name__})"}
+        if not isinstance(msg, dict):
+            return {"v": VERSION, "error": "the message must be a map"}
+        if msg.get("v") != VERSION:
+            return {"v": VERSION, "error": f"protocol version {msg.get('v')!r}; this server speaks {VERSION}"}
+        if msg.get("hello"):
+            return {"v": VERSION, "name": self.name, "features": self.n_features, "shape": list(FRAME_SHAPE)}
+        try:
+            depth, features = self._parse(msg)
+        except ValueError as exc:
+            return {"v": VERSION, "error": str(exc)}
+        logits = np.asarray(self.decide(depth, features), dtype=np.float32).reshape(-1)
+        self.served += 1
+        return {"v": VERSION, "action": int(np.argmax(logits)), "logits": logits.tolist()}
+
+    def _parse(self, msg: dict) -> tuple[np.ndarray, np.ndarray]:
+        shape, data, features = msg.get("shape"), msg.get("depth"), msg.get("features")
+        if list(shape or []) != list(FRAME_SHAPE):
+            raise ValueError(f"depth shape {shape!r}; expected {list(FRAME_SHAPE)}")
+        if not isinstance(data, bytes) or len(data) != 4 * FRAME_SHAPE[0] * FRAME_SHAPE[1]:
+            raise ValueError(f"depth must be {4 * FRAME_SHAPE[0] * FRAME_SHAPE[1]} bytes of little-endian float32")
+        if not isinstance(features, list) or len(features) != self.n_features:
+            raise ValueError(f"features must be a list of {self.n_features} numbers")
+        try:
+            f = np.asarray(features, dtype=np.float32)[None]
+        except (TypeError, ValueError):
+            raise ValueError(f"features must be a list of {self.n_features} numbers") from None
+        return np.frombuffer(data, dtype="<f4").reshape(1, 1, *FRAME_SHAPE), f
+
+    def serve(self, bind: str, stop: threading.Event | None = None, on_request=None) -> None:
+        """Serve on ``bind`` until ``stop`` is set (polled every 100 ms)."""
+        zmq, msgpack = _libs()
+        context = zmq.Context.instance()
+        socket = context.socket(zmq.REP)
+        socket.setsockopt(zmq.LINGER, 0)
+        socket.setsockopt(zmq.MAXMSGSIZE, MAX_MESSAGE_BYTES + 1024)
+        try:
+            socket.bind(bind)
+        except zmq.ZMQError as exc:
+            raise UserError(f"--bind {bind}: {exc}") from None
+        try:
+            while stop is None or not stop.is_set():
+                if not socket.poll(100):
+                    continue
+                reply = self.answer(socket.recv())
+                socket.send(msgpack.packb(reply))
+                if on_request is not None:
+                    on_request(reply)
+        finally:
+            socket.close()
+
+
+def server_for(name: str, runtime: str = "torch") -> PolicyServer:
+    """A server of the shipped policy ``name``, on torch or its exported ONNX graph."""
+    from fwcli.deploy.export import PolicyGraph, policy_parts
+    from fwcli.mdp import MEMORY_DIM
+
+    encoder, actor, _, _, memory = policy_parts(name)
+    n_features = 2 + (MEMORY_DIM if memory else 0)
+    if runtime == "torch":
+        import torch
+
+        torch.set_num_threads(1)
+        graph = PolicyGraph(encoder.eval(), actor.eval())
+
+        def decide(depth, features):
+            with torch.no_grad():
+                return graph(torch.from_numpy(depth.copy()), torch.from_numpy(features)).numpy()
+    else:
+        from fwcli.deploy.runtime import export_dir, session
+
+        s = session(export_dir(name, None, runtime == "onnx-int8") /
+                    ("policy-int8.onnx" if runtime == "onnx-int8" else "policy.onnx"))
+
+        def decide(depth, features):
+            return s.run(None, {"depth": depth, "features": features})[0]
+    return PolicyServer(name, decide, n_features)
+
+
+class RemotePolicy(LearnedMethod):
+    """A policy flown through a server: the frame and the features go out, the action comes
+    back. A server that does not answer within ``timeout_ms`` ends the episode (``sim_error``,
+    with the reason in errors.log); the next episode connects afresh."""
+
+    def __init__(self, endpoint: str, timeout_ms: int = 2000):
+        zmq, _ = _libs()
+        if not endpoint.startswith(("tcp://", "ipc://")):
+            raise UserError(f"--policy-endpoint {endpoint}: give tcp://HOST:PORT (or ipc://PATH)")
+        self.endpoint, self.timeout_ms = endpoint, timeout_ms
+        self._context = zmq.Context.instance()
+        self._socket = None
+        try:
+            hello = self._ask({"v": VERSION, "hello": True})
+        except RuntimeError as exc:
+            raise UserError(f"{exc}; start one with: fwcli serve --bind {endpoint}") from None
+        super().__init__(f"remote:{hello['name']}", encoder=None, memory=hello["features"] > 2)
+        self.n_features = int(hello["features"])
+        self.provenance = {"endpoint": endpoint, "server_policy": hello["name"], "timeout_ms": timeout_ms}
+        self.round_trips_ms: list[float] = []
+
+    def _ask(self, msg: dict) -> dict:
+        zmq, msgpack = _libs()
+        if self._socket is None:
+            self._socket = self._context.socket(zmq.REQ)
+            self._socket.setsockopt(zmq.LINGER, 0)
+            self._socket.connect(self.endpoint)
+        self._socket.send(msgpack.packb(msg))
+        if not self._socket.poll(self.timeout_ms):
+            self._socket.close()  # a REQ socket that missed its answer cannot send again
+            self._socket = None
+            raise RuntimeError(f"no answer from the policy server at {self.endpoint} within {self.timeout_ms} ms")
+        reply = msgpack.unpackb(self._socket.recv(), raw=False)
+        if "error" in reply:
+            raise RuntimeError(f"the policy server at {self.endpoint} refused the request: {reply['error']}")
+        return reply
+
+    def act(self, obs: Observation) -> Command:
+        features = target_features(obs)
+        if self.memory:
+            features = np.concatenate([features, memory_features(obs.bank_rad, self._previous)])
+        t0 = time.perf_counter()
+        reply = self._ask({"v": VERSION, "depth": np.ascontiguousarray(obs.depth, dtype="<f4").tobytes(),
+                           "shape": list(obs.depth.shape), "features": [float(v) for v in features]})
+        self.round_trips_ms.append(1e3 * (time.perf_counter() - t0))
+        action = int(reply["action"])
+        self._previous = action
+        self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)
+        return self._waypoint

@@ -1,0 +1,109 @@
+"""The policy server and its client over loopback: the same episodes as in-process, bad
+requests answered with errors while the server goes on, and a silent server ending an episode."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+zmq = pytest.importorskip("zmq", reason='the deploy extra: pip install -e ".[deploy]"')
+msgpack = pytest.importorskip("msgpack")
+
+from fwcli.deploy.serve import MAX_MESSAGE_BYTES, VERSION, PolicyServer, server_for  # noqa: E402
+
+
+def free_endpoint() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+
+@pytest.fixture
+def running():
+    """Start a server in a thread on a free loopback port; stop it after the test."""
+    stops = []
+
+    def start(server: PolicyServer) -> str:
+        endpoint, stop = free_endpoint(), threading.Event()
+        threading.Thread(target=server.serve, args=(endpoint, stop), daemon=True).start()
+        stops.append(stop)
+        time.sleep(0.2)
+        return endpoint
+
+    yield start
+    for stop in stops:
+        stop.set()
+
+
+def ask(endpoint: str, raw: bytes) -> dict:
+    s = zmq.Context.instance().socket(zmq.REQ)
+    s.setsockopt(zmq.LINGER, 0)
+    s.connect(endpoint)
+    s.send(raw)
+    assert s.poll(5000), "the server did not answer"
+    reply = msgpack.unpackb(s.recv(), raw=False)
+    s.close()
+    return reply
+
+
+def test_episodes_through_the_server_are_the_in_process_ones(cli, tmp_path, running):
+    endpoint = running(server_for("dagger"))
+    r = cli("evaluate", "--scene", "valley", "--method", "dagger", "--episodes", "2", "--out", str(tmp_path / "local"))
+    assert r.code == 0, r.err
+    r = cli("evaluate", "--scene", "valley", "--policy-endpoint", endpoint, "--episodes", "2", "--out",
+            str(tmp_path / "remote"))
+    assert r.code == 0, r.err
+    a, b = (pd.read_csv(tmp_path / d / "episodes.csv") for d in ("local", "remote"))
+    keep = [c for c in a.columns if not c.startswith("time_")]
+    pd.testing.assert_frame_equal(a[keep], b[keep])
+
+
+def test_bad_requests_get_errors_and_the_server_goes_on(running):
+    calls = []
+    server = PolicyServer("toy", lambda d, f: calls.append(1) or np.arange(8, dtype=np.float32), 2)
+    endpoint = running(server)
+    frame = np.zeros((224, 224), "<f4").tobytes()
+    good = {"v": VERSION, "depth": frame, "shape": [224, 224], "features": [0.5, 0.1]}
+    bad = {
+        "garbage": b"\x93not msgpack at all\xff",
+        "truncated": msgpack.packb(good)[:1000],
+        "oversized": b"\x00" * (MAX_MESSAGE_BYTES + 10),
+        "a list": msgpack.packb([1, 2, 3]),
+        "old version": msgpack.packb({**good, "v": 0}),
+        "wrong shape": msgpack.packb({**good, "shape": [120, 160]}),
+        "float64 depth": msgpack.packb({**good, "depth": np.zeros((224, 224)).tobytes()}),
+        "short features": msgpack.packb({**good, "features": [0.5]}),
+        "text features": msgpack.packb({**good, "features": ["a", "b"]}),
+    }
+    for what, raw in bad.items():
+        reply = ask(endpoint, raw)
+        assert "error" in reply and "action" not in reply, (what, reply)
+    assert calls == []  # no bad request reached the policy
+    reply = ask(endpoint, msgpack.packb(good))
+    assert reply["action"] == 7 and reply["logits"] == list(range(8))
+    assert ask(endpoint, msgpack.packb({"v": VERSION, "hello": True}))["features"] == 2
+
+
+def test_a_server_that_stops_answering_ends_the_episode_and_the_run_goes_on(cli, tmp_path, running):
+    slow = server_for("dagger")
+    decide = slow.decide
+    slow.decide = lambda d, f: (time.sleep(0.5), decide(d, f))[1] if slow.served >= 3 else decide(d, f)
+    endpoint = running(slow)
+    out = tmp_path / "run"
+    r = cli("evaluate", "--scene", "valley", "--policy-endpoint", endpoint, "--policy-timeout-ms", "200",
+            "--episodes", "2", "--out", str(out))
+    assert r.code == 0, r.err
+    assert list(pd.read_csv(out / "episodes.csv").outcome) == ["sim_error", "sim_error"]
+    assert "no answer from the policy server" in (out / "errors.log").read_text()
+
+
+def test_no_server_is_one_line_before_anything_flies(cli, tmp_path):
+    r = cli("evaluate", "--scene", "valley", "--policy-endpoint", free_endpoint(), "--policy-timeout-ms", "200",
+            "--out", str(tmp_path / "x"))
+    assert r.code == 2 and "no answer from the policy server" in r.err and "fwcli serve" in r.err
+    assert len(r.err.strip().splitlines()) == 1
