@@ -6,7 +6,9 @@ onnxruntime (fp32 and int8), in one run (the ratios are what to read on a noisy 
 Times one decision (depth frame and state features in, action out) for each runtime over the
 same frames of the Valley, in turn per frame so drift in the machine's speed hits all alike;
 prints p50 / p95 in ms and each runtime's p50 over torch's. The graphs come from
-``fwcli.deploy.runtime.export_dir`` (exported once into runs/onnx/).
+``fwcli.deploy.runtime.export_dir`` (exported once into runs/onnx/). The last row is a decision
+through ``fwcli serve``'s protocol over loopback (a server thread on onnxruntime fp32, in this
+process: the two share the cores, as a simulator and an edge board beside it would not).
 """
 
 from __future__ import annotations
@@ -41,7 +43,8 @@ def main() -> None:
     frames = [camera.render((rng.uniform(100, 1100), rng.uniform(200, 500), 50.0), 0.0, 0.0,
                             rng.uniform(-math.pi, math.pi))[None, None].astype(np.float32) for _ in range(args.frames)]
     features = random_features(args.frames, 2 + (MEMORY_DIM if memory else 0), rng)
-    times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}}
+    remote = _remote(runs["onnx fp32"], 2 + (MEMORY_DIM if memory else 0))
+    times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}, "loopback (onnx fp32)": []}
     for i, depth in enumerate(frames):
         f = features[i:i + 1]
         t0 = time.perf_counter()
@@ -52,12 +55,41 @@ def main() -> None:
             t0 = time.perf_counter()
             int(s.run(None, {"depth": depth, "features": f})[0].argmax())
             times[name].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        remote(depth[0, 0], f[0])
+        times["loopback (onnx fp32)"].append(time.perf_counter() - t0)
     base = np.median(times["torch eager"])
     print(f"{args.method}: one decision (depth -> action), 1 thread, {args.frames} Valley frames")
     for name, t in times.items():
         t = 1e3 * np.asarray(t[10:])  # the first calls warm caches
         print(f"  {name:<12} p50 {np.median(t):6.2f} ms  p95 {np.percentile(t, 95):6.2f} ms  "
               f"p50 / torch {np.median(t) / (1e3 * base):.2f}")
+
+
+def _remote(s, n_features: int):
+    """A server thread answering with ``s`` and a function asking it for one decision."""
+    import socket
+    import threading
+
+    import msgpack
+    import zmq
+
+    from fwcli.deploy.serve import VERSION, PolicyServer
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        endpoint = f"tcp://127.0.0.1:{probe.getsockname()[1]}"
+    server = PolicyServer("bench", lambda d, f: s.run(None, {"depth": d, "features": f})[0], n_features)
+    threading.Thread(target=server.serve, args=(endpoint,), daemon=True).start()
+    client = zmq.Context.instance().socket(zmq.REQ)
+    client.connect(endpoint)
+
+    def ask(depth, features):
+        client.send(msgpack.packb({"v": VERSION, "depth": depth.astype("<f4").tobytes(), "shape": list(depth.shape),
+                                   "features": [float(v) for v in features]}))
+        return msgpack.unpackb(client.recv(), raw=False)["action"]
+
+    return ask
 
 
 if __name__ == "__main__":
