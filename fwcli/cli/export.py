@@ -17,9 +17,11 @@ def export(
     check: Annotated[int, typer.Option(help="Depth frames (of training worlds, x10 random states each) to check the graphs against torch on; 0: none.", min=0)] = 200,
     out: Annotated[Path | None, typer.Option(help="Directory for the graphs and export.json (default runs/export/METHOD).", file_okay=False)] = None,
 ) -> None:
-    """Export the encoder and the policy: policy.onnx (depth + state features -> action logits),
-    encoder.onnx, actor.onnx, and with --int8 policy-int8.onnx; export.json names the inputs,
-    their shapes and units, and the weights' SHA-256."""
+    """Export a trained policy to ONNX (and int8), checked against torch.
+
+    Writes policy.onnx (depth + state features -> action logits), encoder.onnx, actor.onnx,
+    and with --int8 policy-int8.onnx; export.json names the inputs, their shapes and units, and
+    the weights' SHA-256."""
     from fwcli.deploy.export import check_frames, parity
     from fwcli.deploy.export import export as run_export
 

@@ -6,8 +6,10 @@ from fwcli.cli.common import out_console
 
 
 def methods() -> None:
-    """List every method and shipped policy: name, kind, what it is, and for a trained policy the
-    command and seed that made it (from its manifest)."""
+    """List every method and shipped policy.
+
+    For each: its name, kind and what it is, and for a trained policy the command and seed that
+    made it (from its manifest)."""
     from rich.table import Table
 
     from fwcli.methods.registry import entries, policy_manifest

@@ -10,7 +10,7 @@ import typer
 
 from fwcli.cli.common import err_console, out_console
 
-app = typer.Typer(help="List, show and (re)build scenes.", no_args_is_help=True)
+app = typer.Typer(help="List, show, (re)build, survey and import scenes.", no_args_is_help=True)
 
 
 @app.command("list")

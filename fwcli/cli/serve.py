@@ -14,9 +14,11 @@ def serve(
     runtime: Annotated[str, typer.Option(help="torch, onnx or onnx-int8 (the exported graph on onnxruntime).")] = "torch",
     bind: Annotated[str, typer.Option(help="Where to listen. Loopback by default; another address exposes the policy to that network (docs/deploy.md).")] = "tcp://127.0.0.1:5555",
 ) -> None:
-    """Answer decisions over ZeroMQ (request-reply, msgpack): a depth frame and the state
-    features in, the action and its logits out. Bad requests get an error answer and the server
-    goes on. Fly against it with: fwcli evaluate --policy-endpoint ADDRESS. Ctrl-C stops it."""
+    """Serve a policy's decisions over ZeroMQ: the edge side of hardware-in-the-loop.
+
+    Request-reply with msgpack: a depth frame and the state features in, the action and its
+    logits out. Bad requests get an error answer and the server goes on. Fly against it with:
+    fwcli evaluate --policy-endpoint ADDRESS. Ctrl-C stops it."""
     from fwcli.deploy.runtime import check_runtime
     from fwcli.deploy.serve import server_for
 

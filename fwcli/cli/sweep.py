@@ -25,10 +25,10 @@ def sweep(
     depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy or mono.")] = "oracle",
     out: Annotated[Path | None, typer.Option(help="Root of the runs and tables (default runs/sweep/SCENE-PARAMS); existing runs are resumed, not redone.")] = None,
 ) -> None:
-    """Fly every method at every value of one or more conditions (wind, turbulence, gusts,
-    airspeed, field of view, depth error, decision latency) on the same paired episodes.
+    """Success against flight conditions: every method at every value, the same episodes.
 
-    Writes sweep.csv, sweep.md (success % with Wilson intervals; McNemar against the first
+    The conditions: wind, turbulence, gusts, airspeed, field of view, depth error, decision
+    latency. Writes sweep.csv, sweep.md (success % with Wilson intervals; McNemar against the first
     value) and sweep.png (success against the first parameter). Rerunning the same command
     carries on from the runs it finished."""
     from fwcli.config import check_output_dir
