@@ -28,7 +28,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     from fwcli.deploy.export import PolicyGraph, policy_parts, random_features
-    from fwcli.deploy.runtime import export_dir, session
+    from fwcli.deploy.onnxrt import session
+    from fwcli.deploy.runtime import export_dir
     from fwcli.mdp import MEMORY_DIM
     from fwcli.world.camera import DepthCamera
     from fwcli.world.scene import load_scene

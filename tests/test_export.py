@@ -41,7 +41,7 @@ def test_the_exported_graphs_match_torch_on_2000_states(tmp_path):
 def test_int8_keeps_every_action_its_error_cannot_flip(tmp_path, monkeypatch):
     """Where torch's two best logits are further apart than twice int8's largest logit error,
     int8 must choose as torch does: its agreement is at least that share of states."""
-    from fwcli.deploy.runtime import session
+    from fwcli.deploy.onnxrt import session
 
     monkeypatch.setattr(ex, "CALIBRATION_FRAMES", 30)
     ex.export("dagger", tmp_path, int8=True)

@@ -17,11 +17,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from fwcli.deploy.onnxrt import onnx_libs, session
 from fwcli.errors import UserError
 from fwcli.mdp import MEMORY_DIM
 
 OPSET = 17
-INSTALL_HINT = 'export and the onnx runtimes need the deploy extra: pip install -e ".[deploy]"'
 CALIBRATION_FRAMES = 150
 
 
@@ -36,15 +36,6 @@ class PolicyGraph(nn.Module):
     def forward(self, depth: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
         depth = torch.where(torch.isnan(depth), torch.zeros_like(depth), depth)
         return self.actor(torch.cat([self.encoder(depth), features], dim=1))
-
-
-def _onnx():
-    try:
-        import onnx
-        import onnxruntime
-    except ImportError:
-        raise UserError(INSTALL_HINT) from None
-    return onnx, onnxruntime
 
 
 def policy_parts(name: str, weights: Path | None = None):
@@ -65,7 +56,7 @@ def policy_parts(name: str, weights: Path | None = None):
 def export(name: str, out: Path, int8: bool = False, weights: Path | None = None,
            on_step=lambda _: None) -> dict:
     """Write the graphs and export.json for policy ``name`` into ``out``; returns the manifest."""
-    onnx, _ = _onnx()
+    onnx, _ = onnx_libs()
     from fwcli.provenance import provenance
 
     encoder, actor, policy, encoder_manifest, memory = policy_parts(name, weights)
@@ -167,8 +158,6 @@ def parity(name: str, folder: Path, frames: np.ndarray, per_frame: int = 10, wei
     with random state features): the largest logit difference and the share of equal actions,
     fp32 and (if exported) int8, and the median gap between torch's two largest logits (how
     near a tie the policy's choices are, which is what an int8 error can flip)."""
-    from fwcli.deploy.runtime import session
-
     encoder, actor, _, _, memory = policy_parts(name, weights)
     n_features = 2 + (MEMORY_DIM if memory else 0)
     with torch.no_grad():  # torch's latent once per frame, its actor once per state

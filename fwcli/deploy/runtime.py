@@ -11,23 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
+from fwcli.deploy.onnxrt import session
 from fwcli.errors import UserError
 from fwcli.mdp import Command, Observation, action_to_waypoint, memory_features, target_features
 from fwcli.methods.base import LearnedMethod
 
 RUNTIMES = ("torch", "onnx", "onnx-int8")
 EXPORT_ROOT = Path("runs/onnx")
-
-
-def session(path: Path):
-    """An onnxruntime session on one thread: one episode per worker, one worker per core."""
-    from fwcli.deploy.export import _onnx
-
-    _, ort = _onnx()
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = 1
-    options.inter_op_num_threads = 1
-    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
 
 
 class OnnxPolicy(LearnedMethod):

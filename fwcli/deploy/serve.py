@@ -126,7 +126,8 @@ def server_for(name: str, runtime: str = "torch") -> PolicyServer:
             with torch.no_grad():
                 return graph(torch.from_numpy(depth.copy()), torch.from_numpy(features)).numpy()
     else:
-        from fwcli.deploy.runtime import export_dir, session
+        from fwcli.deploy.onnxrt import session
+        from fwcli.deploy.runtime import export_dir
 
         s = session(export_dir(name, None, runtime == "onnx-int8") /
                     ("policy-int8.onnx" if runtime == "onnx-int8" else "policy.onnx"))
