@@ -75,6 +75,7 @@ def import_scene(dem: Path, name: str, out: Path, window: Window = Window(), res
     """Write NAME.glb, NAME.toml and NAME-mission.toml into ``out`` from ``dem`` (and the
     footprints in ``buildings``)."""
     rasterio, pyproj, _ = _libs()
+    from rasterio.transform import from_origin
     from rasterio.warp import Resampling, reproject, transform_bounds
 
     if not name.replace("-", "").replace("_", "").isalnum():
@@ -110,8 +111,6 @@ def import_scene(dem: Path, name: str, out: Path, window: Window = Window(), res
                             "give a coarser --resolution or a smaller window")
         x0, y0 = -width / 2, -height / 2
         grid = np.full((ny, nx), np.nan, dtype=np.float64)
-        from rasterio.transform import from_origin
-
         # Node centres on the grid: the raster's pixel (0, 0) is the window's north-west node.
         dst_transform = from_origin(x0 - res / 2, y0 + (ny - 1) * res + res / 2, res, res)
         reproject(rasterio.band(src, 1), grid, src_nodata=src.nodata, dst_transform=dst_transform, dst_crs=local,
