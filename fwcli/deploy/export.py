@@ -104,14 +104,19 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
     return manifest
 
 
-def calibration_frames(n: int = CALIBRATION_FRAMES) -> np.ndarray:
-    """(n, 1, 224, 224) float32 depth frames from the validation worlds (never the shipped scenes)."""
-    from fwcli.learning.worlds import VALIDATION_SEED
+def world_frames(n: int, seed: int, sample_seed: int) -> np.ndarray:
+    """(n, 1, 224, 224) float32 depth frames from the worlds of generator seed ``seed``."""
     from fwcli.perception.dataset import CollectConfig, collect
 
-    per_scene = -(-n // 3)
-    frames = collect(CollectConfig(seeds=(VALIDATION_SEED,), frames_per_scene=per_scene, sample_seed=1))["depth"]
+    frames = collect(CollectConfig(seeds=(seed,), frames_per_scene=-(-n // 3), sample_seed=sample_seed))["depth"]
     return frames[:n, None].astype(np.float32)
+
+
+def calibration_frames(n: int) -> np.ndarray:
+    """Frames of the validation worlds (seed 4), never the shipped scenes."""
+    from fwcli.learning.worlds import VALIDATION_SEED
+
+    return world_frames(n, VALIDATION_SEED, sample_seed=1)
 
 
 def random_features(n: int, n_features: int, rng: np.random.Generator) -> np.ndarray:
@@ -145,12 +150,9 @@ def quantize(fp32: Path, int8: Path, n_features: int) -> None:
                     activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8)
 
 
-def check_frames(n_frames: int) -> np.ndarray:
-    """(n, 1, 224, 224) depth frames of training worlds (seed 1; the int8 calibration used 4)."""
-    from fwcli.perception.dataset import CollectConfig, collect
-
-    frames = collect(CollectConfig(seeds=(1,), frames_per_scene=-(-n_frames // 3), sample_seed=2))["depth"]
-    return frames[:n_frames, None].astype(np.float32)
+def check_frames(n: int) -> np.ndarray:
+    """Frames of training worlds (seed 1): not the ones the int8 graph was calibrated on."""
+    return world_frames(n, 1, sample_seed=2)
 
 
 def parity(name: str, folder: Path, frames: np.ndarray, per_frame: int = 10, weights: Path | None = None) -> dict:

@@ -4,18 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fwcli.errors import UserError
-
-INSTALL_HINT = 'export and the onnx runtimes need the deploy extra: pip install -e ".[deploy]"'
+from fwcli.errors import require
 
 
 def onnx_libs():
-    try:
-        import onnx
-        import onnxruntime
-    except ImportError:
-        raise UserError(INSTALL_HINT) from None
-    return onnx, onnxruntime
+    return require("deploy", "onnx", "onnxruntime")
 
 
 def session(path: Path):

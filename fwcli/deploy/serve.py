@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fwcli.errors import UserError
+from fwcli.errors import UserError, require
 from fwcli.mdp import Command, Observation, action_to_waypoint, memory_features, target_features
 from fwcli.methods.base import LearnedMethod
 
@@ -30,16 +30,10 @@ VERSION = 1
 MAX_MESSAGE_BYTES = 4 * 224 * 224 * 4
 """Four frames' worth: anything larger is refused unread."""
 FRAME_SHAPE = (224, 224)
-INSTALL_HINT = 'serving needs the deploy extra: pip install -e ".[deploy]"'
 
 
 def _libs():
-    try:
-        import msgpack
-        import zmq
-    except ImportError:
-        raise UserError(INSTALL_HINT) from None
-    return zmq, msgpack
+    return require("deploy", "zmq", "msgpack")
 
 
 class PolicyServer:

@@ -23,9 +23,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from fwcli.errors import UserError
+from fwcli.errors import UserError, require
 
-INSTALL_HINT = 'scene import needs the terrain extra: pip install -e ".[terrain]"'
 LEVEL_HEIGHT_M = 3.0
 """A building's height per storey when OSM gives ``building:levels`` and no ``height``."""
 MAX_SIDE_M = 20_000.0
@@ -57,13 +56,7 @@ class Imported:
 
 
 def _libs():
-    try:
-        import pyproj
-        import rasterio
-        import shapely
-    except ImportError:
-        raise UserError(INSTALL_HINT) from None
-    return rasterio, pyproj, shapely
+    return require("terrain", "rasterio", "pyproj", "shapely")
 
 
 def sha256(path: Path) -> str:
@@ -237,10 +230,7 @@ def read_footprints(path: Path, default_height_m: float) -> list[tuple[object, f
         return out
     if path.suffix.lower() not in (".osm", ".pbf") and not path.name.endswith(".osm.pbf"):
         raise UserError(f"{path}: buildings come as .osm, .osm.pbf or .geojson")
-    try:
-        import osmium
-    except ImportError:
-        raise UserError(INSTALL_HINT) from None
+    (osmium,) = require("terrain", "osmium")
 
     class Buildings(osmium.SimpleHandler):
         def __init__(self):
