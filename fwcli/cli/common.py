@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Annotated
 
+import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -76,3 +78,8 @@ def parse_kinds(text: str) -> tuple[str, ...]:
     if bad or not chosen:
         raise UserError(f"unknown stream kind(s) {', '.join(bad) or '(none)'} (choose from {', '.join(STREAM_KINDS)})")
     return chosen
+
+
+BackendOption = Annotated[str, typer.Option(help="Where episodes fly: local (--workers processes on this machine) or ray (--workers Ray actors; pip install -e \".[ray]\").")]
+AddressOption = Annotated[str | None, typer.Option(help="With --backend ray: a running Ray cluster ('auto', HOST:PORT or ray://HOST:PORT); default: a Ray instance started on this machine.")]
+WORKERS_HELP = "Worker processes, or Ray actors with --backend ray (episodes are the same for any number)."

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import err_console, on_interrupt, out_console
+from fwcli.cli.common import WORKERS_HELP, AddressOption, BackendOption, err_console, on_interrupt, out_console
 from fwcli.methods.registry import method_names, trainable_methods
 
 # The paper's Table II: its six learned methods, and the planner.
@@ -19,7 +19,9 @@ def compare(
     methods: Annotated[str, typer.Option(help=f"Comma-separated methods, the first compared with each other one; any of {', '.join(method_names())} ('fwcli methods' says what each is).")] = DEFAULT_METHODS,
     episodes: Annotated[int, typer.Option(help="Episodes per method and scene, the same ones for every method.", min=1)] = 100,
     seed: Annotated[int, typer.Option(help="Seed of the episodes' randomisation.", min=0)] = 0,
-    workers: Annotated[int, typer.Option(help="Worker processes (episodes are the same for any number).", min=1)] = 1,
+    workers: Annotated[int, typer.Option(help=WORKERS_HELP, min=1)] = 1,
+    backend: BackendOption = "local",
+    address: AddressOption = None,
     depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy or mono.")] = "oracle",
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
     training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds).", file_okay=False)] = None,
@@ -30,6 +32,7 @@ def compare(
     method against the others, smoothness and path-length metrics, and trajectory plots. The
     defaults fly the paper's six methods and the planner, 2100 episodes; finished runs are
     resumed, so adding a method or a seed flies only what is new."""
+    from fwcli.cluster import Backend
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.evaluate.compare import Comparison, fly_methods
@@ -46,7 +49,7 @@ def compare(
     if len(set(method_list)) < len(method_list) or len(set(scene_list)) < len(scene_list):
         raise UserError("--scenes and --methods must not name the same one twice")
     check_output_dir(out, "--out")
-    c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source)
+    c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source, Backend(backend, address))
     with err_console.status("checking scenes, missions and methods"):
         c.check()  # everything is refused before anything flies
     on_interrupt(lambda: f"finished runs are kept under {out}; the same command carries on from them: {command()}")

@@ -8,7 +8,17 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import err_console, method_help, on_interrupt, out_console, outcome_table, progress
+from fwcli.cli.common import (
+    WORKERS_HELP,
+    AddressOption,
+    BackendOption,
+    err_console,
+    method_help,
+    on_interrupt,
+    out_console,
+    outcome_table,
+    progress,
+)
 
 
 def evaluate(
@@ -17,7 +27,9 @@ def evaluate(
     mission: Annotated[Path | None, typer.Option(help="A mission TOML; it flies over the scene its 'scene' key names (default: the scene's own mission).", dir_okay=False)] = None,
     episodes: Annotated[int | None, typer.Option(help="Episodes to run (default: the mission's, 100); with --resume, a larger count extends the run.", min=1)] = None,
     seed: Annotated[int | None, typer.Option(help="Seed of the episodes' randomisation (default 0).", min=0)] = None,
-    workers: Annotated[int, typer.Option(help="Worker processes (episodes are the same for any number).", min=1)] = 1,
+    workers: Annotated[int, typer.Option(help=WORKERS_HELP, min=1)] = 1,
+    backend: BackendOption = "local",
+    address: AddressOption = None,
     out: Annotated[Path | None, typer.Option(help="Run directory (default: runs/SCENE-METHOD-sSEED).")] = None,
     resume: Annotated[Path | None, typer.Option(help="Finish a killed run in this directory; its manifest decides everything else.", file_okay=False)] = None,
     method_config: Annotated[Path | None, typer.Option(help="TOML of method parameters (e.g. the planner's).", dir_okay=False)] = None,
@@ -29,6 +41,7 @@ def evaluate(
     set_: Annotated[list[str] | None, typer.Option("--set", help="A flight condition NAME=VALUE over the mission, repeatable, e.g. wind.speed_mps=8 or latency_ms=100 ('fwcli sweep --help' lists them).")] = None,
 ) -> None:
     """Fly a method through a mission's episodes; write episodes.csv, trajectories, summary.md and plots."""
+    from fwcli.cluster import Backend
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.evaluate.conditions import parse_assignment
@@ -38,6 +51,7 @@ def evaluate(
     from fwcli.report.build import build_run_report, read_run
     from fwcli.report.tables import run_label
 
+    where = Backend(backend, address)
     if resume is not None:
         given = {"--scene": scene, "--method": method, "--mission": mission, "--seed": seed, "--out": out,
                  "--method-config": method_config, "--weights": weights, "--depth-source": depth_source,
@@ -45,7 +59,7 @@ def evaluate(
         clash = [flag for flag, value in given.items() if value is not None]
         if clash:
             raise UserError(f"--resume takes the run's own settings from its manifest; drop {', '.join(clash)} "
-                            "(only --episodes, to extend the run, and --workers may change)")
+                            "(only --episodes, to extend the run, --workers and --backend may change)")
         run_dir, config = resume, None
         check_output_dir(run_dir, "run directory")
     else:
@@ -91,7 +105,7 @@ def evaluate(
                 f"episodes (success {counts['success']}/{counts['done']}, {per_min:.1f}/min)"))
 
         flown = run_evaluation(config, run_dir, workers=workers, resume=resume is not None, on_episode=on_episode,
-                               extend_to=episodes if resume else None)
+                               extend_to=episodes if resume else None, backend=where)
     paths = build_run_report(flown.path)
     manifest, df = read_run(flown.path)
     out_console.print(outcome_table(df, f"{run_label(manifest)} on {manifest['scene']['name']} ({len(df)} episodes)"))

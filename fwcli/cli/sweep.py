@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import err_console, on_interrupt, out_console
+from fwcli.cli.common import WORKERS_HELP, AddressOption, BackendOption, err_console, on_interrupt, out_console
 from fwcli.evaluate.conditions import PARAMETERS
 from fwcli.methods.registry import method_names
 
@@ -21,7 +21,9 @@ def sweep(
     param: Annotated[list[str] | None, typer.Option(help=f"NAME=VALUE[,VALUE...], repeatable (a grid over all given). {PARAM_HELP}.")] = None,
     episodes: Annotated[int, typer.Option(help="Episodes at every point, the same ones for every value and method.", min=1)] = 100,
     seed: Annotated[int, typer.Option(help="Seed of the episodes' randomisation.", min=0)] = 0,
-    workers: Annotated[int, typer.Option(help="Worker processes (episodes are the same for any number).", min=1)] = 1,
+    workers: Annotated[int, typer.Option(help=WORKERS_HELP, min=1)] = 1,
+    backend: BackendOption = "local",
+    address: AddressOption = None,
     depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy or mono.")] = "oracle",
     out: Annotated[Path | None, typer.Option(help="Root of the runs and tables (default runs/sweep/SCENE-PARAMS); existing runs are resumed, not redone.")] = None,
 ) -> None:
@@ -31,6 +33,7 @@ def sweep(
     latency. Writes sweep.csv, sweep.md (success % with Wilson intervals; McNemar against the first
     value) and sweep.png (success against the first parameter). Rerunning the same command
     carries on from the runs it finished."""
+    from fwcli.cluster import Backend
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.evaluate.conditions import parse_assignment
@@ -51,7 +54,7 @@ def sweep(
         raise UserError("--methods needs at least one method, none twice")
     root = out or Path("runs/sweep") / f"{Path(scene).stem}-{'-'.join(grid) or 'none'}"
     check_output_dir(root, "--out")
-    s = Sweep(scene, method_list, grid, root, episodes, seed, workers, depth_source)
+    s = Sweep(scene, method_list, grid, root, episodes, seed, workers, depth_source, Backend(backend, address))
     with err_console.status("checking the scene, the methods and every point"):
         s.check()
     on_interrupt(lambda: f"finished runs are kept under {root}; the same command carries on from them: {command()}")

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import on_interrupt, out_console, progress
+from fwcli.cli.common import AddressOption, on_interrupt, out_console, progress
 from fwcli.methods.registry import entry, trainable_methods
 
 TRAINABLE = trainable_methods()
@@ -19,7 +19,9 @@ def train(
     seed: Annotated[int, typer.Option(help="Seed of the networks' initialisation, the exploration and the episode order (the training worlds are the same for every seed).", min=0)] = 0,
     entropy: Annotated[float | None, typer.Option(help="ppo: the fixed entropy weight (default 0.01; 0.001 in the paper's ablation). ipo: w2, the scale of the adaptive weight (default 0.1, Table I).", min=0.0)] = None,
     distance_only: Annotated[bool, typer.Option(help="The reward ablation: distance term only (C3 = 1, C4 = 0), terminal terms kept.")] = False,
-    envs: Annotated[int, typer.Option(help="Parallel environments (one process each).", min=1)] = 2,
+    envs: Annotated[int, typer.Option(help="Parallel environments (one process each, or one Ray actor each with --backend ray).", min=1)] = 2,
+    backend: Annotated[str, typer.Option(help="Where the envs run: local processes, or ray actors (dagger, ipo, ppo; pip install -e \".[ray]\"). The learner stays here.")] = "local",
+    address: AddressOption = None,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
     worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of every kind each --episodes-per-world episodes (the default); fixed: the nine worlds of seeds 1-3 the shipped policies trained on.")] = "stream",
     episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream: episodes flown in each world before the next.", min=1)] = 4,
@@ -35,6 +37,7 @@ def train(
 
     Writes log.csv (every update), a checkpoint to resume from, policy snapshots every 500
     episodes (for fwcli select), the final weights and reward_curve.png."""
+    from fwcli.cluster import Backend
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of, run_tag
@@ -54,6 +57,9 @@ def train(
         raise UserError("--memory and --label-temperature apply to --method dagger only")
     if (init is not None or imitation != "none") and method not in ("ipo", "ppo"):
         raise UserError("--init and --imitation apply to --method ipo or ppo only")
+    where = Backend(backend, address)
+    if where.is_ray and method not in ("dagger", "ipo", "ppo"):
+        raise UserError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines train in local processes")
     if imitation not in IMITATION_MODES:
         raise UserError(f"--imitation must be one of {', '.join(IMITATION_MODES)}, got '{imitation}'")
     init_stem = None if init is None else policy_stem(init)
@@ -74,7 +80,7 @@ def train(
 
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
-                             imitation_weight, critic_warmup, label_temperature)
+                             imitation_weight, critic_warmup, label_temperature, where)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from fwcli.cluster import LOCAL, Backend
 from fwcli.evaluate.runner import RunConfig, load_world, run_evaluation
 from fwcli.methods.plugins import slug
 
@@ -24,6 +25,8 @@ class Comparison:
     seed: int = 0
     workers: int = 1
     depth_source: str = "oracle"
+    backend: Backend = LOCAL
+    """Where the episodes fly; never what they are."""
 
     def config(self, scene: str, method: str, weights: Path | None = None) -> RunConfig:
         """``scene``: a shipped scene, a scene TOML or mesh, or a mission TOML (over its own scene)."""
@@ -52,10 +55,11 @@ def is_mission_file(ref: str) -> bool:
     return path.suffix == ".toml" and path.is_file() and "paths" in read_toml(path)
 
 
-def fly(config: RunConfig, run_dir: Path, workers: int, log: Callable[[str], None], what: str) -> None:
+def fly(config: RunConfig, run_dir: Path, workers: int, log: Callable[[str], None], what: str,
+        backend: Backend = LOCAL) -> None:
     done = (run_dir / "manifest.json").is_file()
     log(f"{'resuming' if done else 'running'} {what}")
-    run_evaluation(config, run_dir, workers=workers, resume=done)
+    run_evaluation(config, run_dir, workers=workers, resume=done, backend=backend)
 
 
 def fly_methods(c: Comparison, log: Callable[[str], None] = print) -> dict[tuple[str, str], Path]:
@@ -64,5 +68,5 @@ def fly_methods(c: Comparison, log: Callable[[str], None] = print) -> dict[tuple
     for scene in c.scenes:
         for m in c.methods:
             runs[(m, scene)] = c.out / f"{Path(scene).stem}-{slug(m)}"
-            fly(c.config(scene, m), runs[(m, scene)], c.workers, log, f"{m} on {scene}")
+            fly(c.config(scene, m), runs[(m, scene)], c.workers, log, f"{m} on {scene}", c.backend)
     return runs

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fwcli.cluster import LOCAL, Backend
 from fwcli.errors import UserError
 from fwcli.evaluate import conditions as cond
 from fwcli.evaluate.episode import EpisodeRecord, episode_columns, run_episode
@@ -224,9 +225,11 @@ def run_evaluation(
     resume: bool = False,
     on_episode: Callable[[dict], None] | None = None,
     extend_to: int | None = None,
+    backend: Backend = LOCAL,
 ) -> RunDir:
     """Run (or finish) the episodes of ``config`` into ``out``; returns the run directory. On
-    resume, the run's manifest decides everything but ``extend_to``, a larger episode count."""
+    resume, the run's manifest decides everything but ``extend_to``, a larger episode count.
+    ``backend``: where the episodes fly (``workers`` processes here, or Ray actors)."""
     run = RunDir(out)
     run.check()
     if resume:
@@ -250,7 +253,7 @@ def run_evaluation(
     sim = make_simulation(config, scene, mission)  # a missing model or bad depth source fails here, once
     run.create()
     if not resume:
-        run.write_manifest(manifest(config, scene, mission, method))
+        run.write_manifest({**manifest(config, scene, mission, method), "backend": backend.describe()})
         save_scene_map(run, scene, mission)
     pending = [i for i in range(config.episodes) if i not in run.done()]
     columns = episode_columns(method)
@@ -260,16 +263,24 @@ def run_evaluation(
         if on_episode is not None:
             on_episode(rec.row)
 
-    if workers == 1:
+    def fail(i: int, text: str, reason: str) -> None:
+        _log_error(run, i, text)
+        record(_failed_record(i, config, mission, columns, reason))
+
+    if backend.is_ray:
+        from fwcli.cluster.episodes import run_episodes
+
+        run_episodes(config, scene.sha256, pending, workers, backend, record, fail)
+    elif workers == 1:
         for i in pending:
             try:
                 rec = fly_episode(sim, method, config, i)
             except Exception:  # a bug in one episode must not cost the run: logged, marked
-                _log_error(run, i, traceback.format_exc())
-                rec = _failed_record(i, config, mission, columns, "exception (see errors.log)")
+                fail(i, traceback.format_exc(), "exception (see errors.log)")
+                continue
             record(rec)
     else:
-        _run_pool(config, mission, columns, pending, workers, run, record)
+        _run_pool(config, pending, workers, record, fail)
     finished = run.finalize()
     m = run.read_manifest()
     m["finished_at"] = datetime.now(UTC).isoformat(timespec="seconds")
@@ -285,8 +296,8 @@ def _log_error(run: RunDir, index: int, text: str) -> None:
           file=sys.stderr)
 
 
-def _run_pool(config: RunConfig, mission: Mission, columns: list[str], pending: list[int], workers: int,
-              run: RunDir, record: Callable[[EpisodeRecord], None]) -> None:
+def _run_pool(config: RunConfig, pending: list[int], workers: int, record: Callable[[EpisodeRecord], None],
+              fail: Callable[[int, str, str], None]) -> None:
     """Episodes over a process pool, at most ``workers`` in flight. A worker that dies breaks
     the pool: the episodes then in flight are re-run one at a time in a fresh pool, and the one
     that kills its worker again is recorded as sim_error."""
@@ -312,14 +323,13 @@ def _run_pool(config: RunConfig, mission: Mission, columns: list[str], pending: 
                     except cf.process.BrokenProcessPool:
                         broken = True
                         if solo:
-                            _log_error(run, i, "the worker process died running this episode, twice")
-                            record(_failed_record(i, config, mission, columns, "worker crashed"))
+                            fail(i, "the worker process died running this episode, twice", "worker crashed")
                         else:
                             suspects.append(i)
                         continue
                     except Exception:  # as in the in-process loop: logged, marked, the run goes on
-                        _log_error(run, i, traceback.format_exc())
-                        rec = _failed_record(i, config, mission, columns, "exception (see errors.log)")
+                        fail(i, traceback.format_exc(), "exception (see errors.log)")
+                        continue
                     record(rec)
             if broken:
                 suspects.extend(in_flight.values())

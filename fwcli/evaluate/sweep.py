@@ -10,6 +10,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from fwcli.cluster import LOCAL, Backend
 from fwcli.errors import UserError
 from fwcli.evaluate import conditions as cond
 from fwcli.evaluate.compare import fly, is_mission_file
@@ -29,6 +30,7 @@ class Sweep:
     seed: int = 0
     workers: int = 1
     depth_source: str = "oracle"
+    backend: Backend = LOCAL
 
     def points(self) -> list[dict]:
         """Every combination of the grid's values, the first parameter varying slowest."""
@@ -77,5 +79,5 @@ def fly_sweep(s: Sweep, log: Callable[[str], None] = print) -> dict[tuple[str, s
         for m in s.methods:
             key = (m, cond.label(point))
             runs[key] = s.run_dir(m, point)
-            fly(s.config(m, point), runs[key], s.workers, log, f"{m} at {cond.label(point)}")
+            fly(s.config(m, point), runs[key], s.workers, log, f"{m} at {cond.label(point)}", s.backend)
     return runs

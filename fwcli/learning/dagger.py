@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from fwcli.cluster import LOCAL, Backend
 from fwcli.learning.runs import TrainingRun
 from fwcli.learning.trainer import vector_env
 from fwcli.methods.ipo import ActorCritic
@@ -199,11 +200,13 @@ def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, in
     return out, obs, info
 
 
-def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, manifest: dict | None = None) -> Path:
-    """Run DAgger into ``out`` (resuming a run there); returns the final student's path."""
+def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, manifest: dict | None = None,
+                 backend: Backend = LOCAL) -> Path:
+    """Run DAgger into ``out`` (resuming a run there); returns the final student's path.
+    ``backend``: where the envs run (processes here, or Ray actors); never what they do."""
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt")
     torch.manual_seed(config.seed)
-    envs = vector_env(env_fns)
+    envs = vector_env(env_fns, backend)
     state_dim = envs.single_observation_space.shape[0]
     n_actions = int(envs.single_action_space.n)
     model = ActorCritic(state_dim, n_actions, config.hidden, config.normalize)

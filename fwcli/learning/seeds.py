@@ -26,6 +26,7 @@ def fly_seeds(c: Comparison, training: Path, runs: dict, log: Callable[[str], No
         for scene in c.scenes:
             target = runs[(method, scene)] if same else c.out / "seeds" / f"{Path(scene).stem}-{tag}-s{train_seed}"
             if not same:
-                fly(c.config(scene, method, stem), target, c.workers, log, f"{tag} seed {train_seed} on {scene}")
+                fly(c.config(scene, method, stem), target, c.workers, log, f"{tag} seed {train_seed} on {scene}",
+                    c.backend)
             found.setdefault((method, scene), []).append((train_seed, target))
     return found

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from fwcli.cluster import LOCAL, Backend
 from fwcli.learning.worlds import TRAIN_SEEDS, WORLD_MODES
 from fwcli.perception.weights import beside, read_manifest
 
@@ -27,14 +28,15 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  on_update: Callable[[dict], None] | None = None, worlds: str = "stream",
                  episodes_per_world: int = 4, memory: bool = False, init: str | None = None,
                  imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
-                 label_temperature_m: float | None = None) -> Path:
+                 label_temperature_m: float | None = None, backend: Backend = LOCAL) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on
     the training worlds (``worlds``: 'stream' or 'fixed') into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
     action. ``init`` (ipo, ppo): a shipped policy's name or a weights stem to start from, the
     critic trained alone for ``critic_warmup`` updates first; ``imitation``: IPO's soft
     imitation term ('buffer', 'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``:
-    dagger's soft targets (None: ``DaggerConfig``'s; 0: the expert's action alone)."""
+    dagger's soft targets (None: ``DaggerConfig``'s; 0: the expert's action alone). ``backend``:
+    where dagger's, ipo's and ppo's envs run (the baselines' are always local processes)."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
@@ -54,7 +56,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         config = DaggerConfig(episodes=episodes, memory=memory, episodes_per_world=episodes_per_world, seed=seed)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
-        return train_dagger(config, out, env_fns, on_update, manifest)
+        return train_dagger(config, out, env_fns, on_update, manifest, backend)
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train
 
@@ -66,7 +68,10 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert")
                    for i in range(n_envs)]
-        return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem)
+        return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
+                     backend=backend)
+    if backend.is_ray:
+        raise ValueError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines' train in local processes")
     if memory or label_temperature_m is not None or init is not None or imitation != "none":
         raise ValueError("--memory and --label-temperature are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")

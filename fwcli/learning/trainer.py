@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from fwcli.cluster import LOCAL, Backend
 from fwcli.learning.runs import PPO_DEFAULT_ENTROPY, TrainingRun
 from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, gae, update
 
@@ -63,8 +64,13 @@ class Progress:
     wall_s: float = 0.0
 
 
-def vector_env(env_fns) -> gym.vector.VectorEnv:
-    """The envs in processes of their own (one: in this one), reset on the step an episode ends."""
+def vector_env(env_fns, backend: Backend = LOCAL) -> gym.vector.VectorEnv:
+    """The envs in processes of their own (one: in this one; or Ray actors), reset on the step
+    an episode ends."""
+    if backend.is_ray:
+        from fwcli.cluster.envs import RayVectorEnv
+
+        return RayVectorEnv(env_fns, backend)
     mode = gym.vector.AutoresetMode.SAME_STEP
     if len(env_fns) > 1:
         return gym.vector.AsyncVectorEnv(env_fns, autoreset_mode=mode)
@@ -89,7 +95,7 @@ class SuccessBuffer:
 
 
 def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], None] | None = None,
-          manifest: dict | None = None, init: Path | None = None) -> Path:
+          manifest: dict | None = None, init: Path | None = None, backend: Backend = LOCAL) -> Path:
     """Train until ``config.episodes`` episodes (the last batch is cut short at the budget, so a
     run of N episodes trains on N, give or take the episodes parallel envs end on the same step);
     returns the final weights path. ``init``: a policy (weights stem) the actor-critic starts
@@ -98,7 +104,7 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
 
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt")
     torch.manual_seed(config.seed)
-    envs = vector_env(env_fns)
+    envs = vector_env(env_fns, backend)
     state_dim = envs.single_observation_space.shape[0]
     hidden, normalize = config.hidden, False
     if init is not None:
