@@ -197,6 +197,10 @@ def test_the_ray_vector_env_steps_like_the_local_one_across_episode_ends():
 class Walk(Corridor):
     memory = False  # what the IPO trainer asks its envs (the fwcli env's state option)
 
+    def __init__(self):
+        super().__init__()
+        torch.nn.Linear(4, 4)  # as an encoder built in the env would, this draws on torch's generator
+
 
 @pytest.mark.parametrize("method", ["dagger", "ipo"])
 def test_training_through_ray_gives_the_local_log_and_weights(tmp_path, method):
@@ -207,7 +211,7 @@ def test_training_through_ray_gives_the_local_log_and_weights(tmp_path, method):
     def fit(out: Path, backend: Backend) -> dict:
         if method == "dagger":
             config = DaggerConfig(episodes=60, episodes_per_iteration=20, epochs=3, hidden=16, minibatch=64, seed=0)
-            path = train_dagger(config, out, [Corridor, Corridor], backend=backend)
+            path = train_dagger(config, out, [Walk, Walk], backend=backend)
         else:
             config = IPOConfig(batch_steps=128, minibatch=64, episodes=40, seed=0, hidden=16)
             path = train(config, out, [Walk, Walk], backend=backend)

@@ -31,11 +31,13 @@ class EpisodeWorker:
         self.method = runner.make_run_method(config)
         self.config = config
 
-    def ready(self) -> tuple[str, int]:
-        """The scene this actor loaded (its geometry hash) and the actor's process id."""
+    def ready(self) -> tuple[str, int, str]:
+        """The scene this actor loaded (its geometry hash), the actor's process id and its node."""
         import os
 
-        return self.scene_sha256, os.getpid()
+        import ray
+
+        return self.scene_sha256, os.getpid(), ray.get_runtime_context().get_node_id()
 
     def episode(self, index: int) -> EpisodeRecord:
         from fwcli.evaluate.runner import fly_episode
@@ -45,9 +47,10 @@ class EpisodeWorker:
 
 def run_episodes(config, scene_sha256: str, pending: list[int], workers: int, backend: Backend,
                  record: Callable[[EpisodeRecord], None],
-                 fail: Callable[[int, str, str], None]) -> None:
+                 fail: Callable[[int, str, str], None]) -> dict:
     """Fly ``pending`` on ``workers`` actors; ``record`` gets each finished episode's record,
-    ``fail(index, log text, reason)`` each episode that could not be flown."""
+    ``fail(index, log text, reason)`` each episode that could not be flown. Returns where they
+    flew: the actors started (replacements included) and the nodes they ran on."""
     ray = connect(backend)
     from ray.exceptions import RayActorError, RayTaskError
 
@@ -58,7 +61,8 @@ def run_episodes(config, scene_sha256: str, pending: list[int], workers: int, ba
 
     check_cpus(ray, workers, "--workers")
     actors = [start() for _ in range(min(workers, len(pending)))]
-    _check_actors(ray, actors, scene_sha256)
+    nodes = _check_actors(ray, actors, scene_sha256)
+    started = len(actors)
     idle = list(actors)
     queue = list(pending)
     deaths: dict[int, int] = {}
@@ -80,6 +84,7 @@ def run_episodes(config, scene_sha256: str, pending: list[int], workers: int, ba
                 except RayActorError as e:  # the actor's process is gone: replace it, retry once
                     ray.kill(actor)
                     idle.append(start())
+                    started += 1
                     deaths[index] = deaths.get(index, 0) + 1
                     if deaths[index] < ATTEMPTS:
                         queue.insert(0, index)
@@ -92,11 +97,12 @@ def run_episodes(config, scene_sha256: str, pending: list[int], workers: int, ba
     finally:
         for actor in idle + [a for _, a in in_flight.values()]:
             ray.kill(actor)
+    return {"actors_started": started, "nodes": sorted(nodes)}
 
 
-def _check_actors(ray, actors, scene_sha256: str) -> None:
+def _check_actors(ray, actors, scene_sha256: str) -> set[str]:
     """Every actor started and loaded the driver's scene: a node without the scene file, or with
-    another file at its path, is refused before anything flies."""
+    another file at its path, is refused before anything flies. Returns the actors' nodes."""
     from ray.exceptions import RayActorError
 
     try:
@@ -105,12 +111,13 @@ def _check_actors(ray, actors, scene_sha256: str) -> None:
         for a in actors:
             ray.kill(a)
         raise UserError(f"a Ray worker could not set up the run: {_first_line(e)}") from None
-    for sha, pid in loaded:
+    for sha, pid, _ in loaded:
         if sha != scene_sha256:
             for a in actors:
                 ray.kill(a)
             raise UserError(f"a Ray worker (pid {pid}) loaded another scene than this machine's: "
                             "scene and mission files must be the same on every node")
+    return {node for *_, node in loaded}
 
 
 def _first_line(e: Exception) -> str:

@@ -270,7 +270,7 @@ def run_evaluation(
     if backend.is_ray:
         from fwcli.cluster.episodes import run_episodes
 
-        run_episodes(config, scene.sha256, pending, workers, backend, record, fail)
+        flown_on = run_episodes(config, scene.sha256, pending, workers, backend, record, fail)
     elif workers == 1:
         for i in pending:
             try:
@@ -283,6 +283,8 @@ def run_evaluation(
         _run_pool(config, pending, workers, record, fail)
     finished = run.finalize()
     m = run.read_manifest()
+    if backend.is_ray:  # this invocation's; a resumed run may have flown elsewhere before
+        m["backend"] = {**backend.describe(), **flown_on}
     m["finished_at"] = datetime.now(UTC).isoformat(timespec="seconds")
     m["episodes_recorded"] = int(len(finished))
     run.write_manifest(m)

@@ -205,8 +205,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     """Run DAgger into ``out`` (resuming a run there); returns the final student's path.
     ``backend``: where the envs run (processes here, or Ray actors); never what they do."""
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt")
-    torch.manual_seed(config.seed)
     envs = vector_env(env_fns, backend)
+    torch.manual_seed(config.seed)  # after the envs: building them may draw on torch's generator
     state_dim = envs.single_observation_space.shape[0]
     n_actions = int(envs.single_action_space.n)
     model = ActorCritic(state_dim, n_actions, config.hidden, config.normalize)

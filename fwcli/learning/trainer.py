@@ -70,6 +70,9 @@ def vector_env(env_fns, backend: Backend = LOCAL) -> gym.vector.VectorEnv:
     if backend.is_ray:
         from fwcli.cluster.envs import RayVectorEnv
 
+        # Locally the envs' thunk also runs here (a vector env builds one to read its spaces)
+        # and leaves the learner on one thread; so here too, or the learner's sums would differ.
+        torch.set_num_threads(1)
         return RayVectorEnv(env_fns, backend)
     mode = gym.vector.AutoresetMode.SAME_STEP
     if len(env_fns) > 1:
@@ -103,8 +106,8 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
     from fwcli.perception.weights import load_weights, read_manifest
 
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt")
-    torch.manual_seed(config.seed)
     envs = vector_env(env_fns, backend)
+    torch.manual_seed(config.seed)  # after the envs: building them may draw on torch's generator
     state_dim = envs.single_observation_space.shape[0]
     hidden, normalize = config.hidden, False
     if init is not None:
