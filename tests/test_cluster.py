@@ -31,6 +31,7 @@ RAY = Backend("ray")
 
 @pytest.fixture(scope="module", autouse=True)
 def local_ray():
+    os.environ.setdefault("RAY_worker_niceness", "0")  # as fwcli.cluster.connect's own instance
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
     yield
     ray.shutdown()
@@ -88,6 +89,22 @@ def test_ray_flies_the_episodes_of_the_local_pool_through_the_cli(cli, world, tm
     pd.testing.assert_frame_equal(deterministic_part(local.episodes_csv),
                                   deterministic_part(tmp_path / "ray" / "episodes.csv"), check_exact=True)
     assert (tmp_path / "ray" / "summary.md").is_file()
+
+
+def test_compare_and_sweep_fly_through_ray(cli, world, tmp_path):
+    import json
+
+    _, mission = world
+    r = cli("compare", "--scenes", str(mission), "--methods", "direct,mpp", "--episodes", "1", "--backend", "ray",
+            "--workers", "2", "--out", str(tmp_path / "cmp"))
+    assert r.code == 0, r.err
+    assert "| mpp |" in (tmp_path / "cmp" / "table2.md").read_text()
+    backend = json.loads((tmp_path / "cmp" / "test-mission-mpp" / "manifest.json").read_text())["backend"]
+    assert backend["name"] == "ray" and backend["actors_started"] == 1 and len(backend["nodes"]) == 1
+    r = cli("sweep", "--scene", str(mission), "--methods", "direct", "--param", "latency_ms=0,100", "--episodes", "1",
+            "--backend", "ray", "--out", str(tmp_path / "sweep"))
+    assert r.code == 0, r.err
+    assert len(pd.read_csv(tmp_path / "sweep" / "sweep.csv")) == 2
 
 
 def test_backend_options_are_refused_in_one_line(cli, world):

@@ -50,6 +50,9 @@ def connect(backend: Backend) -> ModuleType:
         return ray
     try:
         if backend.address is None:
+            # Ray runs its workers at niceness 15, under anything else on the machine; the local
+            # pool's workers run at the user's. Episodes are the work here: the same priority.
+            os.environ.setdefault("RAY_worker_niceness", "0")
             ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
                      configure_logging=False)
         else:
