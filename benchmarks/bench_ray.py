@@ -7,7 +7,8 @@ Flies the same episodes twice, first on the local pool (``--workers`` processes)
 actors (as many), and prints each one's wall time. Ray's own start-up (``ray.init``: a local
 instance, or connecting to ``--address``) is timed apart; the actors' start-up (each builds the
 scene and the method, as a pool worker does) is inside the backend's time, as the pool's is.
-Checks that the two episodes.csv agree (timing columns aside) and fails if they do not.
+Checks that the two episodes.csv agree (timing columns aside) and fails if they do not, and
+reports one actor's peak resident memory after an episode.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def main() -> None:
         t_ray = time.perf_counter() - t0
         nodes = len([n for n in ray.nodes() if n["Alive"]])
         used = len(remote.read_manifest()["backend"]["nodes"])
+        rss_mb = actor_rss_mb(ray, config)
         a, b = (pd.read_csv(r.episodes_csv) for r in (local, remote))
         keep = [c for c in a.columns if not c.startswith("time_")]
         pd.testing.assert_frame_equal(a[keep], b[keep], check_exact=True)
@@ -55,6 +57,24 @@ def main() -> None:
     print(f"| local process pool | {t_local:.1f} | 1.00 |")
     print(f"| ray actors | {t_ray:.1f} | {t_ray / t_local:.2f} |")
     print(f"| ray start-up (ray.init), apart | {t_init:.1f} | {t_init / t_local:.2f} |")
+    print(f"one actor's resident memory after an episode: {rss_mb:.0f} MB")
+
+
+def actor_rss_mb(ray, config) -> float:
+    """What one actor holds once it has flown an episode (its simulation, method and imports)."""
+    import resource
+
+    from fwcli.cluster.episodes import EpisodeWorker
+
+    class Measured(EpisodeWorker):
+        def rss_mb(self) -> float:
+            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+    actor = ray.remote(num_cpus=1)(Measured).remote(config)
+    ray.get(actor.episode.remote(0))
+    rss = ray.get(actor.rss_mb.remote())
+    ray.kill(actor)
+    return rss
 
 
 if __name__ == "__main__":
