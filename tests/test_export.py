@@ -40,7 +40,8 @@ def test_the_exported_graphs_match_torch_on_2000_states(tmp_path):
 
 def test_int8_keeps_every_action_its_error_cannot_flip(tmp_path, monkeypatch):
     """Where torch's two best logits are further apart than twice int8's largest logit error,
-    int8 must choose as torch does: its agreement is at least that share of states."""
+    int8 must choose as torch does; and that error is small enough for most states to be such
+    (quantising the stem too made it larger than most margins: 33 % of actions kept)."""
     from fwcli.deploy.onnxrt import session
 
     monkeypatch.setattr(ex, "CALIBRATION_FRAMES", 30)
@@ -53,6 +54,7 @@ def test_int8_keeps_every_action_its_error_cannot_flip(tmp_path, monkeypatch):
     top2 = np.sort(fp32, axis=1)[:, -2:]
     safe = top2[:, 1] - top2[:, 0] > 2 * err
     assert np.array_equal(int8[safe].argmax(1), fp32[safe].argmax(1))
+    assert safe.mean() >= 0.8 and np.mean(int8.argmax(1) == fp32.argmax(1)) >= 0.97
 
 
 def test_runtime_onnx_flies_the_same_episodes_as_torch(cli, tmp_path, monkeypatch):

@@ -80,6 +80,6 @@ def parse_kinds(text: str) -> tuple[str, ...]:
     return chosen
 
 
-BackendOption = Annotated[str, typer.Option(help="Where episodes fly: local (--workers processes on this machine) or ray (--workers Ray actors; pip install -e \".[ray]\").")]
+BackendOption = Annotated[str, typer.Option(help="Where episodes fly: local (--workers processes on this machine) or ray (--workers Ray actors; pip install -e \".\\[ray]\").")]
 AddressOption = Annotated[str | None, typer.Option(help="With --backend ray: a running Ray cluster ('auto', HOST:PORT or ray://HOST:PORT); default: a Ray instance started on this machine.")]
 WORKERS_HELP = "Worker processes, or Ray actors with --backend ray (episodes are the same for any number)."

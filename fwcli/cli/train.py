@@ -20,7 +20,7 @@ def train(
     entropy: Annotated[float | None, typer.Option(help="ppo: the fixed entropy weight (default 0.01; 0.001 in the paper's ablation). ipo: w2, the scale of the adaptive weight (default 0.1, Table I).", min=0.0)] = None,
     distance_only: Annotated[bool, typer.Option(help="The reward ablation: distance term only (C3 = 1, C4 = 0), terminal terms kept.")] = False,
     envs: Annotated[int, typer.Option(help="Parallel environments (one process each, or one Ray actor each with --backend ray).", min=1)] = 2,
-    backend: Annotated[str, typer.Option(help="Where the envs run: local processes, or ray actors (dagger, ipo, ppo; pip install -e \".[ray]\"). The learner stays here.")] = "local",
+    backend: Annotated[str, typer.Option(help="Where the envs run: local processes, or ray actors (dagger, ipo, ppo; pip install -e \".\\[ray]\"). The learner stays here.")] = "local",
     address: AddressOption = None,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
     worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of every kind each --episodes-per-world episodes (the default); fixed: the nine worlds of seeds 1-3 the shipped policies trained on.")] = "stream",

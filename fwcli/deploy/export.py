@@ -3,14 +3,16 @@
 Three graphs per policy, at a fixed opset: ``policy.onnx``, depth and the rest of the state to
 the 8 action logits in one graph (what flies); ``encoder.onnx``, depth to the latent; and
 ``actor.onnx``, the state (``fwcli.mdp.policy_state``) to the logits. ``policy-int8.onnx`` is
-onnxruntime's static quantisation of the first, calibrated on depth frames from the validation
-worlds (seed 4), never the shipped scenes. ``export.json`` says what goes in and out, with
-units, and which weights made them (their SHA-256).
+onnxruntime's static quantisation of the first's last two encoder stages (``INT8_STAGES``),
+calibrated on depth frames from the validation worlds (seed 4), never the shipped scenes.
+``export.json`` says what goes in and out, with units, and which weights made them (their
+SHA-256).
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +25,11 @@ from fwcli.mdp import MEMORY_DIM
 
 OPSET = 17
 CALIBRATION_FRAMES = 150
+EXPORT_VERSION = 2
+"""Bumped when the graphs an export writes change (2: int8 in the last encoder stages only), so
+that cached exports (``fwcli.deploy.runtime``) are written again."""
+INT8_STAGES = (2, 3)
+"""The encoder stages quantised to int8: the last two, at 1/16 and 1/32 of the frame."""
 
 
 class PolicyGraph(nn.Module):
@@ -86,7 +93,7 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
         feature_doc += ["bank / 45 deg (clipped to +-2)", "one-hot of the previous action (8; all 0 at the start)"]
     manifest = {
         **provenance(),
-        "method": name, "opset": OPSET,
+        "method": name, "opset": OPSET, "export_version": EXPORT_VERSION,
         "graphs": sorted(p.name for p in out.glob("*.onnx")),
         "inputs": {"depth": {"shape": ["batch", 1, h, w], "dtype": "float32",
                              "units": f"metres of z-depth; NaN: no estimate; beyond {cfg.max_range_m:g} m reads as it"},
@@ -98,7 +105,8 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
                     "latent (encoder.onnx)": {"shape": ["batch", encoder.latent_dim], "dtype": "float32"}},
         "source": {"policy": policy, "encoder_weights_sha256": encoder_manifest["weights_sha256"]},
         "int8": {"calibration": f"{CALIBRATION_FRAMES} depth frames of the validation worlds (seed 4)",
-                 "format": "operator format, per-tensor int8 weights, uint8 activations"} if int8 else None,
+                 "format": "operator format, per-tensor int8 weights, uint8 activations",
+                 "quantized": f"encoder stages {', '.join(map(str, INT8_STAGES))}; the rest fp32"} if int8 else None,
     }
     (out / "export.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest
@@ -131,7 +139,13 @@ def random_features(n: int, n_features: int, rng: np.random.Generator) -> np.nda
     return f
 
 
-def quantize(fp32: Path, int8: Path, n_features: int) -> None:
+def in_int8_stages(node: str) -> bool:
+    return any(f"/encoder/stages/stages.{s}/" in node for s in INT8_STAGES)
+
+
+def quantize(fp32: Path, int8: Path, n_features: int, quantized: Callable[[str], bool] = in_int8_stages,
+             per_channel: bool = False) -> None:
+    """Static int8 quantisation of the graph's nodes that ``quantized`` names (by node name)."""
     from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
 
     frames = calibration_frames(CALIBRATION_FRAMES)
@@ -145,9 +159,16 @@ def quantize(fp32: Path, int8: Path, n_features: int) -> None:
             return next(self.items, None)
 
     # Of the formats tried on the shipped student (QDQ per channel, symmetric int8 activations,
-    # percentile calibration, Conv only), operator-format per-tensor agreed with torch most.
-    quantize_static(str(fp32), str(int8), Reader(), quant_format=QuantFormat.QOperator, per_channel=False,
-                    activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8)
+    # percentile calibration, Conv only), operator-format per-tensor agreed with torch most; but
+    # quantising the stem's convolution alone costs two thirds of the actions. So int8 stops at
+    # the last stages, where the feature maps are small (benchmarks/int8_search.py).
+    (onnx, _) = onnx_libs()
+    names = [n.name for n in onnx.load(str(fp32)).graph.node]
+    keep = [n for n in names if not quantized(n)]
+    if len(keep) == len(names):
+        raise UserError(f"{fp32}: no node of the graph to quantise")
+    quantize_static(str(fp32), str(int8), Reader(), quant_format=QuantFormat.QOperator, per_channel=per_channel,
+                    activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8, nodes_to_exclude=keep)
 
 
 def check_frames(n: int) -> np.ndarray:

@@ -52,10 +52,16 @@ def export_dir(name: str, weights: str | None, int8: bool, on_step=lambda _: Non
     _, _, provenance, _, _ = policy_parts(name, None if weights is None else Path(weights))
     folder = EXPORT_ROOT / f"{name}-{provenance['weights_sha256'][:8]}"
     need = "policy-int8.onnx" if int8 else "policy.onnx"
-    if not (folder / need).is_file() or not (folder / "export.json").is_file():
+    if not (folder / need).is_file() or not _current(folder / "export.json"):
         export(name, folder, int8=int8 or (folder / "policy-int8.onnx").is_file(),
                weights=None if weights is None else Path(weights), on_step=on_step)
     return folder.resolve()
+
+
+def _current(manifest: Path) -> bool:
+    from fwcli.deploy.export import EXPORT_VERSION
+
+    return manifest.is_file() and json.loads(manifest.read_text()).get("export_version") == EXPORT_VERSION
 
 
 def onnx_method(name: str, weights: str | None, int8: bool) -> OnnxPolicy:
