@@ -117,6 +117,14 @@ def test_backend_options_are_refused_in_one_line(cli, world):
     assert r.code == 2 and "baselines train in local processes" in r.err
 
 
+def test_without_the_extra_backend_ray_says_how_to_install_it(cli, world, monkeypatch):
+    _, mission = world
+    monkeypatch.setitem(sys.modules, "ray", None)  # what an environment without ray imports
+    r = cli("evaluate", "--mission", str(mission), "--backend", "ray")
+    assert r.code == 2 and r.err.strip().endswith('this needs the ray extra: pip install -e ".[ray]"')
+    assert len(r.err.strip().splitlines()) == 1
+
+
 def test_a_worker_killed_mid_episode_is_replaced_and_the_episode_flown_again(world, tmp_path):
     marker = tmp_path / "stalled.pid"
     config = stall_config(world, tmp_path, marker=str(marker))
