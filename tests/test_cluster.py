@@ -91,6 +91,7 @@ def test_ray_flies_the_episodes_of_the_local_pool_through_the_cli(cli, world, tm
     assert (tmp_path / "ray" / "summary.md").is_file()
 
 
+@pytest.mark.slow  # 16 s; evaluate through Ray stays in the default run
 def test_compare_and_sweep_fly_through_ray(cli, world, tmp_path):
     import json
 
@@ -149,6 +150,7 @@ def test_a_worker_killed_mid_episode_is_replaced_and_the_episode_flown_again(wor
     assert not (tmp_path / "killed" / "errors.log").exists()
 
 
+@pytest.mark.slow  # 8 s; the killed-worker retry stays in the default run
 def test_an_episode_that_kills_every_worker_is_marked_after_one_retry(world, tmp_path):
     reference = run_evaluation(stall_config(world, tmp_path), tmp_path / "reference", workers=1)
     run = run_evaluation(stall_config(world, tmp_path, die_on=1), tmp_path / "dies", workers=2, backend=RAY)
@@ -227,7 +229,7 @@ class Walk(Corridor):
         torch.nn.Linear(4, 4)  # as an encoder built in the env would, this draws on torch's generator
 
 
-@pytest.mark.parametrize("method", ["dagger", "ipo"])
+@pytest.mark.parametrize("method", ["dagger", pytest.param("ipo", marks=pytest.mark.slow)])
 def test_training_through_ray_gives_the_local_log_and_weights(tmp_path, method):
     from fwcli.learning.dagger import DaggerConfig, train_dagger
     from fwcli.learning.trainer import train
