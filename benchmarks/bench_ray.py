@@ -65,12 +65,13 @@ def actor_rss_mb(ray, config) -> float:
     import resource
 
     from fwcli.cluster.episodes import EpisodeWorker
+    from fwcli.evaluate.runner import build_worker, fly_episode
 
     class Measured(EpisodeWorker):
         def rss_mb(self) -> float:
             return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-    actor = ray.remote(num_cpus=1)(Measured).remote(config)
+    actor = ray.remote(num_cpus=1)(Measured).remote(config, build_worker, fly_episode)
     ray.get(actor.episode.remote(0))
     rss = ray.get(actor.rss_mb.remote())
     ray.kill(actor)

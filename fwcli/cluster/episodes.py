@@ -22,14 +22,9 @@ ATTEMPTS = 2
 class EpisodeWorker:
     """One actor's simulation and method (Ray wraps the class in ``run_episodes``)."""
 
-    def __init__(self, config) -> None:
-        from fwcli.evaluate import runner
-
-        scene, mission = runner.load_world(config)
-        self.scene_sha256 = scene.sha256
-        self.sim = runner.make_simulation(config, scene, mission)
-        self.method = runner.make_run_method(config)
-        self.config = config
+    def __init__(self, config, build: Callable, fly: Callable) -> None:
+        self.sim, self.method, self.scene_sha256 = build(config)
+        self.config, self._fly = config, fly
 
     def ready(self) -> tuple[str, int, str]:
         """The scene this actor loaded (its geometry hash), the actor's process id and its node."""
@@ -40,15 +35,14 @@ class EpisodeWorker:
         return self.scene_sha256, os.getpid(), ray.get_runtime_context().get_node_id()
 
     def episode(self, index: int) -> EpisodeRecord:
-        from fwcli.evaluate.runner import fly_episode
-
-        return fly_episode(self.sim, self.method, self.config, index)
+        return self._fly(self.sim, self.method, self.config, index)
 
 
 def run_episodes(config, scene_sha256: str, pending: list[int], workers: int, backend: Backend,
-                 record: Callable[[EpisodeRecord], None],
+                 build: Callable, fly: Callable, record: Callable[[EpisodeRecord], None],
                  fail: Callable[[int, str, str], None]) -> dict:
-    """Fly ``pending`` on ``workers`` actors; ``record`` gets each finished episode's record,
+    """Fly ``pending`` on ``workers`` actors, each set up by ``build(config)`` (its simulation,
+    method and scene hash) and flying with ``fly``; ``record`` gets each finished episode's record,
     ``fail(index, log text, reason)`` each episode that could not be flown. Returns where they
     flew: the actors started (replacements included) and the nodes they ran on."""
     ray = connect(backend)
@@ -57,7 +51,7 @@ def run_episodes(config, scene_sha256: str, pending: list[int], workers: int, ba
     actor_class = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(EpisodeWorker)
 
     def start():
-        return actor_class.remote(config)
+        return actor_class.remote(config, build, fly)
 
     check_cpus(ray, workers, "--workers")
     actors = [start() for _ in range(min(workers, len(pending)))]

@@ -148,10 +148,14 @@ def fly_episode(sim: Simulation, method: Method, config: RunConfig, index: int) 
                        cond.latency_s(config.conditions))
 
 
-def _worker_init(config: RunConfig) -> None:
+def build_worker(config: RunConfig) -> tuple[Simulation, Method, str]:
+    """A worker's simulation and method for the run, and the geometry hash of its scene."""
     scene, mission = load_world(config)
-    _WORKER["sim"] = make_simulation(config, scene, mission)
-    _WORKER["method"] = make_run_method(config)
+    return make_simulation(config, scene, mission), make_run_method(config), scene.sha256
+
+
+def _worker_init(config: RunConfig) -> None:
+    _WORKER["sim"], _WORKER["method"], _ = build_worker(config)
     _WORKER["config"] = config
 
 
@@ -270,7 +274,8 @@ def run_evaluation(
     if backend.is_ray:
         from fwcli.cluster.episodes import run_episodes
 
-        flown_on = run_episodes(config, scene.sha256, pending, workers, backend, record, fail)
+        flown_on = run_episodes(config, scene.sha256, pending, workers, backend, build_worker, fly_episode,
+                                record, fail)
     elif workers == 1:
         for i in pending:
             try:
