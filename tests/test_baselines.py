@@ -52,7 +52,8 @@ def test_a_failed_checkpoint_write_keeps_the_old_one_and_trim_drops_later_rows(t
     assert trim_log(tmp_path / "none.csv", "update", 2) == []
 
 
-@pytest.mark.parametrize("name", ["trpo", "a3c", "dqn", "ddpg"])
+@pytest.mark.parametrize("name", [pytest.param("trpo", marks=pytest.mark.slow), "a3c",
+                                  pytest.param("dqn", marks=pytest.mark.slow), "ddpg"])
 def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, monkeypatch):
     from fwcli.env import MultiWorldEnv
     from fwcli.evaluate.episode import run_episode

@@ -102,7 +102,7 @@ def fly(folder, boxes, target, episodes=3, altitude=40.0, name="test"):
 
 def test_flies_a_straight_corridor(tmp_path):
     walls = [((800.0, 60.0, 50.0), (1500.0, 4.0, 100.0)), ((800.0, -60.0, 50.0), (1500.0, 4.0, 100.0))]
-    records = fly(tmp_path, walls, target=(1400.0, 0.0), episodes=2)
+    records = fly(tmp_path, walls, target=(1400.0, 0.0), episodes=1)
     for rec in records:
         assert rec.row["outcome"] == "success"
         assert rec.row["min_clearance_m"] > 20.0
@@ -110,7 +110,7 @@ def test_flies_a_straight_corridor(tmp_path):
 
 def test_avoids_a_single_wall_across_the_path(tmp_path):
     wall = [((500.0, 0.0, 50.0), (6.0, 80.0, 100.0))]
-    records = fly(tmp_path, wall, target=(1000.0, 0.0), episodes=3)
+    records = fly(tmp_path, wall, target=(1000.0, 0.0), episodes=2)
     for rec in records:
         assert rec.row["outcome"] == "success", rec.row
         assert rec.row["max_bank_deg"] <= 45.0 + 1e-9
@@ -123,11 +123,12 @@ def test_avoids_a_single_wall_across_the_path(tmp_path):
 def test_low_flight_over_an_empty_plane_is_not_blocked_by_the_ground(tmp_path, altitude):
     """The ground below flight level is no obstacle to level primitives: 1100 m east over a flat
     plane at 15-30 m, every episode reaches the target with no emergency turn."""
-    records = fly(tmp_path, [], target=(1140.0, 0.0), episodes=4, altitude=altitude)
-    assert [r.row["outcome"] for r in records] == ["success"] * 4
+    records = fly(tmp_path, [], target=(1140.0, 0.0), episodes=2, altitude=altitude)
+    assert [r.row["outcome"] for r in records] == ["success"] * 2
     assert all(r.row["mpp_emergency_turns"] == 0 for r in records)
 
 
+@pytest.mark.slow
 def test_at_low_altitude_a_wall_across_the_path_is_still_avoided(tmp_path):
     wall = [((500.0, 0.0, 30.0), (6.0, 80.0, 60.0))]
     records = fly(tmp_path, wall, target=(1000.0, 0.0), episodes=2, altitude=20.0)

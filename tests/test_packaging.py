@@ -25,4 +25,5 @@ def test_a_wheel_carries_the_shipped_data_and_finds_it_installed(tmp_path):
     out = subprocess.run([sys.executable, "-c", "import os;" + probe], cwd=tmp_path, env=env, check=True,
                          capture_output=True, text=True).stdout.splitlines()
     assert out[0].startswith(str(tmp_path / "site"))  # the installed copy, not this checkout
-    assert out[1:] == ["['city', 'line-cruising', 'open', 'valley']", "valley", "True", "True"]
+    assert out[1:] == ["['city', 'city-hard', 'line-cruising', 'line-cruising-hard', 'open', 'valley', 'valley-hard']",
+                       "valley", "True", "True"]

@@ -3,26 +3,30 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
 import trimesh
 
+from fwcli.errors import UserError
 from fwcli.world import geometry
-from fwcli.world.build import generate
+from fwcli.world.build import generate, regenerate
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
 from fwcli.world.mission import MIN_CLEARANCE_M, load_mission
+from fwcli.world.raycast import RayCaster
 from fwcli.world.scene import geometry_sha256, load_scene, shipped_scene_names
 
-SCENES = ["city", "line-cruising", "open", "valley"]
-OBSTACLE_SCENES = ["city", "line-cruising", "valley"]
+SCENES = ["city", "city-hard", "line-cruising", "line-cruising-hard", "open", "valley", "valley-hard"]
+HARD = ["city-hard", "line-cruising-hard", "valley-hard"]
+OBSTACLE_SCENES = ["city", "line-cruising", "valley", *HARD]
 R_45_DEG = 30.0**2 / (9.81 * math.tan(math.radians(45.0)))  # 91.7 m
 # What the sweep demands beyond the body: room for the autopilot's tracking error.
 SWEEP_CLEARANCE_M = 8.0
 
 
-def test_shipped_scenes_are_the_paper_three_and_the_open_field():
+def test_shipped_scenes_are_the_paper_three_the_open_field_and_the_hard_tier():
     assert shipped_scene_names() == SCENES
 
 
@@ -35,7 +39,7 @@ def shipped(request):
 
 def test_regenerating_with_the_seed_gives_the_same_mesh(shipped):
     scene, _, _ = shipped
-    regenerated = generate(scene.meta["generator"].replace("_", "-"), scene.meta["seed"])
+    regenerated = regenerate(scene.meta)
     assert geometry_sha256(regenerated.mesh) == scene.meta["geometry_sha256"] == scene.sha256
     assert len(scene.mesh.faces) < 200_000  # a few MB at most
 
@@ -81,6 +85,140 @@ def test_a_straight_line_would_hit_something_in_each_scene(name):
                 blocked += 1
                 break
     assert blocked >= 1
+
+
+@pytest.mark.parametrize("name", [*HARD, "open"])
+def test_bounds_stand_two_turn_radii_beyond_every_target(name):
+    """A wide pass at the target has room to turn back inside the scene."""
+    scene = load_scene(name)
+    mission, _ = load_mission(name, scene)
+    for p in mission.paths:
+        x, y = p.target_xy
+        assert scene.bounds_min[0] <= x - 2 * R_45_DEG and x + 2 * R_45_DEG <= scene.bounds_max[0], p.name
+        assert scene.bounds_min[1] <= y - 2 * R_45_DEG and y + 2 * R_45_DEG <= scene.bounds_max[1], p.name
+        # ... over ground: the scene's mesh lies under every corner of that square.
+        for dx in (-1, 1):
+            for dy in (-1, 1):
+                corner = np.array([[x + dx * 2 * R_45_DEG, y + dy * 2 * R_45_DEG, 500.0]])
+                depth, face = RayCaster(scene.mesh).first_hit(corner, np.array([[0.0, 0.0, -1.0]]))
+                assert face[0] >= 0, (p.name, dx, dy)
+
+
+def test_difficulty_zero_is_the_shipped_tier_and_out_of_range_is_refused():
+    for kind in ("city", "line-cruising", "valley"):
+        assert geometry_sha256(generate(kind, 0, 0.0).mesh) == load_scene(kind).sha256
+    hard = generate("valley", 0, 1.0)
+    assert geometry_sha256(hard.mesh) == load_scene("valley-hard").sha256
+    with pytest.raises(UserError, match="difficulty must be in"):
+        generate("valley", 0, 1.5)
+    with pytest.raises(UserError, match="applies to"):
+        generate("open", 0, 0.5)
+
+
+def _visible(caster: RayCaster, eye: np.ndarray, point: np.ndarray, heading: float, half_fov_deg: float = 45.0) -> bool:
+    """Whether ``point`` is inside a forward camera's horizontal view from ``eye`` and in line of sight."""
+    d = point - eye
+    off = math.degrees(math.atan2(d[1], d[0]) - heading)
+    if abs((off + 180.0) % 360.0 - 180.0) > half_fov_deg:
+        return False
+    dist, face = caster.first_hit(eye[None], (d / np.linalg.norm(d))[None])
+    return face[0] < 0 or dist[0] >= np.linalg.norm(d) - 1.0
+
+
+def _exits_seen_at_turn_starts(name: str) -> tuple[int, int]:
+    """From each inflection of the canyon's path (where a turn at the bend's radius must begin:
+    the heading's extreme), how many of the path's points from the next inflection (the bend's
+    exit) on to 300 m past it a 90 deg camera sees; and how many bends were checked."""
+    scene = load_scene(name)
+    mission, _ = load_mission(name, scene)
+    caster = RayCaster(scene.mesh)
+    path = geometry.resample(mission.path("west-east").expected_array, 2.0)
+    s = geometry.arc_length(path)
+    heading = np.unwrap(np.arctan2(np.gradient(path[:, 1]), np.gradient(path[:, 0])))
+    # Smoothed over 60 m (the TOML rounds the path to 0.1 m); an extreme within 150 m either side.
+    heading = np.convolve(np.pad(heading, 15, mode="edge"), np.ones(31) / 31, mode="valid")
+    window = 75
+    near = [heading[max(i - window, 0):i + window + 1] for i in range(len(path))]
+    inflections = [i for i in range(len(path)) if heading[i] in (near[i].max(), near[i].min())]
+    seen = bends = 0
+    z = mission.altitude_m
+    for a, b in pairwise(inflections):
+        bends += 1
+        eye = np.array([*path[a], z])
+        for j in range(b, len(path)):
+            if s[j] > s[b] + 300.0:
+                break
+            seen += _visible(caster, eye, np.array([*path[j], z]), heading[a])
+    return seen, bends
+
+
+def test_the_hard_canyon_hides_each_bends_exit_where_the_turn_must_begin():
+    """The paper's claim to test: a planner that samples only what it sees cannot plan through
+    the bend. In valley-hard no point of the canyon from a bend's exit on is in view when the
+    turn has to begin; in the shipped Valley some are (so the check can tell them apart)."""
+    seen, bends = _exits_seen_at_turn_starts("valley-hard")
+    assert bends >= 2 and seen == 0
+    seen_shipped, bends_shipped = _exits_seen_at_turn_starts("valley")
+    assert bends_shipped >= 2 and seen_shipped > 0
+
+
+def test_the_hard_city_blocks_each_avenue_within_view_of_its_cross_street():
+    """Each avenue a city-hard path leaves is blocked by a building across it, 150-200 m on from
+    where the path turns off (in the camera's 200 m range when the turn begins): flying on
+    along the avenue hits its face."""
+    scene = load_scene("city-hard")
+    mission, _ = load_mission("city-hard", scene)
+    caster = RayCaster(scene.mesh)
+    world = CollisionWorld(scene.mesh)
+    turns = 0
+    for p in mission.paths:
+        path = geometry.resample(p.expected_array, 2.0)
+        off_avenue = np.min(np.abs(path[:, 1:2] - np.array([[100.0, 300.0, 500.0]])), axis=1) > 0.01
+        leaving = np.flatnonzero(off_avenue[1:] & ~off_avenue[:-1]) + 1
+        for i in leaving:
+            turns += 1
+            eye = np.array([*path[i - 1], mission.altitude_m])
+            dist, face = caster.first_hit(eye[None], np.array([[1.0, 0.0, 0.0]]))
+            assert face[0] >= 0 and 150.0 <= dist[0] <= 200.0, (p.name, path[i - 1], dist[0])
+            assert world.collides(tuple(eye + np.array([dist[0], 0.0, 0.0])), np.eye(3))
+    assert turns == 4  # a-to-b and c-to-b turn off once, b-a-b twice
+
+
+def _hanging_heights(name: str) -> dict[str, np.ndarray]:
+    """Per flight path: heights of every surface that stands more than 5 m clear of what is under
+    it (wires, pylon tops) within 45 m of the path, cast straight down through up to four layers
+    on a 0.25 m grid across it."""
+    scene = load_scene(name)
+    mission, _ = load_mission(name, scene)
+    caster = RayCaster(scene.mesh)
+    out = {}
+    for p in mission.paths:
+        path = geometry.resample(p.expected_array, 2.0)
+        across = np.arange(-45.0, 45.01, 0.25)
+        xy = (path[:, None, :] + across[None, :, None] * geometry.left_normals(path)[:, None, :]).reshape(-1, 2)
+        down = np.tile([0.0, 0.0, -1.0], (len(xy), 1))
+        z = np.full(len(xy), 300.0)
+        found = []
+        for _ in range(4):
+            dist, face = caster.first_hit(np.column_stack([xy, z]), down)
+            top = z - dist
+            gap, under = caster.first_hit(np.column_stack([xy, top - 0.5]), down)
+            found.append(top[(face >= 0) & (under >= 0) & (gap > 5.0)])
+            z = np.where(face >= 0, top - 0.5, -1e3)
+        out[p.name] = np.concatenate(found)
+    return out
+
+
+def test_the_hard_power_line_has_wires_at_flight_level_and_under_it():
+    """Within 45 m of every lane of line-cruising-hard something hangs at flight level (within
+    8 m: the spurs' cables) and something under it (8-30 m below: the low lines); beside the
+    shipped scene's lanes nothing hangs that low."""
+    altitude = load_mission("line-cruising-hard")[0].altitude_m
+    for name, heights in _hanging_heights("line-cruising-hard").items():
+        assert np.any(np.abs(heights - altitude) < 8.0), name
+        assert np.any((heights < altitude - 8.0) & (heights > altitude - 30.0)), name
+    for name, heights in _hanging_heights("line-cruising").items():
+        assert not np.any((heights < altitude - 8.0) & (heights > altitude - 30.0)), name
 
 
 def test_catenary_sags_by_the_given_amount():
@@ -200,6 +338,13 @@ def test_scene_list_and_build(cli, tmp_path):
     assert len(mission.paths) == 3
     r = cli("scene", "build", "forest")
     assert r.code == 2 and "unknown scene kind" in r.err
+    r = cli("scene", "build", "valley", "--difficulty", "0.5", "--out", str(tmp_path))
+    assert r.code == 0, r.err
+    half = load_scene(tmp_path / "scenes" / "valley-d0.5.toml")
+    assert half.meta["difficulty"] == 0.5 and half.sha256 == geometry_sha256(generate("valley", 0, 0.5).mesh)
+    for bad in (["valley", "--difficulty", "2"], ["open", "--difficulty", "0.5"]):
+        r = cli("scene", "build", *bad, "--out", str(tmp_path))
+        assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
 
 
 def test_the_open_field_is_ground_alone_at_the_suite_altitudes_and_bearings():

@@ -21,7 +21,9 @@ def list_scenes() -> None:
     from fwcli.world.mission import load_mission
     from fwcli.world.scene import load_scene, shipped_scene_names
 
-    table = Table("scene", "triangles", "size (m)", "altitude (m)", "flight paths")
+    table = Table("triangles", "size (m)", "altitude (m)", "flight paths")
+    table.columns.insert(0, Table("scene").columns[0])
+    table.columns[0].no_wrap = True  # the name is what a user types
     for name in shipped_scene_names():
         scene = load_scene(name)
         mission, _ = load_mission(name, scene)
@@ -66,9 +68,10 @@ def show(
 
 @app.command("build")
 def build(
-    kind: Annotated[str, typer.Argument(help="Scene kind: city, line-cruising, valley, open, or field (a stream kind only).")],
+    kind: Annotated[str, typer.Argument(help="Scene kind: city, line-cruising, valley, open, the hard tier's city-hard, line-cruising-hard, valley-hard, or field (a stream kind only).")],
     seed: Annotated[int, typer.Option(help="Generator seed; 0 makes the shipped scene.", min=0)] = 0,
     stream: Annotated[bool, typer.Option(help="The training stream's world of this kind and seed: parameters and mission drawn (always so for field).")] = False,
+    difficulty: Annotated[float | None, typer.Option(help="City, line-cruising or valley at this difficulty, 0 (the shipped tier) to 1 (the hard tier); docs/scenes.md says what it changes.")] = None,
     out: Annotated[Path | None, typer.Option(
         help="Root for scenes/ and missions/ (default: this checkout, i.e. regenerate in place).")] = None,
 ) -> None:
@@ -81,13 +84,15 @@ def build(
     if (stream or kind == "field") and kind not in STREAM_KINDS:
         raise UserError(f"unknown stream kind '{kind}' (choose from {', '.join(STREAM_KINDS)})")
     root = out or project_root()
+    if difficulty is not None and (stream or kind == "field"):
+        raise UserError("--difficulty makes a scene of a fixed tier; the stream draws its own parameters")
     if (stream or kind == "field") and out is None:
         root = Path("runs/stream")  # a stream world never overwrites the shipped scenes
     with err_console.status(f"generating {kind} (seed {seed})"):
         if stream or kind == "field":
             built = build_stream_world(kind, seed, root / "scenes", root / "missions")
         else:
-            built = build_scene(kind, seed, root / "scenes", root / "missions")
+            built = build_scene(kind, seed, root / "scenes", root / "missions", difficulty)
     out_console.print(f"{built.name}: wrote {built.mesh}, {built.scene_toml}, {built.mission_toml}")
     out_console.print(f"geometry sha256 {built.sha256}")
 

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,8 @@ import numpy as np
 from fwcli import __version__
 from fwcli.errors import UserError
 from fwcli.flight.aircraft import GeoReference
-from fwcli.world.generators import GENERATORS, GeneratedScene
+from fwcli.world import geometry as geo
+from fwcli.world.generators import GENERATORS, SCENE_KINDS, GeneratedScene, generate_with_difficulty
 from fwcli.world.mission import Mission, MissionPath, Randomisation, mission_toml
 from fwcli.world.scene import geometry_sha256, scene_toml, shipped_scene_dir
 
@@ -40,12 +42,25 @@ def scene_name(kind: str, seed: int) -> str:
     return kind if seed == SHIPPED_SEED else f"{kind}-s{seed}"
 
 
-def generate(kind: str, seed: int) -> GeneratedScene:
+def base_kind(kind: str) -> str:
+    """The paper kind a tier's scene is made of ('valley-hard' -> 'valley')."""
+    return kind.removesuffix("-hard")
+
+
+def generate(kind: str, seed: int, difficulty: float | None = None) -> GeneratedScene:
+    """The scene ``kind`` makes from ``seed``; ``difficulty`` (0-1, paper kinds only) overrides
+    the kind's own tier."""
     if kind not in GENERATORS:
         raise UserError(f"unknown scene kind '{kind}' (choose from {', '.join(GENERATORS)})")
     if seed < 0:
         raise UserError(f"seed must be >= 0, got {seed}")
-    return GENERATORS[kind](seed)
+    if difficulty is None:
+        return GENERATORS[kind](seed)
+    if base_kind(kind) not in SCENE_KINDS:
+        raise UserError(f"--difficulty applies to {', '.join(SCENE_KINDS)}, not '{kind}'")
+    if not 0.0 <= difficulty <= 1.0:
+        raise UserError(f"difficulty must be in [0, 1], got {difficulty:g}")
+    return generate_with_difficulty(base_kind(kind), seed, difficulty)
 
 
 def mission_from(gen: GeneratedScene, name: str, scene_ref: str) -> Mission:
@@ -60,18 +75,30 @@ def mission_from(gen: GeneratedScene, name: str, scene_ref: str) -> Mission:
         )
         for p in gen.paths
     )
-    return Mission(name=name, scene_ref=scene_ref, altitude_m=gen.altitude_m, airspeed_mps=30.0,
-                   goal_radius_m=30.0, episodes=gen.episodes, seed=0, paths=paths,
-                   randomisation=Randomisation(path=gen.path_choice))
+    mission = Mission(name=name, scene_ref=scene_ref, altitude_m=gen.altitude_m, airspeed_mps=30.0,
+                      goal_radius_m=30.0, episodes=gen.episodes, seed=0, paths=paths,
+                      randomisation=Randomisation(path=gen.path_choice))
+    if gen.difficulty > 0.0:  # the hard tier's paths are longer: time for 1.5 times the longest
+        longest = max(float(geo.arc_length(p.expected)[-1]) for p in gen.paths)
+        mission = replace(mission, max_decisions=max(mission.max_decisions, math.ceil(1.5 * longest / 30.0)))
+    return mission
 
 
-def build(kind: str, seed: int, scene_dir: Path, mission_dir: Path) -> BuiltScene:
-    gen = generate(kind, seed)
-    name = scene_name(kind, seed)
-    return write_world(name, gen.mesh, gen.bounds_min, gen.bounds_max, GEO[kind],
-                       {"generator": gen.generator, "seed": seed, "description": gen.description},
-                       f"fwcli scene build {kind} --seed {seed}", lambda ref: mission_from(gen, name, ref),
-                       scene_dir, mission_dir)
+def build(kind: str, seed: int, scene_dir: Path, mission_dir: Path, difficulty: float | None = None) -> BuiltScene:
+    gen = generate(kind, seed, difficulty)
+    name = scene_name(gen.name, seed)
+    how = f"fwcli scene build {kind} --seed {seed}" + ("" if difficulty is None else f" --difficulty {difficulty:g}")
+    meta = {"generator": gen.generator, "seed": seed, "difficulty": gen.difficulty, "description": gen.description}
+    return write_world(name, gen.mesh, gen.bounds_min, gen.bounds_max, GEO[base_kind(kind)], meta, how,
+                       lambda ref: mission_from(gen, name, ref), scene_dir, mission_dir)
+
+
+def regenerate(meta: dict) -> GeneratedScene:
+    """The generated scene a scene TOML's ``generator``, ``seed`` and ``difficulty`` describe."""
+    kind = {"hard_city": "city", "hard_line_cruising": "line-cruising"}.get(meta["generator"],
+                                                                          meta["generator"].replace("_", "-"))
+    difficulty = float(meta.get("difficulty") or 0.0)
+    return generate(kind, int(meta["seed"]), difficulty if difficulty else None)
 
 
 def write_world(name: str, mesh, bounds_min, bounds_max, geo: GeoReference, meta: dict, how: str,

@@ -137,6 +137,7 @@ def _load_scene_toml(path: Path) -> Scene:
     units = t.string("units", "m")
     meta = {k: t.string(k, "") for k in ("generator", "description", "provenance", "geometry_sha256")}
     meta["seed"] = t.integer("seed", 0) if t.has("seed") else None
+    meta["difficulty"] = t.number("difficulty", 0.0, low=0.0, high=1.0)
     b = t.table("bounds")
     lo, hi = b.point("min", dims=3), b.point("max", dims=3)
     b.finish()
@@ -163,10 +164,10 @@ def _load_scene_toml(path: Path) -> Scene:
 def scene_toml(scene_name: str, mesh_file: str, bounds_min, bounds_max, geo: GeoReference, meta: dict[str, Any]) -> str:
     """The TOML text that describes a scene file."""
     lines = [f'name = "{scene_name}"', f'mesh = "{mesh_file}"', 'units = "m"']
-    for key in ("generator", "seed", "description", "provenance", "geometry_sha256"):
-        if meta.get(key) is not None:
-            value = meta[key]
-            lines.append(f"{key} = {value}" if isinstance(value, int) else f"{key} = {_quote(str(value))}")
+    for key in ("generator", "seed", "difficulty", "description", "provenance", "geometry_sha256"):
+        value = meta.get(key)
+        if value is not None and not (key == "difficulty" and value == 0):  # the shipped tier goes unsaid
+            lines.append(f"{key} = {value:g}" if isinstance(value, int | float) else f"{key} = {_quote(str(value))}")
     lines += [
         "",
         "[bounds]  # scene frame: x east, y north, z up, metres",
