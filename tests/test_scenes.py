@@ -66,7 +66,9 @@ def test_every_flight_path_is_flyable(shipped):
             for (x, y), h in zip(pts, heading, strict=True)
         ]
         assert min(clearances) >= SWEEP_CLEARANCE_M, (p.name, min(clearances))
-        assert geometry.min_turn_radius_m(p.expected_array) >= R_45_DEG, p.name
+        # The hard tier's bends are tighter by design, but keep a 10 % margin.
+        margin = 1.1 if mission.name.endswith("-hard") else 1.0
+        assert geometry.min_turn_radius_m(p.expected_array) >= margin * R_45_DEG, p.name
         assert math.dist(p.expected[0], p.start_xy) < 1.0 and math.dist(p.expected[-1], p.target_xy) < 1.0
 
 

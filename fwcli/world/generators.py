@@ -499,7 +499,7 @@ def valley(seed: int = 0, amplitude_m: float | None = None, wavelength_m: float 
 
     ``difficulty`` in (0, 1] (see ``hard_valley_shape``) swings the canyon further, so that each
     bend's exit lies outside a 90 deg camera's view where the turn has to begin, tightens the
-    bends towards 1.1 R, narrows the floor and raises sills across it.
+    bends towards 1.13 R, narrows the floor and raises sills across it.
     """
     if not 0.0 <= difficulty <= 1.0:
         raise ValueError(f"difficulty must be in [0, 1], got {difficulty}")
@@ -596,11 +596,12 @@ def hard_valley_shape(difficulty: float) -> tuple[float, float]:
     tan psi = A k (k = 2 pi / lambda), and its tightest radius is r = 1 / (A k^2). From one
     inflection, where the turn has to begin, the next (the bend's exit) lies straight along the
     canyon's axis: psi off the heading, out of a 90 deg camera's view once psi > 45 deg. Difficulty
-    d sets psi = 43 + 13 d deg (the shipped canyon swings 43 deg) and r = (1.29 - 0.19 d) R (it
-    has 1.29 R), so d = 1 puts the exit 11 deg beyond the view's edge at 1.1 R.
+    d sets psi = 43 + 13 d deg (the shipped canyon swings 43 deg) and r = (1.29 - 0.16 d) R (it
+    has 1.29 R), so d = 1 puts the exit 11 deg beyond the view's edge at 1.13 R (the sampled path
+    measures at least 1.1 R).
     """
     psi = math.radians(43.0 + 13.0 * difficulty)
-    radius = (1.29 - 0.19 * difficulty) * TURN_RADIUS_M
+    radius = (1.29 - 0.16 * difficulty) * TURN_RADIUS_M
     k = 1.0 / (radius * math.tan(psi))
     return math.tan(psi) / k, 2 * math.pi / k
 
