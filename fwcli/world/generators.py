@@ -376,13 +376,12 @@ def hard_line_cruising(seed: int = 0, difficulty: float = 1.0) -> GeneratedScene
     """The power line's hard tier: cables at several heights, pylons close to the lanes, ridges.
 
     Besides the main line (as in the shipped scene), each lane meets three obstacles at
-    difficulty 1 (two below it): spurs (a branch line that ends at a pylon 5 m inside the lane, its
+    difficulty above 0.5 (two up to it): spurs (a branch line that ends at a pylon 5 m inside the lane, its
     three cables at and around flight level running back to the main line, or out to the hills
     from the far lane, so the path steps round the pylon's free side) and spur ridges from the
-    hills (the path steps inward); the
-    near lanes run 55 - 10 d m from the line; and two low lines cross the whole floor, their poles
-    28 m or more from the lanes and their cables 8-22 m above the ground, under the flight level:
-    seen in the depth image, not in the way.
+    hills (the path steps inward); the near lanes run 55 - 5 d m from the line; and two low lines
+    cross the whole floor, their poles 28 m or more from the lanes and their cables 8-22 m above
+    the ground, under the flight level: seen in the depth image, not in the way.
     """
     if not 0.0 < difficulty <= 1.0:
         raise ValueError(f"difficulty must be in (0, 1], got {difficulty}")
@@ -390,7 +389,7 @@ def hard_line_cruising(seed: int = 0, difficulty: float = 1.0) -> GeneratedScene
     altitude = 40.0
     length, width = 1500.0, 600.0
     phase = rng.uniform(0, 2 * np.pi)
-    n_obstacles = 2 + round(difficulty)
+    n_obstacles = 3 if difficulty > 0.5 else 2
     sidestep = 28.0
 
     def line_y(x):
@@ -517,7 +516,7 @@ def valley(seed: int = 0, amplitude_m: float | None = None, wavelength_m: float 
         length = round(1.5 * wavelength, -1)
         floor_half_width = 50.0 - 8.0 * difficulty
     bend_radius = 1.0 / (amplitude * (2 * np.pi / wavelength) ** 2)
-    assert bend_radius >= 1.1 * TURN_RADIUS_M, bend_radius
+    assert bend_radius >= (1.15 if difficulty == 0.0 else 1.1) * TURN_RADIUS_M, bend_radius
 
     def centre_y(x):
         return 350.0 + amplitude * np.sin(2 * np.pi * x / wavelength + phase)
