@@ -6,9 +6,12 @@ onnxruntime (fp32 and int8), in one run (the ratios are what to read on a noisy 
 Times one decision (depth frame and state features in, action out) for each runtime over the
 same frames of the Valley, in turn per frame so drift in the machine's speed hits all alike;
 prints p50 / p95 in ms and each runtime's p50 over torch's. The graphs come from
-``fwcli.deploy.runtime.export_dir`` (exported once into runs/onnx/). The last row is a decision
-through ``fwcli serve``'s protocol over loopback (a server thread on onnxruntime fp32, in this
-process: the two share the cores, as a simulator and an edge board beside it would not).
+``fwcli.deploy.runtime.export_dir`` (exported once into runs/onnx/). The last two rows are a
+decision through ``fwcli serve``'s protocol over loopback, on onnxruntime fp32: a server thread
+in this process (the two share one interpreter's lock), and ``fwcli serve`` as a process of its
+own, as the edge board is. Both share this machine's cores, as a simulator and a board beside
+it would not. "of which link" is each process round trip less the server's own time to decide
+(the answer's ``decide_ms``): what ZeroMQ, msgpack and loopback add.
 """
 
 from __future__ import annotations
@@ -45,7 +48,9 @@ def main() -> None:
                             rng.uniform(-math.pi, math.pi))[None, None].astype(np.float32) for _ in range(args.frames)]
     features = random_features(args.frames, 2 + (MEMORY_DIM if memory else 0), rng)
     remote = _remote(runs["onnx fp32"], 2 + (MEMORY_DIM if memory else 0))
-    times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}, "loopback (onnx fp32)": []}
+    server, remote_process = _server_process(args.method)
+    times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}, "loopback, thread": [],
+                                     "loopback, process": [], "  of which link": []}
     for i, depth in enumerate(frames):
         f = features[i:i + 1]
         t0 = time.perf_counter()
@@ -56,39 +61,73 @@ def main() -> None:
             t0 = time.perf_counter()
             int(s.run(None, {"depth": depth, "features": f})[0].argmax())
             times[name].append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        remote(depth[0, 0], f[0])
-        times["loopback (onnx fp32)"].append(time.perf_counter() - t0)
+        for name, ask in (("loopback, thread", remote), ("loopback, process", remote_process)):
+            t0 = time.perf_counter()
+            reply = ask(depth[0, 0], f[0])
+            times[name].append(time.perf_counter() - t0)
+        # What the link and the protocol add: the round trip less the server's own decision.
+        times["  of which link"].append(times["loopback, process"][-1] - 1e-3 * reply["decide_ms"])
+    server.terminate()
     base = np.median(times["torch eager"])
     print(f"{args.method}: one decision (depth -> action), 1 thread, {args.frames} Valley frames")
     for name, t in times.items():
         t = 1e3 * np.asarray(t[10:])  # the first calls warm caches
-        print(f"  {name:<12} p50 {np.median(t):6.2f} ms  p95 {np.percentile(t, 95):6.2f} ms  "
+        print(f"  {name:<18} p50 {np.median(t):6.2f} ms  p95 {np.percentile(t, 95):6.2f} ms  "
               f"p50 / torch {np.median(t) / (1e3 * base):.2f}")
+
+
+def _free_endpoint() -> str:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return f"tcp://127.0.0.1:{probe.getsockname()[1]}"
 
 
 def _remote(s, n_features: int):
     """A server thread answering with ``s`` and a function asking it for one decision."""
-    import socket
     import threading
 
+    from fwcli.deploy.serve import PolicyServer
+
+    endpoint = _free_endpoint()
+    server = PolicyServer("bench", lambda d, f: s.run(None, {"depth": d, "features": f})[0], n_features)
+    threading.Thread(target=server.serve, args=(endpoint,), daemon=True).start()
+    return _asker(endpoint)
+
+
+def _server_process(method: str):
+    """``fwcli serve`` on onnxruntime fp32 in a process of its own, and a function asking it."""
+    import subprocess
+    import sys
+
+    from fwcli.deploy.serve import RemotePolicy
+
+    endpoint = _free_endpoint()
+    server = subprocess.Popen([sys.executable, "-m", "fwcli", "serve", "--method", method, "--runtime", "onnx",
+                               "--bind", endpoint], stdout=subprocess.DEVNULL)
+    for _ in range(300):  # until it answers its hello (it loads the graph first)
+        try:
+            RemotePolicy(endpoint, timeout_ms=200)
+            break
+        except Exception:
+            time.sleep(0.1)
+    return server, _asker(endpoint)
+
+
+def _asker(endpoint: str):
     import msgpack
     import zmq
 
-    from fwcli.deploy.serve import VERSION, PolicyServer
+    from fwcli.deploy.serve import VERSION
 
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        endpoint = f"tcp://127.0.0.1:{probe.getsockname()[1]}"
-    server = PolicyServer("bench", lambda d, f: s.run(None, {"depth": d, "features": f})[0], n_features)
-    threading.Thread(target=server.serve, args=(endpoint,), daemon=True).start()
     client = zmq.Context.instance().socket(zmq.REQ)
     client.connect(endpoint)
 
     def ask(depth, features):
         client.send(msgpack.packb({"v": VERSION, "depth": depth.astype("<f4").tobytes(), "shape": list(depth.shape),
                                    "features": [float(v) for v in features]}))
-        return msgpack.unpackb(client.recv(), raw=False)["action"]
+        return msgpack.unpackb(client.recv(), raw=False)
 
     return ask
 

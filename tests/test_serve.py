@@ -107,3 +107,20 @@ def test_no_server_is_one_line_before_anything_flies(cli, tmp_path):
             "--out", str(tmp_path / "x"))
     assert r.code == 2 and "no answer from the policy server" in r.err and "fwcli serve" in r.err
     assert len(r.err.strip().splitlines()) == 1
+
+
+def test_an_answer_says_how_long_the_server_took_to_decide(running):
+    """A server that takes 50 ms to decide says so (within the round trip the client sees), so
+    that the link's share of a round trip can be told apart."""
+    def slow(depth, features):
+        time.sleep(0.05)
+        return np.arange(8, dtype=np.float32)[None]
+
+    endpoint = running(PolicyServer("slow", slow, 2))
+    request = msgpack.packb({"v": VERSION, "depth": np.zeros((224, 224), "<f4").tobytes(), "shape": [224, 224],
+                             "features": [0.5, 0.0]})
+    t0 = time.perf_counter()
+    reply = ask(endpoint, request)
+    round_trip_ms = 1e3 * (time.perf_counter() - t0)
+    assert reply["action"] == 7
+    assert 50.0 <= reply["decide_ms"] < round_trip_ms

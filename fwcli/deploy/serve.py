@@ -10,7 +10,7 @@ numpy buffer with a home-made header would not. A bad request gets an error answ
 server goes on; the client gives up after a deadline and the episode ends as ``sim_error``.
 
     request  {"v": 1, "depth": <bytes>, "shape": [224, 224], "features": [d, bearing, ...]}
-    answer   {"v": 1, "action": 3, "logits": [...]}   or   {"v": 1, "error": "why"}
+    answer   {"v": 1, "action": 3, "logits": [...], "decide_ms": 2.9}   or   {"v": 1, "error": "why"}
     hello    {"v": 1, "hello": true}  ->  {"v": 1, "name": "dagger", "features": 11}
 """
 
@@ -62,9 +62,12 @@ class PolicyServer:
             depth, features = self._parse(msg)
         except ValueError as exc:
             return {"v": VERSION, "error": str(exc)}
+        t0 = time.perf_counter()
         logits = np.asarray(self.decide(depth, features), dtype=np.float32).reshape(-1)
+        decide_ms = 1e3 * (time.perf_counter() - t0)
         self.served += 1
-        return {"v": VERSION, "action": int(np.argmax(logits)), "logits": logits.tolist()}
+        # The server's own compute time, so that a client can tell the link's share of a round trip.
+        return {"v": VERSION, "action": int(np.argmax(logits)), "logits": logits.tolist(), "decide_ms": decide_ms}
 
     def _parse(self, msg: dict) -> tuple[np.ndarray, np.ndarray]:
         shape, data, features = msg.get("shape"), msg.get("depth"), msg.get("features")
