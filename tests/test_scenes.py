@@ -106,6 +106,16 @@ def test_bounds_stand_two_turn_radii_beyond_every_target(name):
                 assert face[0] >= 0, (p.name, dx, dy)
 
 
+def test_a_scene_toml_keeps_large_seeds_and_the_difficulty_exactly(tmp_path):
+    from fwcli.flight.aircraft import GeoReference
+    from fwcli.world.scene import scene_toml
+
+    text = scene_toml("w", "w.glb", (0, 0, 0), (100, 100, 100), GeoReference(),
+                      {"generator": "valley", "seed": 198256322, "difficulty": 0.25})
+    assert "seed = 198256322" in text and "difficulty = 0.25" in text
+    assert "difficulty" not in scene_toml("w", "w.glb", (0, 0, 0), (1, 1, 1), GeoReference(), {"difficulty": 0.0})
+
+
 def test_difficulty_zero_is_the_shipped_tier_and_out_of_range_is_refused():
     for kind in ("city", "line-cruising", "valley"):
         assert geometry_sha256(generate(kind, 0, 0.0).mesh) == load_scene(kind).sha256

@@ -21,9 +21,10 @@ def list_scenes() -> None:
     from fwcli.world.mission import load_mission
     from fwcli.world.scene import load_scene, shipped_scene_names
 
-    table = Table("triangles", "size (m)", "altitude (m)", "flight paths")
-    table.columns.insert(0, Table("scene").columns[0])
-    table.columns[0].no_wrap = True  # the name is what a user types
+    table = Table()
+    table.add_column("scene", no_wrap=True)  # the name is what a user types
+    for column in ("triangles", "size (m)", "altitude (m)", "flight paths"):
+        table.add_column(column)
     for name in shipped_scene_names():
         scene = load_scene(name)
         mission, _ = load_mission(name, scene)

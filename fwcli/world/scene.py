@@ -166,8 +166,12 @@ def scene_toml(scene_name: str, mesh_file: str, bounds_min, bounds_max, geo: Geo
     lines = [f'name = "{scene_name}"', f'mesh = "{mesh_file}"', 'units = "m"']
     for key in ("generator", "seed", "difficulty", "description", "provenance", "geometry_sha256"):
         value = meta.get(key)
-        if value is not None and not (key == "difficulty" and value == 0):  # the shipped tier goes unsaid
-            lines.append(f"{key} = {value:g}" if isinstance(value, int | float) else f"{key} = {_quote(str(value))}")
+        if value is None or (key == "difficulty" and value == 0):  # the shipped tier goes unsaid
+            continue
+        if isinstance(value, int | float):  # (an int as it is: a seed of 9 digits is no 1.98e+08)
+            lines.append(f"{key} = {value}" if isinstance(value, int) else f"{key} = {value:g}")
+        else:
+            lines.append(f"{key} = {_quote(str(value))}")
     lines += [
         "",
         "[bounds]  # scene frame: x east, y north, z up, metres",
