@@ -102,16 +102,21 @@ def _server_process(method: str):
     import sys
 
     from fwcli.deploy.serve import RemotePolicy
+    from fwcli.errors import UserError
 
     endpoint = _free_endpoint()
     server = subprocess.Popen([sys.executable, "-m", "fwcli", "serve", "--method", method, "--runtime", "onnx",
                                "--bind", endpoint], stdout=subprocess.DEVNULL)
     for _ in range(300):  # until it answers its hello (it loads the graph first)
+        if server.poll() is not None:
+            raise SystemExit(f"fwcli serve exited with code {server.returncode}")
         try:
             RemotePolicy(endpoint, timeout_ms=200)
             break
-        except Exception:
+        except UserError:  # no answer yet
             time.sleep(0.1)
+    else:
+        raise SystemExit(f"fwcli serve did not answer on {endpoint} within 30 s")
     return server, _asker(endpoint)
 
 
