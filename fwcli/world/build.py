@@ -95,8 +95,7 @@ def build(kind: str, seed: int, scene_dir: Path, mission_dir: Path, difficulty: 
 
 def regenerate(meta: dict) -> GeneratedScene:
     """The generated scene a scene TOML's ``generator``, ``seed`` and ``difficulty`` describe."""
-    kind = {"hard_city": "city", "hard_line_cruising": "line-cruising"}.get(meta["generator"],
-                                                                          meta["generator"].replace("_", "-"))
+    kind = meta["generator"].replace("_", "-")
     difficulty = float(meta.get("difficulty") or 0.0)
     return generate(kind, int(meta["seed"]), difficulty if difficulty else None)
 

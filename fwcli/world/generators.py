@@ -285,7 +285,7 @@ def hard_city(seed: int = 0, difficulty: float = 1.0) -> GeneratedScene:
         h = rng.uniform(60.0, 120.0)
         parts.append(geo.box((x0 + 20.0, yc, h / 2), (40.0, 140.0, h)))
     return GeneratedScene(
-        name="city-hard" if difficulty == 1.0 else f"city-d{difficulty:g}", generator="hard_city", seed=seed,
+        name="city-hard" if difficulty == 1.0 else f"city-d{difficulty:g}", generator="city", seed=seed,
         mesh=finish_mesh(parts), bounds_min=lo, bounds_max=hi, altitude_m=altitude, paths=tuple(paths),
         description=f"Hard city (difficulty {difficulty:g}): dense blocks; each avenue flown is blocked by a "
         f"building, and the way on is a {cross_width:.0f} m cross street to the next avenue; flight at 40 m.",
@@ -474,7 +474,7 @@ def hard_line_cruising(seed: int = 0, difficulty: float = 1.0) -> GeneratedScene
                 parts.extend(geo.tube(geo.catenary(a, b, 2.0), 0.15))
     return GeneratedScene(
         name="line-cruising-hard" if difficulty == 1.0 else f"line-cruising-d{difficulty:g}",
-        generator="hard_line_cruising", seed=seed, mesh=finish_mesh(parts), bounds_min=lo, bounds_max=hi,
+        generator="line_cruising", seed=seed, mesh=finish_mesh(parts), bounds_min=lo, bounds_max=hi,
         altitude_m=altitude, paths=tuple(paths),
         description=f"Hard power line (difficulty {difficulty:g}): spurs with cables at flight level ending in "
         "the lanes, spur ridges, low lines crossing under the flight level, lanes close to the main line; "
@@ -544,8 +544,8 @@ def valley(seed: int = 0, amplitude_m: float | None = None, wavelength_m: float 
         # Sills across the floor, between the bends, from a generator of their own (the
         # shipped scene's draws stay as they were).
         sill_rng = np.random.default_rng([seed, 16])
-        s_dense = geo.arc_length(dense)[nearest].reshape(gx.shape)
-        s_dense -= float(np.interp(10.0, dense_x, geo.arc_length(dense)))  # from the path's start
+        s_along = geo.arc_length(dense)
+        s_dense = s_along[nearest].reshape(gx.shape) - float(np.interp(10.0, dense_x, s_along))  # from the start
         for s_sill in np.linspace(0.0, lane_len, 6)[1:-1] + sill_rng.uniform(-40.0, 40.0, 4):
             z += HARD_SILL_M * difficulty * geo.bump((s_dense - s_sill) / 40.0) * (lateral < floor_half_width + 22.0)
     parts = [geo.heightfield(xs, ys, z)]
