@@ -20,7 +20,14 @@ from fwcli.world import geometry as geo
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.generators import TURN_RADIUS_M
 from fwcli.world.scene import geometry_sha256
-from fwcli.world.stream import ALTITUDE_AGL_M, DISTANCE_M, MAX_BEARING_DEG, stream_world
+from fwcli.world.stream import (
+    ALTITUDE_AGL_M,
+    DISTANCE_M,
+    MAX_BEARING_DEG,
+    START_SECTOR_DEG,
+    START_SECTOR_M,
+    stream_world,
+)
 
 
 def test_the_partitions_are_disjoint_and_the_stream_draws_only_training_seeds():
@@ -55,6 +62,39 @@ def test_drawn_missions_keep_to_their_ranges(kind):
         if kind == "field":
             clearance = CollisionWorld(s.mesh).clearance((*start, m.altitude_m), np.eye(3))
             assert clearance >= 10.0, (seed, clearance)
+
+
+def test_a_field_world_leaves_room_to_turn_ahead_of_its_start():
+    # Level rays from the start at flight level, across the sector ahead: the first surface each
+    # meets stands beyond the sector (hills and rolling ground included: they are the mesh too).
+    for seed in range(1, 16):
+        w = stream_world("field", seed)
+        (path,) = w.mission.paths
+        psi = math.radians(path.heading_deg) + np.radians(np.linspace(-START_SECTOR_DEG, START_SECTOR_DEG, 61))
+        dirs = np.column_stack([np.cos(psi), np.sin(psi), np.zeros_like(psi)])
+        origins = np.tile([*path.start_xy, w.mission.altitude_m], (len(psi), 1))
+        locs, ray, _ = w.scene.mesh.ray.intersects_location(origins, dirs, multiple_hits=False)
+        first = np.full(len(psi), np.inf)
+        np.minimum.at(first, ray, np.linalg.norm(locs - origins[ray], axis=1))
+        assert first.min() > START_SECTOR_M, (seed, first.min())
+
+
+def test_a_world_without_a_route_is_rejected_before_the_expert_flies(monkeypatch):
+    import dataclasses
+
+    import trimesh
+
+    from fwcli.learning.worlds import check_flyable
+
+    w = stream_world("open", 5)
+    (path,) = w.mission.paths
+    assert check_flyable(w).accepted
+    # A ring wall round the target, above flight level: no arc reaches the goal disc.
+    ring = trimesh.creation.annulus(r_min=60.0, r_max=64.0, height=400.0)
+    ring.apply_translation([*path.target_xy, 0.0])
+    walled = dataclasses.replace(w, scene=dataclasses.replace(w.scene, mesh=trimesh.util.concatenate([w.scene.mesh, ring])))
+    verdict = check_flyable(walled)
+    assert (verdict.accepted, verdict.reason, verdict.fly_s) == (False, "no route", 0.0)
 
 
 def test_a_stream_world_is_a_function_of_its_kind_and_seed():

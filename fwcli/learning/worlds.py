@@ -10,6 +10,7 @@ Seeds are partitioned, so that nothing a policy trains on is what it is chosen o
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from collections.abc import Iterator
@@ -75,14 +76,15 @@ def training_worlds(seeds: tuple[int, ...] = TRAIN_SEEDS,
 class Verdict:
     accepted: bool
     reason: str
-    """'flown' when accepted; else why not: 'geometry: ...' or the expert's outcome."""
+    """'flown' when accepted; else why not: 'geometry: ...', 'no route' or the expert's outcome."""
     setup_s: float
     fly_s: float
 
 
 def check_flyable(world: StreamWorld, sim=None, expert=None) -> Verdict:
-    """A world is kept when its mission passes the geometry checks and the expert flies its
-    first episode to the target. ``expert``: one to reuse (its maps of the world stay cached)."""
+    """A world is kept when its mission passes the geometry checks, the expert's lattice has a
+    route from the first episode's start to its target, and the expert flies that episode there.
+    ``expert``: one to reuse (its maps of the world stay cached)."""
     from fwcli.errors import UserError
     from fwcli.evaluate.episode import run_episode
     from fwcli.methods.expert import Expert
@@ -95,8 +97,15 @@ def check_flyable(world: StreamWorld, sim=None, expert=None) -> Verdict:
     except UserError as exc:
         return Verdict(False, f"geometry: {exc}", time.perf_counter() - t0, 0.0)
     sim = sim or Simulation(world.scene, world.mission)
+    expert = expert or Expert()
+    spec = episode_spec(world.mission, 0, world.mission.seed)
+    expert.see_scene(world.scene)
+    expert.reset(world.mission, spec)  # its maps, cached for the episode below
+    if not math.isfinite(expert.route_m(spec.start_xy, spec.heading_rad)):
+        # The world's fault, not the expert's: no route of the X8's turns clears the obstacles.
+        return Verdict(False, "no route", time.perf_counter() - t0, 0.0)
     t1 = time.perf_counter()
-    rec = run_episode(sim, expert or Expert(), episode_spec(world.mission, 0, world.mission.seed), world.mission.seed)
+    rec = run_episode(sim, expert, spec, world.mission.seed)
     outcome = rec.row["outcome"]
     return Verdict(outcome == "success", "flown" if outcome == "success" else outcome, t1 - t0,
                    time.perf_counter() - t1)

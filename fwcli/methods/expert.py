@@ -124,6 +124,11 @@ class Expert:
         self._waypoint: Waypoint | None = None
         self.blocked = 0
 
+    def route_m(self, xy: tuple[float, float], heading_rad: float) -> float:
+        """The cost-to-go from a state of the episode it was reset for: inf when the lattice has
+        no way from there to the target (no arcs of its radius stay clear of every surface)."""
+        return float(self._field.at(self._map, np.array([xy], dtype=np.float64), np.array([heading_rad]))[0])
+
     def episode_stats(self) -> dict[str, float]:
         return {"expert_blocked": float(self.blocked)}
 

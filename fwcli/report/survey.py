@@ -15,23 +15,29 @@ def _rate(k: int, n: int) -> str:
 
 
 def survey_table(frame: pd.DataFrame) -> str:
-    """Markdown: per kind, worlds drawn, rejected % (and why), the expert's success % on the
-    kept ones, its decision time and the time of the check (the expert's set-up and first episode)."""
+    """Markdown: per kind, worlds drawn, rejected % (and why), the expert's success % on its first
+    episode of the worlds with a route and on a second episode of the kept ones, its decision time
+    and the time of the check (the expert's set-up and first episode)."""
     lines = [
         "# The training stream, surveyed",
         "",
-        "Rejected: the mission's geometry is refused, or the expert's first episode fails. Expert: "
-        "its success on a second episode (another start jitter) of each kept world. Wilson 95% intervals.",
+        "Rejected: the mission's geometry is refused, the expert's lattice has no route from the start "
+        "(`no route`: the world's fault), or the expert's first episode fails (its own). First episode: "
+        "the expert's success on the worlds with a route. Kept: its success on a second episode "
+        "(another start jitter) of each kept world. Wilson 95% intervals.",
         "",
-        "| kind | worlds | rejected % | why rejected | expert success % (kept) | decision p50 ms | check s (median) |",
-        "|---|---|---|---|---|---|---|",
+        "| kind | worlds | rejected % | why rejected | expert, first episode % (with a route) "
+        "| expert, second episode % (kept) | decision p50 ms | check s (median) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for kind, g in frame.groupby("kind", sort=False):
         kept = g[g.accepted.astype(bool)]
         why = g[~g.accepted.astype(bool)].reason.str.split(":").str[0].value_counts()
+        flown = g[~g.reason.str.startswith(("geometry", "no route"))]
         lines.append(
             f"| {kind} | {len(g)} | {_rate(len(g) - len(kept), len(g))} | "
             f"{', '.join(f'{r} {c}' for r, c in why.items()) or '-'} | "
+            f"{_rate(len(kept), len(flown))} | "
             f"{_rate(int((kept.outcome == 'success').sum()), len(kept))} | "
             f"{kept.decision_p50_ms.median():.2f} | {g.check_s.median():.1f} |")
     return "\n".join(lines) + "\n"

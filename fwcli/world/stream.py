@@ -43,6 +43,10 @@ BOUNDS_MARGIN_M = 2.5 * TURN_RADIUS_M
 """Room beyond start and target for a wide pass to come back (at least 2 R)."""
 CLEAR_RADIUS_M = 80.0
 """No obstacle stands within this of a field world's start or target."""
+START_SECTOR_M = 1.5 * TURN_RADIUS_M
+START_SECTOR_DEG = 60.0
+"""Nor within this of the start and this far either side of its heading: room to roll into a
+turn (the X8 needs a second or so to bank) before the first obstacle."""
 # Flight levels the paper kinds' lanes are flyable at (below roofs and rims, above the ground).
 PAPER_ALTITUDES_M = {"city": (25.0, 60.0), "line-cruising": (25.0, 60.0), "valley": (30.0, 80.0)}
 
@@ -142,7 +146,7 @@ def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator) -> tupl
     altitude = float(np.round(ground(0.0, 0.0) + agl, 1))
     parts: list[trimesh.Trimesh] = []
     if kind == "field":
-        ground, parts, counts = _field_obstacles(rng, ground, start, target, lo, hi, altitude)
+        ground, parts, counts = _field_obstacles(rng, ground, start, heading, target, lo, hi, altitude)
         params.update(counts)
     xs = np.arange(lo[0] - 40.0, hi[0] + 41.0, 10.0)
     ys = np.arange(lo[1] - 40.0, hi[1] + 41.0, 10.0)
@@ -157,7 +161,7 @@ def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator) -> tupl
     return gen, params
 
 
-def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, target: np.ndarray,
+def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, heading: float, target: np.ndarray,
                      lo: np.ndarray, hi: np.ndarray, altitude: float):
     """Obstacles of mixed shapes, half of them near the straight line from start to target."""
     area_km2 = float(np.prod(hi - lo)) / 1e6
@@ -175,7 +179,12 @@ def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, target
         return lo + rng.random(2) * (hi - lo)
 
     def clear_of_ends(p: np.ndarray, r: float) -> bool:
-        return min(np.linalg.norm(p - start), np.linalg.norm(p - target)) > CLEAR_RADIUS_M + r
+        """The disc (p, r) misses the discs round start and target and the sector ahead of the start."""
+        d = float(np.linalg.norm(p - start))
+        if min(d, float(np.linalg.norm(p - target))) <= CLEAR_RADIUS_M + r:
+            return False
+        off = abs(math.remainder(math.atan2(p[1] - start[1], p[0] - start[0]) - heading, 2 * math.pi))
+        return d > START_SECTOR_M + r or off > math.radians(START_SECTOR_DEG) + math.asin(min(1.0, r / d))
 
     for _ in range(n):
         kind = rng.choice(["pillars", "boxes", "walls", "hills", "cables"], p=[0.3, 0.3, 0.12, 0.13, 0.15])
@@ -218,7 +227,8 @@ def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, target
             span = float(rng.uniform(60, 160))
             d = across if rng.random() < 0.7 else np.array([math.cos(yaw), math.sin(yaw)])
             a, b = p - d * span / 2, p + d * span / 2
-            if not (clear_of_ends(a, 5) and clear_of_ends(b, 5) and clear_of_ends(p, 5)):
+            # Along the whole span: a cable may cross the sector ahead of the start.
+            if not all(clear_of_ends(a + (b - a) * t, 10) for t in np.linspace(0, 1, 17)):
                 continue
             z = altitude + float(rng.uniform(-15, 15))
             for q in (a, b):
