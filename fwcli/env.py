@@ -250,11 +250,11 @@ class StreamEnv(FixedWingAvoidEnv):
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
                  memory: bool = False, labels: bool = False):
         from fwcli.learning.worlds import WorldStream
-        from fwcli.world.stream import STREAM_KINDS
+        from fwcli.world.stream import BASE_KINDS
 
         if episodes_per_world < 1:
             raise ValueError("episodes_per_world must be >= 1")
-        self.worlds = WorldStream(run_seed, stream, kinds or STREAM_KINDS,
+        self.worlds = WorldStream(run_seed, stream, kinds or BASE_KINDS,
                                   make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source))
         self.world, sim = next(self.worlds)
         super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels)

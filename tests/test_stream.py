@@ -14,6 +14,7 @@ from fwcli.learning.worlds import (
     VALIDATION_SEED,
     WorldStream,
     partition,
+    stream_kinds,
     stream_seed,
 )
 from fwcli.world import geometry as geo
@@ -22,6 +23,11 @@ from fwcli.world.generators import TURN_RADIUS_M
 from fwcli.world.scene import geometry_sha256
 from fwcli.world.stream import (
     ALTITUDE_AGL_M,
+    BASE_KINDS,
+    HARD_DIFFICULTY,
+    HARD_KINDS,
+    PAPER_ALTITUDES_M,
+    STREAM_KINDS,
     DISTANCE_M,
     MAX_BEARING_DEG,
     START_SECTOR_DEG,
@@ -97,6 +103,33 @@ def test_a_world_without_a_route_is_rejected_before_the_expert_flies(monkeypatch
     assert (verdict.accepted, verdict.reason, verdict.fly_s) == (False, "no route", 0.0)
 
 
+@pytest.mark.parametrize("kind", HARD_KINDS)
+def test_drawn_hard_worlds_keep_to_their_ranges_and_stay_flyable_by_construction(kind):
+    for seed in range(1, 5):
+        w = stream_world(kind, seed)
+        (path,) = w.mission.paths
+        assert HARD_DIFFICULTY[0] <= w.params["difficulty"] <= HARD_DIFFICULTY[1]
+        assert PAPER_ALTITUDES_M[kind][0] <= w.mission.altitude_m <= PAPER_ALTITUDES_M[kind][1]
+        assert geo.min_turn_radius_m(path.expected_array) >= 1.1 * TURN_RADIUS_M, w.params
+        x, y = path.target_xy
+        assert w.scene.bounds_min[0] <= x - 2 * TURN_RADIUS_M and x + 2 * TURN_RADIUS_M <= w.scene.bounds_max[0]
+        assert w.scene.bounds_min[1] <= y - 2 * TURN_RADIUS_M and y + 2 * TURN_RADIUS_M <= w.scene.bounds_max[1]
+        if kind == "city-hard":
+            # The block stands where drawn: see_m ahead of the jog, across the avenue it leaves.
+            jog_x, avenue_y = ((w.params["early_m"], 300.0) if path.name == "b-a-b"
+                               else (w.params["late_m"], 100.0 if path.name == "a-to-b" else 500.0))
+            hit, _, _ = w.scene.mesh.ray.intersects_location([[jog_x, avenue_y, w.mission.altitude_m]], [[1.0, 0.0, 0.0]],
+                                                             multiple_hits=False)
+            assert hit[0][0] - jog_x == pytest.approx(w.params["see_m"], abs=0.01), w.params
+
+
+def test_a_hard_city_refuses_jogs_that_do_not_fit():
+    from fwcli.world.generators import hard_city
+
+    with pytest.raises(ValueError, match="do not fit"):
+        hard_city(1, 0.5, early_m=200.0, late_m=300.0)
+
+
 def test_a_stream_world_is_a_function_of_its_kind_and_seed():
     a, b, c = stream_world("field", 11), stream_world("field", 11), stream_world("field", 12)
     assert geometry_sha256(a.scene.mesh) == geometry_sha256(b.scene.mesh) != geometry_sha256(c.scene.mesh)
@@ -162,10 +195,11 @@ def test_training_runs_on_the_stream_and_says_so(tmp_path):
 
     from fwcli.learning.train import train_method
 
-    final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream",
+    final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream-hard",
                          episodes_per_world=1)
     manifest = json.loads(final.with_suffix(".json").read_text())
-    assert manifest["worlds"] == "stream" and manifest["episodes_per_world"] == 1
+    assert manifest["worlds"] == "stream-hard" and manifest["episodes_per_world"] == 1
+    assert manifest["kinds"] == list(STREAM_KINDS) and stream_kinds("stream") == BASE_KINDS
     assert manifest["episodes"] >= 2
     with pytest.raises(ValueError, match="worlds"):
         train_method("ppo", 1, 0, tmp_path / "other", worlds="everywhere")

@@ -100,7 +100,7 @@ def build(
 
 @app.command("survey")
 def survey(
-    kinds: Annotated[str, typer.Option(help="Comma-separated stream kinds.")] = "city,line-cruising,valley,open,field",
+    kinds: Annotated[str, typer.Option(help="Comma-separated stream kinds (the hard tier's too: city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley,open,field",
     worlds: Annotated[int, typer.Option(help="Worlds of each kind.", min=1)] = 300,
     workers: Annotated[int, typer.Option(help="Worker processes (the rows are the same for any number).", min=1)] = 1,
     out: Annotated[Path, typer.Option(help="Directory for survey.csv and survey.md.", file_okay=False)] = Path("runs/survey"),

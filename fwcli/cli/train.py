@@ -23,7 +23,7 @@ def train(
     backend: Annotated[str, typer.Option(help="Where the envs run: local processes, or ray actors (dagger, ipo, ppo; pip install -e \".\\[ray]\"). The learner stays here.")] = "local",
     address: AddressOption = None,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
-    worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of every kind each --episodes-per-world episodes (the default); fixed: the nine worlds of seeds 1-3 the shipped policies trained on.")] = "stream",
+    worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of the five base kinds each --episodes-per-world episodes (the default); stream-hard: the hard tier's three kinds too, at drawn difficulties; fixed: the nine worlds of seeds 1-3 the first shipped policies trained on.")] = "stream",
     episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream: episodes flown in each world before the next.", min=1)] = 4,
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
@@ -41,6 +41,7 @@ def train(
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of, run_tag
+    from fwcli.learning.worlds import WORLD_MODES
     from fwcli.learning.train import policy_stem, train_method
     from fwcli.methods.ipo import IMITATION_MODES
     from fwcli.perception.weights import read_manifest
@@ -49,8 +50,8 @@ def train(
 
     if method not in TRAINABLE:
         raise UserError(f"unknown method '{method}' (choose from {', '.join(TRAINABLE)})")
-    if worlds not in ("stream", "fixed"):
-        raise UserError(f"--worlds must be stream or fixed, got '{worlds}'")
+    if worlds not in WORLD_MODES:
+        raise UserError(f"--worlds must be one of {', '.join(WORLD_MODES)}, got '{worlds}'")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (memory or label_temperature is not None) and method != "dagger":

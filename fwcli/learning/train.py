@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from fwcli.cluster import LOCAL, Backend
-from fwcli.learning.worlds import TRAIN_SEEDS, WORLD_MODES
+from fwcli.learning.worlds import TRAIN_SEEDS, WORLD_MODES, stream_kinds
 from fwcli.perception.weights import beside, read_manifest
 
 
@@ -46,8 +46,9 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
     if worlds not in WORLD_MODES:
         raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
-    where = ({"worlds": "stream", "episodes_per_world": episodes_per_world, "stream_seed": seed}
-             if worlds == "stream" else {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)})
+    where = ({"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
+              "stream_seed": seed}
+             if worlds != "fixed" else {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)})
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where}
     if method == "dagger":
         from fwcli.learning.dagger import DaggerConfig, train_dagger

@@ -38,19 +38,20 @@ def method_config(method: str, episodes: int, seed: int, entropy: float | None) 
 
 def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world: int = 4, memory: bool = False,
              labels: bool = False) -> Callable[[], gym.Env]:
-    """A thunk for training env process ``index``, the shipped encoder in it: the stream (its
-    own stream of fresh worlds, from the run's seed) or the fixed nine worlds; ``memory`` and
+    """A thunk for training env process ``index``, the shipped encoder in it: a stream (its
+    own stream of fresh worlds, from the run's seed; ``stream-hard`` adds the hard tier's kinds)
+    or the fixed nine worlds; ``memory`` and
     ``labels`` as ``FixedWingAvoidEnv`` takes them."""
     def thunk() -> gym.Env:
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
         from fwcli.env import MultiWorldEnv, RewardConfig, StreamEnv
-        from fwcli.learning.worlds import TRAIN_SEEDS, training_worlds
+        from fwcli.learning.worlds import TRAIN_SEEDS, stream_kinds, training_worlds
         from fwcli.perception.models import load_encoder
 
         reward_config = reward or RewardConfig()
-        if worlds == "stream":
-            return StreamEnv(seed, index, episodes_per_world, reward=reward_config, encoder=load_encoder(),
-                             memory=memory, labels=labels)
+        if worlds != "fixed":
+            return StreamEnv(seed, index, episodes_per_world, stream_kinds(worlds), reward=reward_config,
+                             encoder=load_encoder(), memory=memory, labels=labels)
         return MultiWorldEnv(training_worlds(TRAIN_SEEDS), reward=reward_config, encoder=load_encoder(),
                              memory=memory, labels=labels)
     return thunk

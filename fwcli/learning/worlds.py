@@ -23,7 +23,7 @@ from fwcli.world.build import GEO, SHIPPED_SEED, generate, mission_from, scene_n
 from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
-from fwcli.world.stream import STREAM_KINDS, StreamWorld, stream_world
+from fwcli.world.stream import BASE_KINDS, STREAM_KINDS, StreamWorld, stream_world
 
 TRAIN_SEEDS = (1, 2, 3)
 """The fixed training worlds (``fwcli train --worlds fixed``)."""
@@ -32,7 +32,13 @@ VALIDATION_SEED = 4
 VALIDATION_RANGE = range(900_000, 901_000)
 """Validation worlds of the stream's kinds."""
 STREAM_SEED_LIMIT = 2**31
-WORLD_MODES = ("stream", "fixed")
+WORLD_MODES = ("stream", "stream-hard", "fixed")
+"""stream: the base kinds; stream-hard: and the hard tier's; fixed: the nine worlds of seeds 1-3."""
+
+
+def stream_kinds(worlds: str) -> tuple[str, ...]:
+    """The kinds a stream mode draws."""
+    return STREAM_KINDS if worlds == "stream-hard" else BASE_KINDS
 
 
 def partition(seed: int) -> str:
@@ -116,7 +122,7 @@ class WorldStream:
     world's seed ``stream_seed(run_seed, stream, n)``. Yields each with its simulation (built
     once: the check flies in it too); counts what it rejects, per kind."""
 
-    def __init__(self, run_seed: int, stream: int = 0, kinds: tuple[str, ...] = STREAM_KINDS, check: bool = True,
+    def __init__(self, run_seed: int, stream: int = 0, kinds: tuple[str, ...] = BASE_KINDS, check: bool = True,
                  make_sim=None):
         unknown = sorted(set(kinds) - set(STREAM_KINDS))
         if unknown or not kinds:

@@ -224,10 +224,14 @@ def jog_length_m(dy_m: float) -> float:
     return 2 * JOG_RADIUS_M * math.sin(t) + straight * math.cos(t)
 
 
-def hard_city(seed: int = 0, difficulty: float = 1.0) -> GeneratedScene:
+def hard_city(seed: int = 0, difficulty: float = 1.0, early_m: float = 120.0, late_m: float = 520.0,
+              see_m: float = 180.0) -> GeneratedScene:
     """The city's hard tier: dense blocks, and every avenue a path flies is blocked by a building
     across it; the way on is a cross street to the next avenue, 180 m short of the block (within
     the camera's 200 m range when the turn must begin).
+
+    ``early_m`` / ``late_m``: where the jogs begin (x, m; the training stream draws them), the
+    blocks ``see_m`` beyond.
 
     Paths: ``a-to-b`` (the south avenue, blocked; through a cross street to the middle one),
     ``c-to-b`` (likewise from the north), ``b-a-b`` (the middle avenue, blocked early: south,
@@ -244,9 +248,10 @@ def hard_city(seed: int = 0, difficulty: float = 1.0) -> GeneratedScene:
     cross_width = 140.0 - 40.0 * difficulty
     tall_fraction = 0.8 + 0.2 * difficulty
     jog = jog_length_m(200.0)
-    # Where each jog starts, and the block each one avoids (180 m on, on the avenue it leaves).
-    early, late = 120.0, 520.0
-    see_m = 180.0
+    # Where each jog starts, and the block each one avoids (see_m on, on the avenue it leaves).
+    early, late = early_m, late_m
+    if not (60.0 <= early and early + jog + 60.0 <= late and late + jog + 60.0 <= 980.0 and 100.0 <= see_m <= 200.0):
+        raise ValueError(f"jogs at {early:.0f} and {late:.0f} m (blocks {see_m:.0f} m on) do not fit the avenues")
     jogs = {"a-to-b": [("a", "b", late)], "c-to-b": [("c", "b", late)],
             "b-a-b": [("b", "a", early), ("a", "b", late)]}
     blocks = {("b", early + see_m), ("a", late + see_m), ("c", late + see_m)}

@@ -2,7 +2,8 @@
 and one mission each.
 
 Kinds: the paper's three (city, line-cruising, valley) with their generators' parameters drawn
-within flyable limits and one of their lanes flown at a drawn altitude; ``open`` (ground alone,
+within flyable limits and one of their lanes flown at a drawn altitude (and the hard tier's
+three, ``city-hard`` etc., at a drawn difficulty); ``open`` (ground alone,
 flat or rolling) and ``field`` (pillars, boxes, walls with a gap, hills, poles with a cable, at a
 drawn density) with the whole mission drawn: altitude 20-120 m above the start's ground, any
 start heading, the target 600-1500 m away at up to +-120 deg off it, and the scene's bounds
@@ -21,13 +22,16 @@ import numpy as np
 import trimesh
 
 from fwcli.world import geometry as geo
-from fwcli.world.build import GEO, BuiltScene, mission_from, write_world
+from fwcli.world.build import GEO, BuiltScene, base_kind, mission_from, write_world
 from fwcli.world.generators import (
     TURN_RADIUS_M,
     FlightPath,
     GeneratedScene,
     city,
     finish_mesh,
+    hard_city,
+    hard_line_cruising,
+    jog_length_m,
     line_cruising,
     turn_then_straight,
     valley,
@@ -35,7 +39,11 @@ from fwcli.world.generators import (
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
 
-STREAM_KINDS = ("city", "line-cruising", "valley", "open", "field")
+BASE_KINDS = ("city", "line-cruising", "valley", "open", "field")
+"""What ``--worlds stream`` trains on."""
+HARD_KINDS = ("city-hard", "line-cruising-hard", "valley-hard")
+"""The hard tier's generators at a drawn difficulty and layout: ``--worlds stream-hard`` adds them."""
+STREAM_KINDS = BASE_KINDS + HARD_KINDS
 ALTITUDE_AGL_M = (20.0, 120.0)
 DISTANCE_M = (600.0, 1500.0)
 MAX_BEARING_DEG = 120.0
@@ -48,7 +56,10 @@ START_SECTOR_DEG = 60.0
 """Nor within this of the start and this far either side of its heading: room to roll into a
 turn (the X8 needs a second or so to bank) before the first obstacle."""
 # Flight levels the paper kinds' lanes are flyable at (below roofs and rims, above the ground).
-PAPER_ALTITUDES_M = {"city": (25.0, 60.0), "line-cruising": (25.0, 60.0), "valley": (30.0, 80.0)}
+PAPER_ALTITUDES_M = {"city": (25.0, 60.0), "line-cruising": (25.0, 60.0), "valley": (30.0, 80.0),
+                     # above the low lines' cables, the sills and a hard city's low roofs
+                     "city-hard": (30.0, 50.0), "line-cruising-hard": (35.0, 55.0), "valley-hard": (40.0, 70.0)}
+HARD_DIFFICULTY = (0.3, 1.0)
 
 
 @dataclass(frozen=True)
@@ -75,7 +86,7 @@ def stream_world(kind: str, seed: int) -> StreamWorld:
     else:
         gen, params = _drawn_mission_world(kind, seed, rng)
     name = f"stream-{kind}-s{seed}"
-    scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max, geo=GEO[kind],
+    scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max, geo=GEO[base_kind(kind)],
                   mesh_path=Path(f"<generated {name}>"), meta={"generator": f"stream:{kind}", "seed": seed, **params})
     mission = mission_from(gen, name, name)
     # Time enough for twice the expected path (the default 60 s is sized for the paper's lanes).
@@ -85,6 +96,8 @@ def stream_world(kind: str, seed: int) -> StreamWorld:
 
 
 def _paper_kind(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
+    if kind in HARD_KINDS:
+        return _hard_kind(kind, seed, rng)
     if kind == "city":
         p = {"towers": tuple(int(n) for n in rng.integers(0, 4, 3)), "tall_fraction": float(rng.uniform(0.5, 0.95)),
              "tower_height_m": (float(rng.uniform(45, 80)), float(rng.uniform(90, 150)))}
@@ -100,6 +113,21 @@ def _paper_kind(kind: str, seed: int, rng: np.random.Generator) -> tuple[Generat
     a_max = wavelength**2 / (4 * math.pi**2 * 1.15 * TURN_RADIUS_M)
     p = {"wavelength_m": wavelength, "amplitude_m": float(rng.uniform(0.5 * a_max, a_max)),
          "pillar_height_m": (float(rng.uniform(85, 100)), float(rng.uniform(100, 130)))}
+    return valley(seed, **p), p
+
+
+def _hard_kind(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
+    """The hard tier's generators at a drawn difficulty; the city's jogs and blocks where drawn
+    (the shipped hard city's stand where a policy could learn them by the target's distance)."""
+    p: dict[str, Any] = {"difficulty": round(float(rng.uniform(*HARD_DIFFICULTY)), 3)}
+    if kind == "city-hard":
+        jog = jog_length_m(200.0)
+        early = float(rng.uniform(60.0, 180.0))
+        p.update(early_m=round(early, 1), late_m=round(float(rng.uniform(early + jog + 60.0, 980.0 - jog - 60.0)), 1),
+                 see_m=round(float(rng.uniform(150.0, 200.0)), 1))
+        return hard_city(seed, **p), p
+    if kind == "line-cruising-hard":
+        return hard_line_cruising(seed, **p), p
     return valley(seed, **p), p
 
 
