@@ -24,7 +24,7 @@ def train(
     address: AddressOption = None,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
     worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of the five base kinds each --episodes-per-world episodes (the default); stream-hard: the hard tier's three kinds too, at drawn difficulties; fixed: the nine worlds of seeds 1-3 the first shipped policies trained on.")] = "stream",
-    episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream: episodes flown in each world before the next.", min=1)] = 4,
+    episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream or stream-hard: episodes flown in each world before the next.", min=1)] = 4,
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
     init: Annotated[str | None, typer.Option(help="ipo, ppo: start from this policy (a shipped one's name, e.g. dagger, or a policy file); the critic learns alone for --critic-warmup updates first.")] = None,

@@ -40,8 +40,7 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
              labels: bool = False) -> Callable[[], gym.Env]:
     """A thunk for training env process ``index``, the shipped encoder in it: a stream (its
     own stream of fresh worlds, from the run's seed; ``stream-hard`` adds the hard tier's kinds)
-    or the fixed nine worlds; ``memory`` and
-    ``labels`` as ``FixedWingAvoidEnv`` takes them."""
+    or the fixed nine worlds; ``memory`` and ``labels`` as ``FixedWingAvoidEnv`` takes them."""
     def thunk() -> gym.Env:
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
         from fwcli.env import MultiWorldEnv, RewardConfig, StreamEnv
