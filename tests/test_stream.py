@@ -24,14 +24,14 @@ from fwcli.world.scene import geometry_sha256
 from fwcli.world.stream import (
     ALTITUDE_AGL_M,
     BASE_KINDS,
+    DISTANCE_M,
     HARD_DIFFICULTY,
     HARD_KINDS,
-    PAPER_ALTITUDES_M,
-    STREAM_KINDS,
-    DISTANCE_M,
     MAX_BEARING_DEG,
+    PAPER_ALTITUDES_M,
     START_SECTOR_DEG,
     START_SECTOR_M,
+    STREAM_KINDS,
     stream_world,
 )
 
@@ -85,7 +85,7 @@ def test_a_field_world_leaves_room_to_turn_ahead_of_its_start():
         assert first.min() > START_SECTOR_M, (seed, first.min())
 
 
-def test_a_world_without_a_route_is_rejected_before_the_expert_flies(monkeypatch):
+def test_a_world_without_a_route_is_rejected_before_the_expert_flies():
     import dataclasses
 
     import trimesh
@@ -98,7 +98,8 @@ def test_a_world_without_a_route_is_rejected_before_the_expert_flies(monkeypatch
     # A ring wall round the target, above flight level: no arc reaches the goal disc.
     ring = trimesh.creation.annulus(r_min=60.0, r_max=64.0, height=400.0)
     ring.apply_translation([*path.target_xy, 0.0])
-    walled = dataclasses.replace(w, scene=dataclasses.replace(w.scene, mesh=trimesh.util.concatenate([w.scene.mesh, ring])))
+    mesh = trimesh.util.concatenate([w.scene.mesh, ring])
+    walled = dataclasses.replace(w, scene=dataclasses.replace(w.scene, mesh=mesh))
     verdict = check_flyable(walled)
     assert (verdict.accepted, verdict.reason, verdict.fly_s) == (False, "no route", 0.0)
 
@@ -118,8 +119,8 @@ def test_drawn_hard_worlds_keep_to_their_ranges_and_stay_flyable_by_construction
             # The block stands where drawn: see_m ahead of the jog, across the avenue it leaves.
             jog_x, avenue_y = ((w.params["early_m"], 300.0) if path.name == "b-a-b"
                                else (w.params["late_m"], 100.0 if path.name == "a-to-b" else 500.0))
-            hit, _, _ = w.scene.mesh.ray.intersects_location([[jog_x, avenue_y, w.mission.altitude_m]], [[1.0, 0.0, 0.0]],
-                                                             multiple_hits=False)
+            origin = [[jog_x, avenue_y, w.mission.altitude_m]]
+            hit, _, _ = w.scene.mesh.ray.intersects_location(origin, [[1.0, 0.0, 0.0]], multiple_hits=False)
             assert hit[0][0] - jog_x == pytest.approx(w.params["see_m"], abs=0.01), w.params
 
 

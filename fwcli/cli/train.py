@@ -41,8 +41,8 @@ def train(
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of, run_tag
-    from fwcli.learning.worlds import WORLD_MODES
     from fwcli.learning.train import policy_stem, train_method
+    from fwcli.learning.worlds import WORLD_MODES
     from fwcli.methods.ipo import IMITATION_MODES
     from fwcli.perception.weights import read_manifest
     from fwcli.provenance import command

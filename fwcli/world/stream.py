@@ -86,8 +86,9 @@ def stream_world(kind: str, seed: int) -> StreamWorld:
     else:
         gen, params = _drawn_mission_world(kind, seed, rng)
     name = f"stream-{kind}-s{seed}"
-    scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max, geo=GEO[base_kind(kind)],
-                  mesh_path=Path(f"<generated {name}>"), meta={"generator": f"stream:{kind}", "seed": seed, **params})
+    scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max,
+                  geo=GEO[base_kind(kind)], mesh_path=Path(f"<generated {name}>"),
+                  meta={"generator": f"stream:{kind}", "seed": seed, **params})
     mission = mission_from(gen, name, name)
     # Time enough for twice the expected path (the default 60 s is sized for the paper's lanes).
     length = float(geo.arc_length(gen.paths[0].expected)[-1])
