@@ -60,8 +60,9 @@ Command = Waypoint | Bank
 class Observation:
     """What a method may see: the depth image, its own state and the goal. Never the scene."""
 
-    depth: np.ndarray = field(repr=False)
-    """(H, W) float32 z-depth, metres; NaN where a depth source has no estimate."""
+    depth: np.ndarray | None = field(repr=False)
+    """(H, W) float32 z-depth, metres; NaN where a depth source has no estimate. None for a
+    method that says it reads none (``reads_depth = False``)."""
     t_s: float
     position: tuple[float, float, float]
     course_rad: float

@@ -85,7 +85,7 @@ class Simulation:
 
     # -- episode ---------------------------------------------------------------------------
 
-    def reset(self, spec: EpisodeSpec) -> Observation:
+    def reset(self, spec: EpisodeSpec, render_depth: bool = True) -> Observation:
         self.spec = spec
         # A depth source's draws are a function of the episode, so the same for any worker count.
         self._depth_rng = np.random.default_rng([spec.seed, spec.index])
@@ -99,7 +99,7 @@ class Simulation:
         self._command = None
         self._state = self.aircraft.state()
         self._record(self._state)
-        return self.observe()
+        return self.observe(render_depth)
 
     @property
     def t_s(self) -> float:
@@ -109,12 +109,16 @@ class Simulation:
     def state(self) -> FlightState:
         return self._state
 
-    def observe(self) -> Observation:
+    def observe(self, render_depth: bool = True) -> Observation:
+        """The observation now; ``render_depth=False`` leaves its depth None, for a method that
+        reads none (the expert), whose frames cost a quarter of its episode."""
         s = self._state
         pose = (s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
-        depth = self.camera.render(*pose)
-        if self.depth_source is not None:
-            depth = self.depth_source(depth, pose, self._depth_rng, lambda: self._rgb(pose))
+        depth = None
+        if render_depth:
+            depth = self.camera.render(*pose)
+            if self.depth_source is not None:
+                depth = self.depth_source(depth, pose, self._depth_rng, lambda: self._rgb(pose))
         return Observation(
             depth=depth, t_s=s.t_s, position=s.position, course_rad=s.course_rad,
             heading_rad=s.heading_rad, bank_rad=s.roll_rad,

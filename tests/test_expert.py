@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 import trimesh
 
@@ -103,3 +104,28 @@ def test_the_expert_turns_back_for_a_target_behind_it(tmp_path):
 def test_the_expert_refuses_to_fly_blind():
     with pytest.raises(RuntimeError, match="see_scene"):
         Expert().reset(None, None)
+
+
+def test_without_frames_the_expert_flies_the_same_episode(tmp_path):
+    """The expert says it reads no depth, so the runner renders none; rendering them (as a
+    method that reads them gets) must not change a single step of its flight."""
+    class Seeing(Expert):
+        reads_depth = True
+
+        def act(self, obs):
+            self.shapes.append(None if obs.depth is None else obs.depth.shape)
+            return super().act(obs)
+
+    _, mission_toml = write_world(tmp_path, [((500.0, 0.0, 50.0), (6.0, 160.0, 100.0))], start=(40.0, 0.0),
+                                  target=(1000.0, 0.0), bounds=BOUNDS, episodes=1)
+    mission, scene = load_mission(mission_toml)
+    runs = {}
+    for cls in (Seeing, type("Blind", (Seeing,), {"reads_depth": False})):
+        expert = cls(ExpertConfig())
+        expert.shapes = []
+        runs[cls.reads_depth] = (run_episode(Simulation(scene, mission), expert, episode_spec(mission, 0, 0), 0),
+                                 expert.shapes)
+    (seeing, seen), (blind, unseen) = runs[True], runs[False]
+    assert set(unseen) == {None} and None not in seen and len(seen) == len(unseen) > 10
+    pd.testing.assert_frame_equal(seeing.trajectory, blind.trajectory)
+    assert seeing.row["outcome"] == blind.row["outcome"] == "success"

@@ -37,7 +37,8 @@ def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int, l
     UAV flies on meanwhile under the one before (at the first, on its initial course)."""
     mission = sim.mission
     t_start = time.perf_counter()
-    obs = sim.reset(spec)
+    render = getattr(method, "reads_depth", True)
+    obs = sim.reset(spec, render)
     if getattr(method, "privileged", False):
         method.see_scene(sim.scene)  # a privileged method (the expert) sees the scene itself
     method.reset(mission, spec)
@@ -63,7 +64,7 @@ def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int, l
             outcome = sim.advance(left, command)
         previous = command
         if outcome is None:
-            obs = sim.observe()
+            obs = sim.observe(render)
     trajectory = sim.trajectory()
     expected = mission.path(spec.path).expected_array
     row = {

@@ -17,7 +17,8 @@ class Method(Protocol):
 
     A privileged method (the expert: a teacher and a ceiling) also has ``privileged = True`` and
     ``see_scene(scene)``, which the runner calls before each episode; no other method sees the
-    scene."""
+    scene. A method that never reads the depth image may say ``reads_depth = False``: the runner
+    then renders none (its observations' ``depth`` is None)."""
 
     name: str
     decision_period_s: float | None
@@ -38,6 +39,7 @@ class Direct:
     """Fly straight at the target and ignore the camera: the floor any avoider must beat."""
 
     name = "direct"
+    reads_depth = False
     decision_period_s: float | None = None
     stat_names: tuple[str, ...] = ()
 

@@ -80,6 +80,7 @@ class Expert:
 
     name = "expert"
     privileged = True
+    reads_depth = False  # it sees the scene, not the camera
     decision_period_s: float | None = None
     stat_names = ("expert_blocked",)
 
