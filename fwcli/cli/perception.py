@@ -15,48 +15,72 @@ app = typer.Typer(help="Depth frames, the StarNet-style encoder and monocular de
 @app.command("collect")
 def collect(
     out: Annotated[Path, typer.Option(help="Where to write the frames (.npz).")] = Path("runs/perception/train.npz"),
-    seeds: Annotated[str, typer.Option(help="Generator seeds of the worlds, comma-separated (0 = the shipped scenes, held out).")] = "1,2,3",
-    frames: Annotated[int, typer.Option(help="Frames per scene.", min=1)] = 300,
-    sample_seed: Annotated[int, typer.Option(help="Seed of the pose sampling.", min=0)] = 0,
+    worlds: Annotated[str, typer.Option(help="fixed: poses along the paths of generated worlds of --seeds (depth and RGB); stream or stream-hard: the frames --methods see flying --count worlds of the training stream (depth only).")] = "fixed",
+    seeds: Annotated[str, typer.Option(help="fixed: generator seeds of the worlds, comma-separated (0 = the shipped scenes, held out).")] = "1,2,3",
+    frames: Annotated[int, typer.Option(help="fixed: frames per scene.", min=1)] = 300,
+    sample_seed: Annotated[int, typer.Option(help="fixed: seed of the pose sampling; stream: the stream's seed.", min=0)] = 0,
+    count: Annotated[int, typer.Option(help="stream: worlds to fly, the kinds in turn.", min=1)] = 40,
+    methods: Annotated[str, typer.Option(help="stream: methods that fly one episode each in every world.")] = "expert",
+    every: Annotated[int, typer.Option(help="stream: keep every n-th decision's frame.", min=1)] = 1,
 ) -> None:
-    """Render depth and RGB frames along the missions' paths in generated worlds."""
+    """Render depth frames (and RGB, for --worlds fixed) for training perception, never in the
+    shipped or validation worlds unless --seeds says 0."""
     import numpy as np
 
     from fwcli.errors import UserError
-    from fwcli.perception.dataset import CollectConfig
+    from fwcli.learning.worlds import WORLD_MODES, stream_kinds
+    from fwcli.perception.dataset import CollectConfig, FlownConfig, collect_flown
     from fwcli.perception.dataset import collect as collect_frames
 
-    try:
-        seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
-    except ValueError:
-        raise UserError(f"--seeds must be comma-separated whole numbers, got '{seeds}'") from None
-    if not seed_list or any(s < 0 for s in seed_list):
-        raise UserError("--seeds needs at least one seed >= 0")
-    config = CollectConfig(seeds=seed_list, frames_per_scene=frames, sample_seed=sample_seed)
-    total = len(config.kinds) * len(seed_list) * frames
-    with progress() as bar:
-        task = bar.add_task("frames", total=total)
-        data = collect_frames(config, on_frame=lambda k: bar.advance(task, k))
+    if worlds not in WORLD_MODES:
+        raise UserError(f"--worlds must be one of {', '.join(WORLD_MODES)}, got '{worlds}'")
+    if worlds == "fixed":
+        try:
+            seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
+        except ValueError:
+            raise UserError(f"--seeds must be comma-separated whole numbers, got '{seeds}'") from None
+        if not seed_list or any(s < 0 for s in seed_list):
+            raise UserError("--seeds needs at least one seed >= 0")
+        config = CollectConfig(seeds=seed_list, frames_per_scene=frames, sample_seed=sample_seed)
+        with progress() as bar:
+            task = bar.add_task("frames", total=len(config.kinds) * len(seed_list) * frames)
+            data = collect_frames(config, on_frame=lambda k: bar.advance(task, k))
+    else:
+        from fwcli.methods.registry import make_method
+
+        method_list = tuple(m.strip() for m in methods.split(",") if m.strip())
+        if not method_list:
+            raise UserError("--methods needs at least one method")
+        for m in method_list:
+            make_method(m)  # a one-line error for an unknown one, before any flying
+        flown = FlownConfig(kinds=stream_kinds(worlds), worlds=count, methods=method_list, every=every,
+                            run_seed=sample_seed)
+        with progress() as bar:
+            task = bar.add_task("stream worlds", total=count)
+            data = collect_flown(flown, on_world=lambda k: bar.advance(task, k))
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, **data)
-    out_console.print(f"wrote {len(data['depth'])} frames from {', '.join(map(str, data['scene_names']))} to {out}")
+    out_console.print(f"wrote {len(data['depth'])} frames from {len(data['scene_names'])} worlds to {out}")
 
 
-def _train(kind: str, data: Path, held_out: Path | None, epochs: int, batch: int, lr: float, seed: int, out: Path) -> None:
+def _train(kind: str, data: Path, held_out: Path | None, epochs: int, batch: int, lr: float, seed: int, out: Path,
+           encoder_config=None, band_weight: float = 1.0) -> None:
     import numpy as np
 
     from fwcli.errors import UserError
+    from fwcli.perception.encoder import EncoderConfig
     from fwcli.perception.train import TrainConfig, steps_per_run, train_model
 
     if not data.is_file():
         raise UserError(f"{data}: no such data file (make one with 'fwcli perception collect')")
-    config = TrainConfig(epochs=epochs, batch=batch, lr=lr, seed=seed)
+    config = TrainConfig(epochs=epochs, batch=batch, lr=lr, seed=seed, band_weight=band_weight)
     with np.load(data) as frames:
         n = len(frames["depth"])
     with progress() as bar:
         task = bar.add_task(f"training {kind}", total=steps_per_run(n, config))
         written, metrics = train_model(kind, data, held_out, config, out, on_batch=lambda e, v: bar.update(
-            task, advance=1, description=f"training {kind} (epoch {e + 1}, loss {v:.4f})"))
+            task, advance=1, description=f"training {kind} (epoch {e + 1}, loss {v:.4f})"),
+            encoder_config=encoder_config or EncoderConfig())
     out_console.print(f"wrote {', '.join(map(str, written))}")
     out_console.print(format_metrics(metrics))
 
@@ -83,10 +107,24 @@ TRAIN_DATA = Path("runs/perception/train.npz")
 
 
 @app.command("train-encoder")
-def train_encoder(data: Data = TRAIN_DATA, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16,
-                  lr: Rate = 2e-3, seed: Seed = 0, out: Stem = Path("runs/perception/encoder")) -> None:
-    """Train the StarNet-style encoder as a depth autoencoder (resumes from its checkpoint)."""
-    _train("encoder", data, held_out, epochs, batch, lr, seed, out)
+def train_encoder(
+    data: Data = TRAIN_DATA, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16, lr: Rate = 2e-3,
+    seed: Seed = 0, out: Stem = Path("runs/perception/encoder"),
+    input_pool: Annotated[int, typer.Option(help="Shrink the 224 px frame by this factor, keeping each block's nearest return, before the network (2: a 112 px network, ~4x cheaper).", min=1)] = 1,
+    bands: Annotated[int, typer.Option(help="Also train a read-out of the nearest surface in this many column bands from the latent (0: the autoencoder alone).", min=0)] = 0,
+    band_weight: Annotated[float, typer.Option(help="With --bands: that loss's weight against the reconstruction's.", min=0.0)] = 1.0,
+) -> None:
+    """Train the StarNet-style encoder as a depth autoencoder (resumes from its checkpoint).
+    The decoder is written beside it (encoder-x: decoder-x)."""
+    from fwcli.errors import UserError
+    from fwcli.perception.encoder import DepthDecoder, EncoderConfig
+
+    config = EncoderConfig(input_pool=input_pool, bands=bands)
+    try:
+        DepthDecoder(config)
+    except ValueError as exc:
+        raise UserError(f"--input-pool {input_pool}: {exc} (224 px: pool 1, 2, 7 or 14)") from None
+    _train("encoder", data, held_out, epochs, batch, lr, seed, out, config, band_weight)
 
 
 @app.command("train-depth")
@@ -115,6 +153,7 @@ def show(
 def probe(
     worlds: Annotated[int, typer.Option(help="Validation worlds of each kind (half fit the probe, half score it).", min=2)] = 6,
     kinds: Annotated[str, typer.Option(help="Comma-separated stream kinds.")] = "city,line-cruising,valley,open,field",
+    encoders: Annotated[str, typer.Option(help="Comma-separated encoders to probe: shipped names or weights paths.")] = "encoder",
     out: Annotated[Path, typer.Option(help="Markdown table to write.")] = Path("runs/perception/probe.md"),
 ) -> None:
     """What the encoder's latent keeps: a linear probe from it to the nearest surface at or above
@@ -123,10 +162,17 @@ def probe(
     import numpy as np
 
     from fwcli.cli.common import parse_kinds
+    from fwcli.errors import UserError
+    from fwcli.perception.models import encoder_stem
     from fwcli.perception.probe import BANDS, NEAR_M, probe_encoder, validation_frames
     from fwcli.world.camera import CameraConfig
 
     kind_list = parse_kinds(kinds)
+    names = tuple(e.strip() for e in encoders.split(",") if e.strip())
+    if not names:
+        raise UserError("--encoders needs at least one encoder")
+    for name in names:
+        encoder_stem(name)  # a one-line error for an unknown one, before minutes of flying
     # The frames cost minutes to fly; kept beside the table, they are reused for the same worlds.
     cache = out.with_name(f"probe_frames_{'-'.join(kind_list)}_{worlds}.npz")
     if cache.is_file():
@@ -138,7 +184,7 @@ def probe(
             frames, world = validation_frames(kind_list, worlds, lambda: bar.advance(task))
         cache.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(cache, frames=frames, world=world)
-    results, info = probe_encoder(frames, world, worlds, CameraConfig().max_range_m)
+    results, info = probe_encoder(frames, world, worlds, CameraConfig().max_range_m, names)
     lines = [f"# Linear probe: the nearest surface at or above flight level in each of {BANDS} column bands", "",
              f"{info['frames']} frames the expert saw in {worlds} validation worlds of each of {', '.join(kind_list)}; "
              f"fitted on {info['train_frames']} (half the worlds), scored on the rest. "

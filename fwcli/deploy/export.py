@@ -50,14 +50,13 @@ def policy_parts(name: str, weights: Path | None = None):
     its state has the memory features) of a shipped policy or of the weights at ``weights``."""
     from fwcli.methods.policy import PolicyMethod
     from fwcli.methods.registry import make_method
-    from fwcli.perception.models import ENCODER_STEM
     from fwcli.perception.weights import read_manifest
 
     method = make_method(name, options={} if weights is None else {"weights": str(weights)})
     if not isinstance(method, PolicyMethod):
         raise UserError(f"--method {name}: only our actor-critic policies (ipo, ppo, dagger and their variants) "
                         "export; this one is not")
-    return method.encoder.encoder, method.model.pi, method.provenance, read_manifest(ENCODER_STEM), method.memory
+    return method.encoder.encoder, method.model.pi, method.provenance, read_manifest(method.encoder.stem), method.memory
 
 
 def export(name: str, out: Path, int8: bool = False, weights: Path | None = None,
@@ -69,7 +68,7 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
     encoder, actor, policy, encoder_manifest, memory = policy_parts(name, weights)
     encoder, actor = encoder.eval(), actor.eval()
     cfg = encoder.config
-    h = w = 224
+    h = w = cfg.image_px
     n_features = 2 + (MEMORY_DIM if memory else 0)
     out.mkdir(parents=True, exist_ok=True)
     depth = torch.full((1, 1, h, w), 50.0)
@@ -103,7 +102,8 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
         "outputs": {"logits": {"shape": ["batch", 8], "dtype": "float32",
                                "actions": "0, +30, -30, +45, -45, +60, -60 deg yaw change (CCW), 7 keep the waypoint"},
                     "latent (encoder.onnx)": {"shape": ["batch", encoder.latent_dim], "dtype": "float32"}},
-        "source": {"policy": policy, "encoder_weights_sha256": encoder_manifest["weights_sha256"]},
+        "source": {"policy": policy, "encoder": encoder_manifest.get("weights_file", "encoder.pt"),
+                   "encoder_weights_sha256": encoder_manifest["weights_sha256"]},
         "int8": {"calibration": f"{CALIBRATION_FRAMES} depth frames of the validation worlds (seed 4)",
                  "format": "operator format, per-tensor int8 weights, uint8 activations",
                  "quantized": f"encoder stages {', '.join(map(str, INT8_STAGES))}; the rest fp32"} if int8 else None,

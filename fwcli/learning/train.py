@@ -28,7 +28,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  on_update: Callable[[dict], None] | None = None, worlds: str = "stream",
                  episodes_per_world: int = 4, memory: bool = False, init: str | None = None,
                  imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
-                 label_temperature_m: float | None = None, backend: Backend = LOCAL) -> Path:
+                 label_temperature_m: float | None = None, backend: Backend = LOCAL,
+                 encoder: str | None = None) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on
     the training worlds (``worlds``: 'stream' or 'fixed') into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -36,12 +37,26 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     critic trained alone for ``critic_warmup`` updates first; ``imitation``: IPO's soft
     imitation term ('buffer', 'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``:
     dagger's soft targets (None: ``DaggerConfig``'s; 0: the expert's action alone). ``backend``:
-    where dagger's, ipo's and ppo's envs run (the baselines' are always local processes)."""
+    where dagger's, ipo's and ppo's envs run (the baselines' are always local processes).
+    ``encoder``: the encoder the policy reads (a shipped one's name or a weights path; None: the
+    shipped 'encoder', or with ``init`` the one that policy reads), named in the manifest."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
+    from fwcli.errors import UserError
     from fwcli.learning.trainer import make_env, method_config
+    from fwcli.perception.models import encoder_record, encoder_stem, policy_encoder
     from fwcli.provenance import provenance
+
+    init_stem = None if init is None else policy_stem(init)
+    if init_stem is not None:
+        init_encoder = policy_encoder(read_manifest(init_stem)).stem
+        if encoder is not None and encoder_record(encoder_stem(encoder)) != encoder_record(init_encoder):
+            raise UserError(f"--encoder {encoder}: the policy of --init {init} reads another encoder "
+                            f"({init_encoder.name}); a fine-tuned policy keeps its encoder")
+        enc = init_encoder
+    else:
+        enc = encoder_stem(encoder)
 
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
     if worlds not in WORLD_MODES:
@@ -49,11 +64,13 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     where = ({"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
               "stream_seed": seed}
              if worlds != "fixed" else {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)})
-    manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where}
+    manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
+                "encoder": encoder_record(enc)}
     if method == "dagger":
         from fwcli.learning.dagger import DaggerConfig, train_dagger
 
-        env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=True) for i in range(n_envs)]
+        env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=True, encoder=enc)
+                   for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, episodes_per_world=episodes_per_world, seed=seed)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
@@ -61,14 +78,13 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train
 
-        init_stem = None if init is None else policy_stem(init)
         if init_stem is not None:
             memory = bool(read_manifest(init_stem)["config"].get("memory", False))
         config = method_config(method, episodes, seed, entropy)
         config = replace(config, imitation=imitation, imitation_weight=imitation_weight if imitation != "none" else 0.0,
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
-        env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert")
-                   for i in range(n_envs)]
+        env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
+                            encoder=enc) for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
                      backend=backend)
     if backend.is_ray:
@@ -76,7 +92,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if memory or label_temperature_m is not None or init is not None or imitation != "none":
         raise ValueError("--memory and --label-temperature are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
-    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world) for i in range(n_envs)]
+    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc) for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 
     return train_baseline(method, env_fns, episodes, seed, out, on_update=on_update, manifest=manifest)

@@ -51,7 +51,7 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
                 ) -> LearnedMethod:
     """The policy ``name`` flies: the shipped one, or the weights at ``stem`` (a training run's).
     ``how`` says how to make one, for the message when none is shipped."""
-    from fwcli.perception.models import load_encoder
+    from fwcli.perception.models import policy_encoder
 
     # Episodes run one per worker process, one per core: torch's own intra-op threads would
     # oversubscribe the cores (measured: the 4 ms encoder took ~900 ms a decision with 3 workers).
@@ -67,12 +67,12 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
     if "sb3" in cfg:
         from fwcli.methods.sb3 import load_sb3_policy
 
-        method = load_sb3_policy(name, stem, manifest, load_encoder())
+        method = load_sb3_policy(name, stem, manifest, policy_encoder(manifest))
     else:
         model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
-        # The latent must come from the encoder the policy was trained on.
         load_weights(model, stem, manifest)
-        method = PolicyMethod(name, model, load_encoder(), bool(cfg.get("memory", False)))
+        # The latent must come from the encoder the policy was trained on.
+        method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)))
     method.provenance = {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
                          **{k: manifest.get(k) for k in ("command", "seed", "git_revision", "episodes", "steps")}}
     return method

@@ -11,18 +11,43 @@ import torch
 from fwcli.models import MODELS_DIR
 from fwcli.perception.encoder import DepthEncoder, EncoderConfig
 from fwcli.perception.mono import MonoConfig, MonoDepthNet
-from fwcli.perception.weights import load_weights, read_manifest
+from fwcli.perception.weights import beside, load_weights, read_manifest
 
 ENCODER_STEM = MODELS_DIR / "encoder"
 MONO_STEM = MODELS_DIR / "mono_depth"
 
 
+def encoder_stem(name: str | None) -> Path:
+    """The weights stem of an encoder: a shipped one by name ('encoder' when None), or a path."""
+    from fwcli.errors import UserError
+
+    if name is None:
+        return ENCODER_STEM
+    stem = MODELS_DIR / name
+    if not name.endswith((".pt", ".json")) and beside(stem, ".json").is_file():
+        return stem
+    path = Path(name)
+    stem = path.with_name(path.stem) if path.suffix in (".pt", ".json") else path
+    if not beside(stem, ".json").is_file():
+        shipped = sorted(p.stem for p in MODELS_DIR.glob("encoder*.json"))
+        raise UserError(f"no encoder '{name}' (shipped: {', '.join(shipped)}; or a path to a .pt with its .json)")
+    return stem
+
+
+def decoder_stem(encoder: Path) -> Path:
+    """Where the decoder trained with ``encoder`` lives: 'encoder-x' -> 'decoder-x'."""
+    name = encoder.name
+    return encoder.with_name(name.replace("encoder", "decoder", 1) if "encoder" in name else name + "-decoder")
+
+
 class LatentEncoder:
     """(H, W) depth in metres -> (K,) float32 latent, the env's 256-d state."""
 
-    def __init__(self, encoder: DepthEncoder):
+    def __init__(self, encoder: DepthEncoder, stem: Path = ENCODER_STEM):
         self.encoder = encoder.eval()
         self.latent_dim = encoder.latent_dim
+        self.stem = stem
+        """Where its weights are: a policy's manifest records them (``encoder_record``)."""
 
     def __call__(self, depth: np.ndarray) -> np.ndarray:
         with torch.no_grad():
@@ -34,7 +59,28 @@ def load_encoder(stem: Path = ENCODER_STEM) -> LatentEncoder:
     manifest = read_manifest(stem)
     encoder = DepthEncoder(EncoderConfig.from_dict(manifest["config"]))
     load_weights(encoder, stem, manifest)
-    return LatentEncoder(encoder)
+    return LatentEncoder(encoder, stem)
+
+
+def encoder_record(stem: Path) -> dict:
+    """What a policy's manifest says of the encoder it was trained on."""
+    return {"name": stem.name, "path": str(stem), "weights_sha256": read_manifest(stem)["weights_sha256"]}
+
+
+def policy_encoder(manifest: dict) -> LatentEncoder:
+    """The encoder a policy was trained on, as its manifest names it (a shipped one by name,
+    else at the path it was trained with), checked by hash; manifests older than the record
+    mean the shipped 'encoder'."""
+    from fwcli.errors import UserError
+
+    record = manifest.get("encoder")
+    if record is None:
+        return load_encoder()
+    for stem in (MODELS_DIR / record["name"], Path(record["path"])):
+        if beside(stem, ".json").is_file() and read_manifest(stem)["weights_sha256"] == record["weights_sha256"]:
+            return load_encoder(stem)
+    raise UserError(f"the policy was trained on encoder '{record['name']}' (sha256 "
+                    f"{record['weights_sha256'][:12]}...), found neither in {MODELS_DIR} nor at {record['path']}")
 
 
 def load_mono(stem: Path = MONO_STEM) -> MonoDepthNet:
@@ -66,9 +112,9 @@ def preview(scene_ref: str, path: str | None, out: Path) -> tuple[Path, dict]:
                                                                       math.radians(p.heading_deg))
     with torch.no_grad():
         est = load_mono()(torch.from_numpy(rgb).permute(2, 0, 1)[None].float())[0, 0].numpy()
-        ae = AutoEncoder(EncoderConfig.from_dict(read_manifest(ENCODER_STEM)["config"]))
+        ae = AutoEncoder(EncoderConfig.from_dict({**read_manifest(ENCODER_STEM)["config"], "bands": 0}))
         load_weights(ae.encoder, ENCODER_STEM)
-        load_weights(ae.decoder, MODELS_DIR / "decoder")
+        load_weights(ae.decoder, decoder_stem(ENCODER_STEM))
         recon = ae.eval()(torch.from_numpy(depth)[None, None])[0, 0].numpy()
     errors = depth_errors(est, depth)
     png = out if out.suffix == ".png" else out.with_name(out.name + ".png")

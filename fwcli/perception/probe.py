@@ -22,10 +22,11 @@ NEAR_M = 60.0
 
 
 class Recorder:
-    """A method that flies another and keeps every depth frame it is shown."""
+    """A method that flies another and keeps every depth frame it is shown, and the pose
+    (x, y, z, roll, pitch, heading) it was seen from."""
 
     def __init__(self, method):
-        self.method, self.frames = method, []
+        self.method, self.frames, self.poses = method, [], []
         self.name, self.privileged = method.name, getattr(method, "privileged", False)
         self.decision_period_s, self.stat_names = method.decision_period_s, method.stat_names
 
@@ -37,6 +38,7 @@ class Recorder:
 
     def act(self, obs: Observation):
         self.frames.append(obs.depth.astype(np.float16))
+        self.poses.append((*obs.position, obs.bank_rad, obs.pitch_rad, obs.heading_rad))
         return self.method.act(obs)
 
     def episode_stats(self) -> dict[str, float]:
@@ -129,17 +131,21 @@ def latents(encoder, frames: np.ndarray, batch: int = 64) -> np.ndarray:
     return np.concatenate(out)
 
 
-def probe_encoder(frames: np.ndarray, world: np.ndarray, worlds_per_kind: int,
-                  max_range_m: float) -> tuple[list[ProbeResult], dict]:
-    """The probe of the shipped encoder's latent and of the pooled-depth reference, trained on
-    the frames (``validation_frames``) of half the worlds of each kind, scored on the rest."""
-    from fwcli.perception.models import load_encoder
+def probe_encoder(frames: np.ndarray, world: np.ndarray, worlds_per_kind: int, max_range_m: float,
+                  encoders: tuple[str | None, ...] = (None,)) -> tuple[list[ProbeResult], dict]:
+    """The probe of each encoder's latent (a shipped one's name or a weights path; None: the
+    shipped 'encoder') and of the pooled-depth reference, trained on the frames
+    (``validation_frames``) of half the worlds of each kind, scored on the rest."""
+    from fwcli.perception.models import encoder_stem, load_encoder
 
     target = nearest_per_band(frames, max_range_m)
     train = (world % worlds_per_kind) < worlds_per_kind / 2
-    encoder = load_encoder()
+    results = []
+    for name in encoders:
+        encoder = load_encoder(encoder_stem(name))
+        results.append(probe(latents(encoder, frames), target, train,
+                             f"{encoder.stem.name} latent ({encoder.latent_dim})"))
     size = int(round(np.sqrt(encoder.latent_dim)))
-    results = [probe(latents(encoder, frames), target, train, f"encoder latent ({encoder.latent_dim})"),
-               probe(pooled(frames, size), target, train, f"depth pooled {size}x{size} ({size * size})")]
+    results.append(probe(pooled(frames, size), target, train, f"depth pooled {size}x{size} ({size * size})"))
     info = {"frames": len(frames), "train_frames": int(train.sum()), "near_share": float((target < NEAR_M).mean())}
     return results, info

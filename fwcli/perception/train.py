@@ -9,11 +9,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
+
+from fwcli.perception.encoder import EncoderConfig
 
 
 @dataclass(frozen=True)
@@ -23,6 +26,8 @@ class TrainConfig:
     lr: float = 2e-3
     seed: int = 0
     val_fraction: float = 0.1
+    band_weight: float = 1.0
+    """The encoder's band read-out loss against its reconstruction loss (with ``bands`` > 0)."""
 
 
 def split(n: int, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -31,9 +36,28 @@ def split(n: int, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return idx[k:], idx[:k]
 
 
-def ae_loss(model: nn.Module, depth: torch.Tensor) -> torch.Tensor:
-    """L1 of the reconstruction, in units of the camera's range."""
-    return nn.functional.l1_loss(model(depth), depth) / model.encoder.config.max_range_m
+def ae_loss(model: nn.Module, depth: torch.Tensor, bands: torch.Tensor | None = None,
+            band_weight: float = 1.0) -> torch.Tensor:
+    """L1 of the reconstruction (of the frame the network sees), in units of the camera's range;
+    with ``bands`` (the log of each column band's nearest surface), plus the band read-out's L1
+    in units of log(range), weighted by ``band_weight``."""
+    from fwcli.perception.encoder import nearest_pool
+
+    c = model.encoder.config
+    z = model.encoder(depth)
+    loss = nn.functional.l1_loss(model.decoder(z), nearest_pool(depth, c.input_pool)) / c.max_range_m
+    if bands is not None:
+        loss = loss + band_weight * nn.functional.l1_loss(model.bands(z), bands) / math.log(c.max_range_m)
+    return loss
+
+
+def band_targets(depth: np.ndarray, config) -> np.ndarray:
+    """(N, bands) float32: the log of the nearest surface in each column band (the probe's
+    target, ``nearest_per_band``), clipped to 1 m .. the range."""
+    from fwcli.perception.probe import nearest_per_band
+
+    out = [nearest_per_band(depth[i:i + 256], config.max_range_m, config.bands) for i in range(0, len(depth), 256)]
+    return np.log(np.clip(np.concatenate(out), 1.0, config.max_range_m)).astype(np.float32)
 
 
 def mono_loss(model: nn.Module, rgb: torch.Tensor, depth: torch.Tensor) -> torch.Tensor:
@@ -97,9 +121,11 @@ def evaluate(model: nn.Module, batches, loss_fn, idx: np.ndarray, batch: int) ->
     return total / max(len(idx), 1)
 
 
-def depth_batches(depth: np.ndarray) -> Callable[[np.ndarray], tuple[torch.Tensor]]:
-    def get(idx: np.ndarray) -> tuple[torch.Tensor]:
-        return (torch.from_numpy(depth[idx].astype(np.float32))[:, None],)
+def depth_batches(depth: np.ndarray, bands: np.ndarray | None = None
+                  ) -> Callable[[np.ndarray], tuple[torch.Tensor, ...]]:
+    def get(idx: np.ndarray) -> tuple[torch.Tensor, ...]:
+        x = torch.from_numpy(np.nan_to_num(depth[idx].astype(np.float32), nan=0.0))[:, None]
+        return (x,) if bands is None else (x, torch.from_numpy(bands[idx]))
     return get
 
 
@@ -111,12 +137,14 @@ def rgb_depth_batches(rgb: np.ndarray, depth: np.ndarray) -> Callable[[np.ndarra
 
 
 def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfig, out: Path,
-                on_batch: Callable[[int, float], None] | None = None) -> tuple[list[Path], dict]:
-    """Train the encoder (``kind`` 'encoder', as a depth autoencoder) or the monocular depth net
-    ('mono') on frames from ``fwcli perception collect``; write ``out`` .pt / .json / .png (and the
-    decoder beside the encoder). Returns the files written and the metrics."""
+                on_batch: Callable[[int, float], None] | None = None,
+                encoder_config: EncoderConfig = EncoderConfig()) -> tuple[list[Path], dict]:
+    """Train the encoder (``kind`` 'encoder', as a depth autoencoder, of ``encoder_config``) or
+    the monocular depth net ('mono') on frames from ``fwcli perception collect``; write ``out``
+    .pt / .json / .png (and the decoder beside the encoder). Returns the files written and the
+    metrics."""
     from fwcli.errors import UserError
-    from fwcli.perception.encoder import AutoEncoder, EncoderConfig, parameter_count
+    from fwcli.perception.encoder import AutoEncoder, parameter_count
     from fwcli.perception.mono import MonoConfig, MonoDepthNet, depth_errors
     from fwcli.perception.weights import save_weights
     from fwcli.provenance import file_sha256, provenance
@@ -125,14 +153,18 @@ def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfi
     if not data.is_file():
         raise UserError(f"{data}: no such data file (make one with 'fwcli perception collect')")
     frames = np.load(data)
-    depth, rgb = frames["depth"], frames["rgb"]
+    depth = frames["depth"]
+    if kind != "encoder" and "rgb" not in frames:
+        raise UserError(f"{data}: no RGB frames (collect them with --worlds fixed)")
     torch.manual_seed(config.seed)
     if kind == "encoder":
-        model = AutoEncoder(EncoderConfig())
-        batches, loss = depth_batches(depth), ae_loss
+        model = AutoEncoder(encoder_config)
+        bands = band_targets(depth, encoder_config) if encoder_config.bands else None
+        batches = depth_batches(depth, bands)
+        loss = partial(ae_loss, band_weight=config.band_weight)
     else:
         model = MonoDepthNet(MonoConfig())
-        batches, loss = rgb_depth_batches(rgb, depth), mono_loss
+        batches, loss = rgb_depth_batches(frames["rgb"], depth), mono_loss
     out.parent.mkdir(parents=True, exist_ok=True)
     checkpoint = out.with_suffix(".ckpt")
     curve = fit(model, batches, loss, len(depth), config, checkpoint, on_batch=on_batch)
@@ -143,7 +175,8 @@ def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfi
         with torch.no_grad():
             if kind == "encoder":
                 metrics["held_out_l1_m"] = float(evaluate(model, depth_batches(test["depth"]), loss,
-                                                          np.arange(len(test["depth"])), config.batch) * 200.0)
+                                                          np.arange(len(test["depth"])), config.batch)
+                                                 * encoder_config.max_range_m)
             else:
                 by_scene = {}
                 for s, name in enumerate(test["scene_names"]):
@@ -165,7 +198,9 @@ def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfi
     pt, js = save_weights(module, out, manifest)
     if kind == "encoder":
         # The decoder ships beside the encoder only so reconstructions can be shown.
-        save_weights(model.decoder, out.with_name("decoder"), {**manifest, "config": model.decoder.config.to_dict(),
+        from fwcli.perception.models import decoder_stem
+
+        save_weights(model.decoder, decoder_stem(out), {**manifest, "config": model.decoder.config.to_dict(),
                                                                 "parameters": parameter_count(model.decoder)})
     png = plot_curve(curve, out.with_suffix(".png"), f"{kind}: loss per epoch")
     checkpoint.unlink(missing_ok=True)
