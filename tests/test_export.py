@@ -80,3 +80,29 @@ def test_what_cannot_export_is_refused_in_one_line(cli, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "onnxruntime", None)
     r = cli("export", "--method", "dagger", "--out", str(tmp_path / "z"), "--check", "0")
     assert r.code == 2 and 'pip install -e ".[deploy]"' in r.err
+
+
+def test_a_policy_on_a_pooled_encoder_exports_and_matches_torch(tmp_path):
+    """The nearest-return shrink before the stem is in the graph too (Where and MaxPool), and
+    the export names the encoder the policy reads."""
+    import shutil
+
+    import torch
+
+    from fwcli.models import POLICY_DIR
+    from fwcli.perception.encoder import DepthEncoder, EncoderConfig
+    from fwcli.perception.models import encoder_record
+    from fwcli.perception.weights import save_weights
+
+    torch.manual_seed(0)
+    config = EncoderConfig(input_pool=2)
+    save_weights(DepthEncoder(config), tmp_path / "encoder-pooled", {"config": config.to_dict()})
+    shutil.copy(POLICY_DIR / "dagger.pt", tmp_path / "p.pt")
+    manifest = json.loads((POLICY_DIR / "dagger.json").read_text())
+    (tmp_path / "p.json").write_text(json.dumps({**manifest, "encoder": encoder_record(tmp_path / "encoder-pooled")}))
+    frames = valley_frames(20)
+    frames[:, :, 100:104, :] = np.nan  # rows of no estimate: read as 0, the shrink keeps them 0
+    out = ex.export("dagger", tmp_path / "export", weights=tmp_path / "p")
+    assert out["source"]["encoder"] == "encoder-pooled.pt"
+    result = ex.parity("dagger", tmp_path / "export", frames, per_frame=10, weights=tmp_path / "p")
+    assert result["fp32_max_abs_logit_diff"] < 1e-4 and result["fp32_action_agreement"] >= 0.999

@@ -95,7 +95,14 @@ def test_init_starts_from_the_student_and_the_warm_up_moves_only_the_critic(tmp_
 
 
 def test_bad_fine_tuning_options_are_one_line_errors(cli, tmp_path):
+    from fwcli.perception.encoder import DepthEncoder, EncoderConfig
+    from fwcli.perception.weights import save_weights
+
+    other = tmp_path / "encoder-other"
+    save_weights(DepthEncoder(), other, {"config": EncoderConfig().to_dict()})
     for args, says in ((("--method", "dagger", "--init", "dagger"), "--init and --imitation apply"),
+                       (("--method", "dagger", "--encoder", "nonesuch"), "no encoder 'nonesuch'"),
+                       (("--method", "ipo", "--init", "dagger", "--encoder", str(other)), "reads another encoder"),
                        (("--method", "ipo", "--imitation", "teacher"), "--imitation must be one of"),
                        (("--method", "ipo", "--init", str(tmp_path / "nothing")), "neither a shipped policy"),
                        (("--method", "ipo", "--memory"), "--memory and --label-temperature apply to --method dagger"),

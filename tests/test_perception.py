@@ -216,3 +216,110 @@ def test_perception_show_names_the_file_it_wrote(cli, tmp_path):
     assert r.code == 0, r.err
     assert (tmp_path / "frame.png").is_file() and r.out.strip() == f"wrote {tmp_path / 'frame.png'}"
     assert "abs_rel" in r.err and "{" not in r.err
+
+
+def test_the_nearest_pool_keeps_each_blocks_nearest_return():
+    from fwcli.perception.encoder import nearest_pool
+
+    d = torch.tensor([[5.0, 0.0, 7.0, 8.0],
+                      [3.0, 9.0, 0.0, 0.0],
+                      [0.0, 0.0, 60.0, 4.0],
+                      [0.0, 0.0, 2.5, 200.0]])[None, None]
+    # By hand: the least positive depth of each 2 x 2 block; a block of no returns stays 0.
+    assert nearest_pool(d, 2)[0, 0].tolist() == [[3.0, 7.0], [0.0, 2.5]]
+    assert torch.equal(nearest_pool(d, 1), d)
+    # A one-pixel cable across a far frame survives a shrink by 4, which an average would wash out.
+    frame = torch.full((1, 1, 224, 224), 200.0)
+    frame[..., 101, :] = 35.0
+    assert float(nearest_pool(frame, 4)[0, 0, 25].max()) == 35.0
+    assert float(torch.nn.functional.avg_pool2d(frame, 4)[0, 0, 25].min()) > 150.0
+
+
+def test_a_pooled_encoder_sees_a_quarter_of_the_pixels_and_its_decoder_rebuilds_that_frame():
+    c = EncoderConfig(input_pool=2, bands=16)
+    ae = AutoEncoder(c).eval()
+    with torch.no_grad():
+        z = ae.encoder(torch.rand(2, 1, 224, 224) * 200.0)
+        assert z.shape == (2, 256) and ae.decoder(z).shape == (2, 1, 112, 112) and ae.bands(z).shape == (2, 16)
+    assert c.network_px == 112 and AutoEncoder(EncoderConfig()).bands is None
+    with pytest.raises(ValueError, match="multiple of 16"):
+        AutoEncoder(EncoderConfig(input_pool=3))
+
+
+def test_the_band_targets_are_the_log_of_each_bands_nearest_surface():
+    from fwcli.perception.probe import nearest_per_band
+
+    frame = np.full((1, 224, 224), 200.0, np.float32)
+    frame[0, 60:80, 28:42] = 40.0       # a post in columns 28-41: band 2 of 16 (14 px wide)
+    frame[0, 150:, :] = 5.0             # ground in the lower half: not counted
+    c = EncoderConfig(bands=16)
+    target = T.band_targets(frame, c)
+    expected = np.full(16, math.log(200.0), np.float32)
+    expected[2] = math.log(40.0)
+    assert np.allclose(target[0], expected)
+    assert np.allclose(np.exp(target), np.clip(nearest_per_band(frame, 200.0, 16), 1.0, 200.0))
+
+
+def test_the_band_read_out_trains_with_the_autoencoder(cli, tmp_path):
+    """A pooled encoder with the band head trains from the CLI; its manifest says so, and a
+    pool that does not divide the frame is refused in one line."""
+    rng = np.random.default_rng(0)
+    depth = np.full((12, 224, 224), 200.0, np.float16)
+    for i in range(12):  # a wall at a random distance in a random band
+        a = int(rng.integers(0, 200))
+        depth[i, 40:112, a:a + 24] = rng.uniform(10, 150)
+    np.savez_compressed(tmp_path / "f.npz", depth=depth, scene=np.zeros(12, np.int32),
+                        scene_names=np.array(["toy"]))
+    r = cli("perception", "train-encoder", "--data", str(tmp_path / "f.npz"), "--epochs", "2", "--batch", "4",
+            "--input-pool", "2", "--bands", "16", "--out", str(tmp_path / "encoder-toy"))
+    assert r.code == 0, r.err
+    manifest = json.loads((tmp_path / "encoder-toy.json").read_text())
+    assert manifest["config"]["input_pool"] == 2 and manifest["config"]["bands"] == 16
+    assert (tmp_path / "decoder-toy.json").is_file()
+    load_weights(DepthEncoder(EncoderConfig(input_pool=2, bands=16)), tmp_path / "encoder-toy")
+    r = cli("perception", "train-encoder", "--data", str(tmp_path / "f.npz"), "--input-pool", "3",
+            "--out", str(tmp_path / "x"))
+    assert r.code == 2 and "input-pool" in r.err
+
+
+def test_collect_flies_methods_through_the_training_stream(cli, tmp_path):
+    """Every decision of `direct` in a stream world gives a frame, seen from where it was."""
+    from fwcli.learning.worlds import partition
+
+    out = tmp_path / "s.npz"
+    r = cli("perception", "collect", "--worlds", "stream", "--count", "1", "--methods", "direct", "--out", str(out))
+    assert r.code == 0, r.err
+    data = np.load(out)
+    name = str(data["scene_names"][0])
+    assert name.startswith("stream-city-s") and partition(int(name.rsplit("-s", 1)[1])) == "training"
+    n = len(data["depth"])
+    assert n > 10 and data["depth"].shape[1:] == (224, 224) and data["pose"].shape == (n, 6)
+    assert set(data["scene"].tolist()) == {0}
+    assert cli("perception", "collect", "--worlds", "stream", "--methods", "nonesuch", "--out", str(out)).code == 2
+    assert cli("perception", "collect", "--worlds", "everywhere", "--out", str(out)).code == 2
+
+
+def test_a_policy_flies_with_the_encoder_its_manifest_names_and_no_other(tmp_path):
+    import shutil
+
+    from fwcli.methods.policy import load_policy
+    from fwcli.models import POLICY_DIR
+    from fwcli.perception.models import ENCODER_STEM, encoder_record, policy_encoder
+
+    assert policy_encoder({}).stem == ENCODER_STEM  # manifests before the record: the shipped one
+    encoder_stem = tmp_path / "encoder-x"
+    torch.manual_seed(1)
+    save_weights(DepthEncoder(EncoderConfig(input_pool=2)), encoder_stem,
+                 {"config": EncoderConfig(input_pool=2).to_dict()})
+    shutil.copy(POLICY_DIR / "dagger.pt", tmp_path / "p.pt")
+    manifest = json.loads((POLICY_DIR / "dagger.json").read_text())
+    (tmp_path / "p.json").write_text(json.dumps({**manifest, "encoder": encoder_record(encoder_stem)}))
+    method = load_policy("p", tmp_path / "p")
+    assert method.encoder.stem == encoder_stem and method.encoder.encoder.config.input_pool == 2
+    frame = np.full((224, 224), 60.0, np.float32)
+    assert not np.allclose(method.encoder(frame), policy_encoder({})(frame))
+    # The same name with other weights is another encoder: refused, never flown.
+    save_weights(DepthEncoder(EncoderConfig(input_pool=2)), encoder_stem,
+                 {"config": EncoderConfig(input_pool=2).to_dict()})
+    with pytest.raises(UserError, match="trained on encoder 'encoder-x'"):
+        load_policy("p", tmp_path / "p")

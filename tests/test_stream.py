@@ -195,6 +195,7 @@ def test_training_runs_on_the_stream_and_says_so(tmp_path):
     import json
 
     from fwcli.learning.train import train_method
+    from fwcli.perception.models import ENCODER_STEM, encoder_record
 
     final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream-hard",
                          episodes_per_world=1)
@@ -202,5 +203,6 @@ def test_training_runs_on_the_stream_and_says_so(tmp_path):
     assert manifest["worlds"] == "stream-hard" and manifest["episodes_per_world"] == 1
     assert manifest["kinds"] == list(STREAM_KINDS) and stream_kinds("stream") == BASE_KINDS
     assert manifest["episodes"] >= 2
+    assert manifest["encoder"] == encoder_record(ENCODER_STEM)  # the one its envs read, by name and hash
     with pytest.raises(ValueError, match="worlds"):
         train_method("ppo", 1, 0, tmp_path / "other", worlds="everywhere")

@@ -42,7 +42,7 @@ def train(
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of, run_tag
-    from fwcli.learning.train import policy_stem, train_method
+    from fwcli.learning.train import policy_stem, train_method, training_encoder
     from fwcli.learning.worlds import WORLD_MODES
     from fwcli.methods.ipo import IMITATION_MODES
     from fwcli.perception.weights import read_manifest
@@ -65,6 +65,7 @@ def train(
     if imitation not in IMITATION_MODES:
         raise UserError(f"--imitation must be one of {', '.join(IMITATION_MODES)}, got '{imitation}'")
     init_stem = None if init is None else policy_stem(init)
+    training_encoder(encoder, init_stem)  # an unknown or mismatched encoder: one line, before any work
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
                   hard_labels=label_temperature == 0)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)

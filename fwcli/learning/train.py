@@ -23,6 +23,22 @@ def policy_stem(ref: str) -> Path:
     raise UserError(f"--init {ref}: neither a shipped policy nor a policy file (with its .json beside it)")
 
 
+def training_encoder(encoder: str | None, init: Path | None) -> Path:
+    """The weights stem of the encoder a run trains on: ``encoder`` (a shipped name or a path;
+    None: the shipped one), or with ``init`` the one that policy reads (another is refused: a
+    fine-tuned policy keeps its encoder)."""
+    from fwcli.errors import UserError
+    from fwcli.perception.models import encoder_record, encoder_stem, policy_encoder
+
+    if init is None:
+        return encoder_stem(encoder)
+    own = policy_encoder(read_manifest(init)).stem
+    if encoder is not None and encoder_record(encoder_stem(encoder)) != encoder_record(own):
+        raise UserError(f"--encoder {encoder}: the policy of --init {init.name} reads another encoder "
+                        f"({own.name}); a fine-tuned policy keeps its encoder")
+    return own
+
+
 def train_method(method: str, episodes: int, seed: int, out: Path, entropy: float | None = None,
                  distance_only: bool = False, n_envs: int = 2,
                  on_update: Callable[[dict], None] | None = None, worlds: str = "stream",
@@ -43,20 +59,12 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
-    from fwcli.errors import UserError
     from fwcli.learning.trainer import make_env, method_config
-    from fwcli.perception.models import encoder_record, encoder_stem, policy_encoder
+    from fwcli.perception.models import encoder_record
     from fwcli.provenance import provenance
 
     init_stem = None if init is None else policy_stem(init)
-    if init_stem is not None:
-        init_encoder = policy_encoder(read_manifest(init_stem)).stem
-        if encoder is not None and encoder_record(encoder_stem(encoder)) != encoder_record(init_encoder):
-            raise UserError(f"--encoder {encoder}: the policy of --init {init} reads another encoder "
-                            f"({init_encoder.name}); a fine-tuned policy keeps its encoder")
-        enc = init_encoder
-    else:
-        enc = encoder_stem(encoder)
+    enc = training_encoder(encoder, init_stem)
 
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
     if worlds not in WORLD_MODES:
