@@ -96,6 +96,18 @@ def stream_world(kind: str, seed: int) -> StreamWorld:
     return StreamWorld(kind, seed, scene, mission, params)
 
 
+def windy(world: StreamWorld, max_mps: float) -> StreamWorld:
+    """``world`` in a steady wind of a drawn speed (0 to ``max_mps``) from a drawn compass
+    direction, a function of the world's kind and seed (training that meets wind: a policy
+    trained in calm air never saw its camera look off its track)."""
+    if max_mps <= 0:
+        return world
+    rng = np.random.default_rng([world.seed, STREAM_KINDS.index(world.kind), 0x77])
+    speed, from_deg = float(np.round(rng.uniform(0.0, max_mps), 2)), float(np.round(rng.uniform(0.0, 360.0), 1))
+    mission = replace(world.mission, wind=replace(world.mission.wind, speed_mps=speed, from_deg=from_deg))
+    return replace(world, mission=mission, params={**world.params, "wind_mps": speed, "wind_from_deg": from_deg})
+
+
 def _paper_kind(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
     if kind in HARD_KINDS:
         return _hard_kind(kind, seed, rng)
