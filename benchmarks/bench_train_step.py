@@ -5,10 +5,11 @@ check per physics step), then a depth frame and the encoder. Prints each part's 
 step (they should add up to nearly all of it) and env steps per second on one core; the
 trainers' own wall time per 1000 episodes is in each run's log.csv (wall_s).
 
-    python benchmarks/bench_train_step.py [--steps 400] [--labels]
+    python benchmarks/bench_train_step.py [--steps 400] [--labels] [--encoder NAME]
 
 With --labels the env is DAgger's: the stream of worlds, and the expert labelling every state
-(its share is printed as a part of the step too).
+(its share is printed as a part of the step too). --encoder: another encoder than the shipped
+one (a shipped name or a weights path), e.g. one that shrinks its frame first.
 """
 
 from __future__ import annotations
@@ -37,11 +38,16 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=400)
     parser.add_argument("--labels", action="store_true", help="DAgger's env: the stream, the expert labelling")
+    parser.add_argument("--encoder", default=None, help="an encoder's name or weights path (default: the shipped one)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     from fwcli.env import MultiWorldEnv, StreamEnv
     from fwcli.learning.worlds import training_worlds
-    from fwcli.perception.models import load_encoder
+    from fwcli.perception.models import encoder_stem
+    from fwcli.perception.models import load_encoder as load_stem
+
+    def load_encoder():
+        return load_stem(encoder_stem(args.encoder))
 
     totals: dict[str, float] = defaultdict(float)
     if args.labels:
