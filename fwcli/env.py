@@ -243,21 +243,21 @@ class MultiWorldEnv(FixedWingAvoidEnv):
 class StreamEnv(FixedWingAvoidEnv):
     """The same MDP over a stream of fresh worlds (``fwcli.learning.worlds.WorldStream``): a new,
     expert-checked world every ``episodes_per_world`` episodes, so a run of N episodes meets
-    about N / K worlds it has never seen, each in a drawn wind up to ``wind_mps``. ``info`` names
+    about N / K worlds it has never seen, each in air drawn within ``air``. ``info`` names
     the world an episode flies."""
 
     def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4,
                  kinds: tuple[str, ...] | None = None, reward: RewardConfig = RewardConfig(),
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
-                 memory: bool = False, labels: bool = False, wind_mps: float = 0.0):
+                 memory: bool = False, labels: bool = False, air=None):
         from fwcli.learning.worlds import WorldStream
-        from fwcli.world.stream import BASE_KINDS
+        from fwcli.world.stream import BASE_KINDS, CALM
 
         if episodes_per_world < 1:
             raise ValueError("episodes_per_world must be >= 1")
         self.worlds = WorldStream(run_seed, stream, kinds or BASE_KINDS,
                                   make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source),
-                                  wind_mps=wind_mps)
+                                  air=air or CALM)
         self.world, sim = next(self.worlds)
         super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels)
         self.sim = sim  # the stream's, already set up (the one super() built is dropped)

@@ -210,21 +210,24 @@ def test_training_runs_on_the_stream_and_says_so(tmp_path):
 
 def test_a_windy_stream_draws_each_worlds_wind_from_its_seed():
     from fwcli.learning.worlds import WorldStream
-    from fwcli.world.stream import windy
+    from fwcli.world.stream import CALM, DrawnAir, windy
 
     calm = stream_world("open", 77)
-    assert windy(calm, 0.0) is calm and calm.mission.wind.speed_mps == 0.0
-    a, b = windy(calm, 8.0), windy(stream_world("open", 77), 8.0)
+    assert windy(calm, CALM) is calm and calm.mission.wind.speed_mps == 0.0
+    air = DrawnAir(8.0, "moderate")
+    a, b = windy(calm, air), windy(stream_world("open", 77), air)
     assert a.mission.wind == b.mission.wind  # a function of the world
     assert a.params["wind_mps"] == a.mission.wind.speed_mps and a.scene is calm.scene
-    stream = WorldStream(3, kinds=("open", "field"), check=False, make_sim=lambda s, m: None, wind_mps=8.0)
-    winds = [next(stream)[0].mission.wind for _ in range(12)]
+    stream = WorldStream(3, kinds=("open", "field"), check=False, make_sim=lambda s, m: None, air=air)
+    winds = [next(stream)[0].mission.wind for _ in range(30)]
     assert all(0.0 <= w.speed_mps <= 8.0 and 0.0 <= w.from_deg < 360.0 for w in winds)
-    assert len({w.speed_mps for w in winds}) == 12 and max(w.speed_mps for w in winds) > 4.0
+    assert len({(w.speed_mps, w.from_deg) for w in winds}) == 30 and max(w.speed_mps for w in winds) > 4.0
+    assert {w.turbulence for w in winds} == {"none", "light", "moderate"}  # never above the most asked
 
 
 def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
-    for args in (("--worlds", "fixed", "--wind-mps", "5"), ("--wind-mps", "20")):
+    for args in (("--worlds", "fixed", "--wind-mps", "5"), ("--wind-mps", "20"), ("--turbulence", "gale"),
+                 ("--worlds", "fixed", "--turbulence", "light")):
         r = cli("train", "--method", "dagger", "--episodes", "1", *args, "--out", str(tmp_path / "run"))
         assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
     assert not (tmp_path / "run").exists()

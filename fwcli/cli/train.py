@@ -32,6 +32,7 @@ def train(
     imitation: Annotated[str, typer.Option(help="ipo, ppo: the soft imitation term, to actions of our own successful episodes (buffer) or to the expert's labels (expert); none (default).")] = "none",
     imitation_weight: Annotated[float, typer.Option(help="The imitation term's weight at the first update (it decays by 0.97 an update).", min=0.0)] = 0.1,
     wind_mps: Annotated[float, typer.Option(help="With a stream: each world's steady wind is drawn from 0 to this (m/s, from any direction); 0: calm air, as before.", min=0.0, max=15.0)] = 0.0,
+    turbulence: Annotated[str, typer.Option(help="With a stream: each world's turbulence is drawn from none up to this severity (none, light, moderate, severe), each equally likely.")] = "none",
     encoder: Annotated[str | None, typer.Option(help="The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) or a weights file; the manifest names it.")] = None,
     ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
 ) -> None:
@@ -54,8 +55,14 @@ def train(
         raise UserError(f"unknown method '{method}' (choose from {', '.join(TRAINABLE)})")
     if worlds not in WORLD_MODES:
         raise UserError(f"--worlds must be one of {', '.join(WORLD_MODES)}, got '{worlds}'")
-    if wind_mps and worlds == "fixed":
-        raise UserError("--wind-mps draws each stream world's wind; the fixed worlds stay as built")
+    from fwcli.flight.wind import TURBULENCE
+    from fwcli.world.stream import DrawnAir
+
+    if turbulence not in TURBULENCE:
+        raise UserError(f"--turbulence must be one of {', '.join(TURBULENCE)}, got '{turbulence}'")
+    air = DrawnAir(wind_mps, turbulence)
+    if not air.calm and worlds == "fixed":
+        raise UserError("--wind-mps and --turbulence draw each stream world's air; the fixed worlds stay as built")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (memory or label_temperature is not None) and method != "dagger":
@@ -86,7 +93,7 @@ def train(
 
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
-                             imitation_weight, critic_warmup, label_temperature, where, encoder, wind_mps)
+                             imitation_weight, critic_warmup, label_temperature, where, encoder, air)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

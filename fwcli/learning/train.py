@@ -45,7 +45,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  episodes_per_world: int = 4, memory: bool = False, init: str | None = None,
                  imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
                  label_temperature_m: float | None = None, backend: Backend = LOCAL,
-                 encoder: str | None = None, wind_mps: float = 0.0) -> Path:
+                 encoder: str | None = None, air=None) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on
     the training worlds (``worlds``: 'stream' or 'fixed') into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -56,13 +56,15 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     where dagger's, ipo's and ppo's envs run (the baselines' are always local processes).
     ``encoder``: the encoder the policy reads (a shipped one's name or a weights path; None: the
     shipped 'encoder', or with ``init`` the one that policy reads), named in the manifest.
-    ``wind_mps``: on a stream, each world's steady wind is drawn up to it (0: calm air)."""
+    ``air``: on a stream, each world's wind and turbulence are drawn within it (a ``DrawnAir``;
+    None: calm air)."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
     from fwcli.learning.trainer import make_env, method_config
     from fwcli.perception.models import encoder_record
     from fwcli.provenance import provenance
+    from fwcli.world.stream import CALM
 
     init_stem = None if init is None else policy_stem(init)
     enc = training_encoder(encoder, init_stem)
@@ -70,10 +72,11 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
     if worlds not in WORLD_MODES:
         raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
-    if wind_mps and worlds == "fixed":
-        raise ValueError("a drawn wind is for stream worlds: the fixed worlds stay as built")
+    air = air or CALM
+    if not air.calm and worlds == "fixed":
+        raise ValueError("drawn air is for stream worlds: the fixed worlds stay as built")
     where = ({"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
-              "stream_seed": seed, "wind_mps_max": wind_mps}
+              "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence}}
              if worlds != "fixed" else {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)})
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
                 "encoder": encoder_record(enc)}
@@ -81,7 +84,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         from fwcli.learning.dagger import DaggerConfig, train_dagger
 
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=True, encoder=enc,
-                            wind_mps=wind_mps) for i in range(n_envs)]
+                            air=air) for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, episodes_per_world=episodes_per_world, seed=seed)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
@@ -95,7 +98,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         config = replace(config, imitation=imitation, imitation_weight=imitation_weight if imitation != "none" else 0.0,
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
-                            encoder=enc, wind_mps=wind_mps) for i in range(n_envs)]
+                            encoder=enc, air=air) for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
                      backend=backend)
     if backend.is_ray:
@@ -103,7 +106,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if memory or label_temperature_m is not None or init is not None or imitation != "none":
         raise ValueError("--memory and --label-temperature are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
-    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, wind_mps=wind_mps)
+    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air)
                for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 

@@ -37,10 +37,10 @@ def method_config(method: str, episodes: int, seed: int, entropy: float | None) 
 
 
 def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world: int = 4, memory: bool = False,
-             labels: bool = False, encoder: Path | None = None, wind_mps: float = 0.0) -> Callable[[], gym.Env]:
+             labels: bool = False, encoder: Path | None = None, air=None) -> Callable[[], gym.Env]:
     """A thunk for training env process ``index``, the encoder at ``encoder`` (None: the shipped
     one) in it: a stream (its own stream of fresh worlds, from the run's seed; ``stream-hard``
-    adds the hard tier's kinds; each world in a drawn wind up to ``wind_mps``) or the fixed
+    adds the hard tier's kinds; each world in air drawn within ``air``, a ``DrawnAir``) or the fixed
     nine worlds; ``memory`` and ``labels`` as ``FixedWingAvoidEnv`` takes them."""
     def thunk() -> gym.Env:
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
@@ -52,7 +52,7 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
         latent = load_encoder() if encoder is None else load_encoder(encoder)
         if worlds != "fixed":
             return StreamEnv(seed, index, episodes_per_world, stream_kinds(worlds), reward=reward_config,
-                             encoder=latent, memory=memory, labels=labels, wind_mps=wind_mps)
+                             encoder=latent, memory=memory, labels=labels, air=air)
         return MultiWorldEnv(training_worlds(TRAIN_SEEDS), reward=reward_config, encoder=latent,
                              memory=memory, labels=labels)
     return thunk

@@ -23,7 +23,7 @@ from fwcli.world.build import GEO, SHIPPED_SEED, generate, mission_from, scene_n
 from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
-from fwcli.world.stream import BASE_KINDS, STREAM_KINDS, StreamWorld, stream_world, windy
+from fwcli.world.stream import BASE_KINDS, CALM, STREAM_KINDS, DrawnAir, StreamWorld, stream_world, windy
 
 TRAIN_SEEDS = (1, 2, 3)
 """The fixed training worlds (``fwcli train --worlds fixed``)."""
@@ -123,13 +123,13 @@ class WorldStream:
     once: the check flies in it too); counts what it rejects, per kind."""
 
     def __init__(self, run_seed: int, stream: int = 0, kinds: tuple[str, ...] = BASE_KINDS, check: bool = True,
-                 make_sim=None, wind_mps: float = 0.0):
+                 make_sim=None, air: DrawnAir = CALM):
         unknown = sorted(set(kinds) - set(STREAM_KINDS))
         if unknown or not kinds:
             raise ValueError(f"stream kinds must be among {', '.join(STREAM_KINDS)}, got {kinds}")
         self.run_seed, self.stream, self.kinds, self.check = run_seed, stream, tuple(kinds), check
-        self.wind_mps = wind_mps
-        """Each world's steady wind is drawn up to this (``windy``); 0: calm air."""
+        self.air = air
+        """Each world's wind and turbulence are drawn within this (``windy``)."""
         if make_sim is None:
             from fwcli.simulation import Simulation
 
@@ -149,7 +149,7 @@ class WorldStream:
             n = self.drawn
             self.drawn += 1
             world = windy(stream_world(self.kinds[n % len(self.kinds)], stream_seed(self.run_seed, self.stream, n)),
-                          self.wind_mps)
+                          self.air)
             sim = self.make_sim(world.scene, world.mission)
             if not self.check or check_flyable(world, sim, self.expert).accepted:
                 self.accepted[world.kind] += 1

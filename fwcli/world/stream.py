@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from fwcli.flight.wind import TURBULENCE
 from fwcli.world import geometry as geo
 from fwcli.world.build import GEO, BuiltScene, base_kind, mission_from, write_world
 from fwcli.world.generators import (
@@ -96,16 +97,35 @@ def stream_world(kind: str, seed: int) -> StreamWorld:
     return StreamWorld(kind, seed, scene, mission, params)
 
 
-def windy(world: StreamWorld, max_mps: float) -> StreamWorld:
-    """``world`` in a steady wind of a drawn speed (0 to ``max_mps``) from a drawn compass
-    direction, a function of the world's kind and seed (training that meets wind: a policy
-    trained in calm air never saw its camera look off its track)."""
-    if max_mps <= 0:
+@dataclass(frozen=True)
+class DrawnAir:
+    """The most a training world's air may do: a steady wind up to ``wind_mps`` from any
+    direction, and turbulence up to ``turbulence`` (each severity up to it equally likely)."""
+
+    wind_mps: float = 0.0
+    turbulence: str = "none"
+
+    @property
+    def calm(self) -> bool:
+        return self.wind_mps <= 0 and self.turbulence == "none"
+
+
+CALM = DrawnAir()
+
+
+def windy(world: StreamWorld, air: DrawnAir) -> StreamWorld:
+    """``world`` in air drawn within ``air`` (``DrawnAir``), a function of the world's kind and
+    seed: a policy trained in calm air never saw its camera look off its track."""
+    if air.calm:
         return world
     rng = np.random.default_rng([world.seed, STREAM_KINDS.index(world.kind), 0x77])
-    speed, from_deg = float(np.round(rng.uniform(0.0, max_mps), 2)), float(np.round(rng.uniform(0.0, 360.0), 1))
-    mission = replace(world.mission, wind=replace(world.mission.wind, speed_mps=speed, from_deg=from_deg))
-    return replace(world, mission=mission, params={**world.params, "wind_mps": speed, "wind_from_deg": from_deg})
+    speed, from_deg = float(np.round(rng.uniform(0.0, air.wind_mps), 2)), float(np.round(rng.uniform(0.0, 360.0), 1))
+    severities = list(TURBULENCE)[:list(TURBULENCE).index(air.turbulence) + 1]
+    turbulence = severities[int(rng.integers(len(severities)))]
+    mission = replace(world.mission, wind=replace(world.mission.wind, speed_mps=speed, from_deg=from_deg,
+                                                  turbulence=turbulence))
+    return replace(world, mission=mission, params={**world.params, "wind_mps": speed, "wind_from_deg": from_deg,
+                                                   "turbulence": turbulence})
 
 
 def _paper_kind(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
