@@ -231,3 +231,23 @@ def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
         r = cli("train", "--method", "dagger", "--episodes", "1", *args, "--out", str(tmp_path / "run"))
         assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
     assert not (tmp_path / "run").exists()
+
+
+def test_training_on_the_shipped_scenes_is_the_papers_protocol_and_is_labelled_so(tmp_path):
+    import json
+
+    from fwcli.learning.train import train_method
+    from fwcli.learning.worlds import shipped_worlds
+    from fwcli.methods.policy import load_policy
+    from fwcli.report.tables import run_label
+
+    worlds = shipped_worlds()
+    assert [s.name for s, _ in worlds] == ["city", "line-cruising", "valley"]
+    assert all(s.mesh_path.name == f"{s.name}.glb" and m.name == s.name for s, m in worlds)  # the files, as flown
+    final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="shipped")
+    manifest = json.loads(final.with_suffix(".json").read_text())
+    assert manifest["worlds"] == "shipped" and manifest["seen_scenes"] is True
+    flown = load_policy("ppo", final.with_suffix(""))
+    label = run_label({"config": {"method": "ppo"}, "method": {"weights": flown.provenance}})
+    assert label == "ppo (trained on the shipped scenes)"
+    assert run_label({"config": {"method": "ppo"}, "method": {"weights": {"worlds": "stream"}}}) == "ppo"

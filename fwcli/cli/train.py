@@ -23,7 +23,7 @@ def train(
     backend: Annotated[str, typer.Option(help="Where the envs run: local processes, or ray actors (dagger, ipo, ppo; pip install -e \".\\[ray]\"). The learner stays here.")] = "local",
     address: AddressOption = None,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
-    worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of the five base kinds each --episodes-per-world episodes (the default); stream-hard: the hard tier's three kinds too, at drawn difficulties; fixed: the nine worlds of seeds 1-3 the first shipped policies trained on.")] = "stream",
+    worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of the five base kinds each --episodes-per-world episodes (the default); stream-hard: the hard tier's three kinds too, at drawn difficulties; fixed: the nine worlds of seeds 1-3 the first shipped policies trained on; shipped: the three shipped scenes themselves, the paper's protocol (its scores there are seen-scene figures).")] = "stream",
     episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream or stream-hard: episodes flown in each world before the next.", min=1)] = 4,
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
@@ -61,8 +61,8 @@ def train(
     if turbulence not in TURBULENCE:
         raise UserError(f"--turbulence must be one of {', '.join(TURBULENCE)}, got '{turbulence}'")
     air = DrawnAir(wind_mps, turbulence)
-    if not air.calm and worlds == "fixed":
-        raise UserError("--wind-mps and --turbulence draw each stream world's air; the fixed worlds stay as built")
+    if not air.calm and worlds in ("fixed", "shipped"):
+        raise UserError(f"--wind-mps and --turbulence draw each stream world's air; the {worlds} worlds stay as built")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (memory or label_temperature is not None) and method != "dagger":

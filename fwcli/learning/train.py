@@ -8,6 +8,7 @@ from pathlib import Path
 from fwcli.cluster import LOCAL, Backend
 from fwcli.learning.worlds import TRAIN_SEEDS, WORLD_MODES, stream_kinds
 from fwcli.perception.weights import beside, read_manifest
+from fwcli.world.generators import SCENE_KINDS
 
 
 def policy_stem(ref: str) -> Path:
@@ -47,7 +48,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  label_temperature_m: float | None = None, backend: Backend = LOCAL,
                  encoder: str | None = None, air=None) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on
-    the training worlds (``worlds``: 'stream' or 'fixed') into ``out`` (resuming a run there);
+    the training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
     action. ``init`` (ipo, ppo): a shipped policy's name or a weights stem to start from, the
     critic trained alone for ``critic_warmup`` updates first; ``imitation``: IPO's soft
@@ -73,11 +74,15 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if worlds not in WORLD_MODES:
         raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
     air = air or CALM
-    if not air.calm and worlds == "fixed":
-        raise ValueError("drawn air is for stream worlds: the fixed worlds stay as built")
-    where = ({"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
-              "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence}}
-             if worlds != "fixed" else {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)})
+    if not air.calm and worlds in ("fixed", "shipped"):
+        raise ValueError("drawn air is for stream worlds: the fixed and shipped worlds stay as built")
+    if worlds == "fixed":
+        where = {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)}
+    elif worlds == "shipped":
+        where = {"worlds": "shipped", "training_scenes": list(SCENE_KINDS), "seen_scenes": True}
+    else:
+        where = {"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
+                 "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence}}
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
                 "encoder": encoder_record(enc)}
     if method == "dagger":

@@ -41,15 +41,18 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
     """A thunk for training env process ``index``, the encoder at ``encoder`` (None: the shipped
     one) in it: a stream (its own stream of fresh worlds, from the run's seed; ``stream-hard``
     adds the hard tier's kinds; each world in air drawn within ``air``, a ``DrawnAir``) or the fixed
-    nine worlds; ``memory`` and ``labels`` as ``FixedWingAvoidEnv`` takes them."""
+    nine worlds, or the three shipped scenes (``shipped``); ``memory`` and ``labels`` as
+    ``FixedWingAvoidEnv`` takes them."""
     def thunk() -> gym.Env:
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
         from fwcli.env import MultiWorldEnv, RewardConfig, StreamEnv
-        from fwcli.learning.worlds import TRAIN_SEEDS, stream_kinds, training_worlds
+        from fwcli.learning.worlds import TRAIN_SEEDS, shipped_worlds, stream_kinds, training_worlds
         from fwcli.perception.models import load_encoder
 
         reward_config = reward or RewardConfig()
         latent = load_encoder() if encoder is None else load_encoder(encoder)
+        if worlds == "shipped":
+            return MultiWorldEnv(shipped_worlds(), reward=reward_config, encoder=latent, memory=memory, labels=labels)
         if worlds != "fixed":
             return StreamEnv(seed, index, episodes_per_world, stream_kinds(worlds), reward=reward_config,
                              encoder=latent, memory=memory, labels=labels, air=air)

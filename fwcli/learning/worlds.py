@@ -32,8 +32,10 @@ VALIDATION_SEED = 4
 VALIDATION_RANGE = range(900_000, 901_000)
 """Validation worlds of the stream's kinds."""
 STREAM_SEED_LIMIT = 2**31
-WORLD_MODES = ("stream", "stream-hard", "fixed")
-"""stream: the base kinds; stream-hard: and the hard tier's; fixed: the nine worlds of seeds 1-3."""
+WORLD_MODES = ("stream", "stream-hard", "fixed", "shipped")
+"""stream: the base kinds; stream-hard: and the hard tier's; fixed: the nine worlds of seeds 1-3;
+shipped: the three shipped scenes themselves, the paper's protocol (what a policy trained so
+scores there is a seen-scene figure)."""
 
 
 def stream_kinds(worlds: str) -> tuple[str, ...]:
@@ -68,6 +70,14 @@ def make_world(kind: str, seed: int) -> tuple[Scene, Mission]:
     scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max, geo=GEO[kind],
                   mesh_path=Path(f"<generated {name}>"), meta={"generator": gen.generator, "seed": seed})
     return scene, mission_from(gen, name, name)
+
+
+def shipped_worlds() -> list[tuple[Scene, Mission]]:
+    """The shipped City, Line-cruising and Valley with their missions, as ``fwcli evaluate``
+    flies them (``--worlds shipped``: the paper trained in its City and tested there)."""
+    from fwcli.world.mission import load_mission
+
+    return [load_mission(kind)[::-1] for kind in SCENE_KINDS]
 
 
 def training_worlds(seeds: tuple[int, ...] = TRAIN_SEEDS,

@@ -43,6 +43,10 @@ def ship_policy(stem: Path, name: str, curve_png: Path | None = None) -> Path:
     return POLICY_DIR / f"{name}.pt"
 
 
+PROVENANCE_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "worlds")
+"""What a run's manifest keeps of the policy it flew (``worlds``: what it trained on)."""
+
+
 def shipped_policies() -> list[str]:
     return sorted(p.stem for p in POLICY_DIR.glob("*.json")) if POLICY_DIR.is_dir() else []
 
@@ -74,5 +78,5 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
         # The latent must come from the encoder the policy was trained on.
         method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)))
     method.provenance = {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
-                         **{k: manifest.get(k) for k in ("command", "seed", "git_revision", "episodes", "steps")}}
+                         **{k: manifest.get(k) for k in PROVENANCE_KEYS}}
     return method

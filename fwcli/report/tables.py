@@ -114,12 +114,15 @@ def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
 
 def run_label(manifest: dict) -> str:
     """The run's label (its method, or the weights it flew: 'ipo [ppo-s1/policy]'), and its depth
-    source when it is not the oracle: 'mpp', 'mpp (mono depth)'."""
+    source when it is not the oracle: 'mpp', 'mpp (mono depth)'; a policy trained on the shipped
+    scenes says so."""
     from fwcli.methods.registry import is_privileged
 
     cfg = manifest["config"]
     depth = cfg.get("depth_source", "oracle")
     privileged = " (privileged)" if is_privileged(cfg["method"]) else ""
+    if ((manifest.get("method") or {}).get("weights") or {}).get("worlds") == "shipped":
+        privileged = " (trained on the shipped scenes)"  # the paper's protocol: a seen-scene figure
     conditions = cfg.get("conditions") or {}
     where = "" if not conditions else " [" + ", ".join(f"{k}={v}" for k, v in conditions.items()) + "]"
     from fwcli.methods.plugins import is_reference, short
