@@ -1,5 +1,6 @@
 """Encoder latency per frame (224 x 224, batch 1, CPU): ours against a StarNet-S1-sized one,
-in the same run. Target: ours p50 <= 10 ms on this 2-core machine."""
+and ours shrinking its frame to 112 px first (``input_pool`` 2), in the same run. Target: ours
+p50 <= 10 ms on this 2-core machine."""
 
 from __future__ import annotations
 
@@ -29,7 +30,8 @@ def latency(encoder: DepthEncoder, threads: int) -> tuple[float, float]:
 
 def main() -> None:
     print(f"{'encoder':18s} {'params':>9s} {'threads':>7s} {'p50 ms':>7s} {'p95 ms':>7s}")
-    for name, config in (("fwcli (ours)", EncoderConfig()), ("StarNet-S1 size", STARNET_S1)):
+    for name, config in (("fwcli (ours)", EncoderConfig()), ("ours, pool 2", EncoderConfig(input_pool=2)),
+                         ("StarNet-S1 size", STARNET_S1)):
         enc = DepthEncoder(config).eval()
         for threads in (1, 2):
             p50, p95 = latency(enc, threads)

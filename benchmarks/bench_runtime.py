@@ -1,7 +1,7 @@
 """Decision latency, depth to action, on one thread: torch eager against the exported graphs on
 onnxruntime (fp32 and int8), in one run (the ratios are what to read on a noisy machine).
 
-    python benchmarks/bench_runtime.py [--method dagger] [--frames 300]
+    python benchmarks/bench_runtime.py [--method dagger] [--weights POLICY] [--frames 300]
 
 Times one decision (depth frame and state features in, action out) for each runtime over the
 same frames of the Valley, in turn per frame so drift in the machine's speed hits all alike;
@@ -27,9 +27,12 @@ import torch
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--method", default="dagger")
+    parser.add_argument("--weights", default=None, help="a policy file of the method's instead of the shipped one")
     parser.add_argument("--frames", type=int, default=300)
     args = parser.parse_args()
     torch.set_num_threads(1)
+    from pathlib import Path
+
     from fwcli.deploy.export import PolicyGraph, policy_parts, random_features
     from fwcli.deploy.onnxrt import session
     from fwcli.deploy.runtime import export_dir
@@ -37,9 +40,9 @@ def main() -> None:
     from fwcli.world.camera import DepthCamera
     from fwcli.world.scene import load_scene
 
-    encoder, actor, _, _, memory = policy_parts(args.method)
+    encoder, actor, _, _, memory = policy_parts(args.method, None if args.weights is None else Path(args.weights))
     graph = PolicyGraph(encoder.eval(), actor.eval())
-    folder = export_dir(args.method, None, int8=True)
+    folder = export_dir(args.method, args.weights, int8=True)
     runs = {"onnx fp32": session(folder / "policy.onnx"), "onnx int8": session(folder / "policy-int8.onnx")}
     scene = load_scene("valley")
     camera = DepthCamera(scene.mesh)
@@ -48,7 +51,7 @@ def main() -> None:
                             rng.uniform(-math.pi, math.pi))[None, None].astype(np.float32) for _ in range(args.frames)]
     features = random_features(args.frames, 2 + (MEMORY_DIM if memory else 0), rng)
     remote = _remote(runs["onnx fp32"], 2 + (MEMORY_DIM if memory else 0))
-    server, remote_process = _server_process(args.method)
+    server, remote_process = _server_process(args.method, args.weights)
     times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}, "loopback, thread": [],
                                      "loopback, process": [], "  of which link": []}
     for i, depth in enumerate(frames):
@@ -96,7 +99,7 @@ def _remote(s, n_features: int):
     return _asker(endpoint)
 
 
-def _server_process(method: str):
+def _server_process(method: str, weights: str | None):
     """``fwcli serve`` on onnxruntime fp32 in a process of its own, and a function asking it."""
     import subprocess
     import sys
@@ -106,7 +109,8 @@ def _server_process(method: str):
 
     endpoint = _free_endpoint()
     server = subprocess.Popen([sys.executable, "-m", "fwcli", "serve", "--method", method, "--runtime", "onnx",
-                               "--bind", endpoint], stdout=subprocess.DEVNULL)
+                               "--bind", endpoint, *(["--weights", weights] if weights else [])],
+                              stdout=subprocess.DEVNULL)
     for _ in range(300):  # until it answers its hello (it loads the graph first)
         if server.poll() is not None:
             raise SystemExit(f"fwcli serve exited with code {server.returncode}")

@@ -12,6 +12,7 @@ from fwcli.cli.common import err_console, on_interrupt, out_console
 def serve(
     method: Annotated[str, typer.Option(help="A shipped policy of ours: ipo, ppo, dagger or a variant.")] = "dagger",
     runtime: Annotated[str, typer.Option(help="torch, onnx or onnx-int8 (the exported graph on onnxruntime).")] = "torch",
+    weights: Annotated[str | None, typer.Option(help="A policy file of the method's (a training run's policy.pt, its manifest beside it) instead of the shipped one.")] = None,
     bind: Annotated[str, typer.Option(help="Where to listen. Loopback by default; another address exposes the policy to that network (docs/deploy.md).")] = "tcp://127.0.0.1:5555",
 ) -> None:
     """Serve a policy's decisions over ZeroMQ: the edge side of hardware-in-the-loop.
@@ -23,7 +24,7 @@ def serve(
     from fwcli.deploy.serve import server_for
 
     check_runtime(runtime)
-    server = server_for(method, runtime)
+    server = server_for(method, runtime, weights)
     on_interrupt(lambda: f"served {server.served} decisions")
     out_console.print(f"serving {method} ({runtime}) on {bind}; {server.n_features} state features a request")
     with err_console.status(f"serving {method} on {bind}") as status:

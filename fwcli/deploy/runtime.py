@@ -49,8 +49,9 @@ def export_dir(name: str, weights: str | None, int8: bool, on_step=lambda _: Non
     """The folder of the policy's exported graphs, exporting them first when they are missing."""
     from fwcli.deploy.export import export, policy_parts
 
-    _, _, provenance, _, _ = policy_parts(name, None if weights is None else Path(weights))
-    folder = EXPORT_ROOT / f"{name}-{provenance['weights_sha256'][:8]}"
+    _, _, provenance, encoder_manifest, _ = policy_parts(name, None if weights is None else Path(weights))
+    # Keyed by both weights: one actor over another encoder is another graph.
+    folder = EXPORT_ROOT / f"{name}-{provenance['weights_sha256'][:8]}-{encoder_manifest['weights_sha256'][:8]}"
     need = "policy-int8.onnx" if int8 else "policy.onnx"
     if not (folder / need).is_file() or not _current(folder / "export.json"):
         export(name, folder, int8=int8 or (folder / "policy-int8.onnx").is_file(),

@@ -106,12 +106,15 @@ class PolicyServer:
             socket.close()
 
 
-def server_for(name: str, runtime: str = "torch") -> PolicyServer:
-    """A server of the shipped policy ``name``, on torch or its exported ONNX graph."""
+def server_for(name: str, runtime: str = "torch", weights: str | None = None) -> PolicyServer:
+    """A server of the shipped policy ``name`` (or of the method's policy file ``weights``), on
+    torch or its exported ONNX graph."""
+    from pathlib import Path
+
     from fwcli.deploy.export import PolicyGraph, policy_parts
     from fwcli.mdp import MEMORY_DIM
 
-    encoder, actor, _, _, memory = policy_parts(name)
+    encoder, actor, _, _, memory = policy_parts(name, None if weights is None else Path(weights))
     n_features = 2 + (MEMORY_DIM if memory else 0)
     if runtime == "torch":
         import torch
@@ -126,7 +129,7 @@ def server_for(name: str, runtime: str = "torch") -> PolicyServer:
         from fwcli.deploy.onnxrt import session
         from fwcli.deploy.runtime import export_dir
 
-        s = session(export_dir(name, None, runtime == "onnx-int8") /
+        s = session(export_dir(name, weights, runtime == "onnx-int8") /
                     ("policy-int8.onnx" if runtime == "onnx-int8" else "policy.onnx"))
 
         def decide(depth, features):
