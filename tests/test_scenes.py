@@ -89,7 +89,7 @@ def test_a_straight_line_would_hit_something_in_each_scene(name):
     assert blocked >= 1
 
 
-@pytest.mark.parametrize("name", [*HARD, "open"])
+@pytest.mark.parametrize("name", [*OBSTACLE_SCENES, "open"])
 def test_bounds_stand_two_turn_radii_beyond_every_target(name):
     """A wide pass at the target has room to turn back inside the scene."""
     scene = load_scene(name)

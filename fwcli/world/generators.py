@@ -142,7 +142,7 @@ def city(seed: int = 0, towers: tuple[int, int, int] = (1, 2, 3), tall_fraction:
     avenues = {"sparse": (100.0, towers[0]), "medium": (300.0, towers[1]), "dense": (500.0, towers[2])}
     half_width = 70.0
     sidestep = 33.0
-    parts = [_ground(-100, 1100, -100, 700)]
+    parts = []
     # Building blocks between and beside the avenues, cut by north-south side streets.
     rows = [(0.0, 30.0), (170.0, 230.0), (370.0, 430.0), (570.0, 600.0)]
     for y0, y1 in rows:
@@ -175,9 +175,12 @@ def city(seed: int = 0, towers: tuple[int, int, int] = (1, 2, 3), tall_fraction:
             parts.append(geo.box((cx, cy, h / 2), (30.0, 30.0, h)))
         paths.append(_path(name, _expected_path(centreline, obstacles)))
     assert half_width - sidestep >= 30.0  # the sidestep keeps 30 m from the avenue's faces
+    lo, hi = bounds_around([p.target_xy for p in paths], (0.0, 0.0, 0.0), (1000.0, 600.0, 300.0), TARGET_MARGIN_M)
+    # Ground 100 m beyond the bounds all round: what the camera sees past the edge.
+    parts.insert(0, _ground(lo[0] - 100, hi[0] + 100, lo[1] - 100, hi[1] + 100))
     return GeneratedScene(
         name="city", generator="city", seed=seed, mesh=finish_mesh(parts),
-        bounds_min=(0.0, 0.0, 0.0), bounds_max=(1000.0, 600.0, 300.0), altitude_m=altitude,
+        bounds_min=lo, bounds_max=hi, altitude_m=altitude,
         paths=tuple(paths),
         description="Urban block: three east-west avenues with 1, 2 and 3 towers across them; "
         "flight at 40 m, below most roofs.",
@@ -267,7 +270,7 @@ def hard_city(seed: int = 0, difficulty: float = 1.0, early_m: float = 120.0, la
             x = x0 + jog
         moves.append((980.0 - x, 0.0))
         paths.append(_path(name, turtle((20.0, y), 0.0, moves)))
-    lo, hi = bounds_around([p.target_xy for p in paths], lo, hi, HARD_BOUNDS_MARGIN_M)
+    lo, hi = bounds_around([p.target_xy for p in paths], lo, hi, TARGET_MARGIN_M)
     parts = [_ground(lo[0] - 100, hi[0] + 100, lo[1] - 100, hi[1] + 100)]
     rows = [(0.0, 30.0), (170.0, 230.0), (370.0, 430.0), (570.0, 600.0)]
     for y0, y1 in rows:
@@ -314,8 +317,10 @@ def line_cruising(seed: int = 0, obstacles: tuple[int, int, int] = (1, 2, 3), sa
         return 300.0 + 25.0 * np.sin(2 * np.pi * x / length + phase)
 
     lanes = {"near-left": (-55.0, obstacles[0]), "near-right": (55.0, obstacles[1]), "far-left": (-110.0, obstacles[2])}
-    xs = np.arange(-50.0, length + 51.0, 10.0)
-    ys = np.arange(-50.0, width + 51.0, 10.0)
+    targets = [(length - 20.0, float(line_y(length - 20.0)) + off) for off, _ in lanes.values()]
+    lo, hi = bounds_around(targets, (0.0, 0.0, -10.0), (length, width, 300.0), TARGET_MARGIN_M)
+    xs = grid_axis(lo[0], hi[0], 50.0, 10.0, -50.0)
+    ys = grid_axis(lo[1], hi[1], 50.0, 10.0, -50.0)
     gx, gy = np.meshgrid(xs, ys)
     lateral = gy - line_y(gx)
     z = 4.0 + 3.0 * np.sin(gx / 130.0 + phase) * np.cos(gy / 170.0)
@@ -370,7 +375,7 @@ def line_cruising(seed: int = 0, obstacles: tuple[int, int, int] = (1, 2, 3), sa
             parts.extend(geo.tube(pts, 0.15))
     return GeneratedScene(
         name="line-cruising", generator="line_cruising", seed=seed, mesh=finish_mesh(parts),
-        bounds_min=(0.0, 0.0, -10.0), bounds_max=(length, width, 300.0), altitude_m=altitude,
+        bounds_min=lo, bounds_max=hi, altitude_m=altitude,
         paths=tuple(paths),
         description="Mountain valley with a power line (pylons, catenary cables at flight level); "
         "paths follow the line at 55 and 110 m with poles and spur ridges on the way.",
@@ -406,7 +411,7 @@ def hard_line_cruising(seed: int = 0, difficulty: float = 1.0) -> GeneratedScene
              "far-left": (-110.0, ("ridge", "spur", "ridge"))}
     cx = np.linspace(20.0, length - 20.0, 731)
     ends = [(x, float(line_y(x)) + off) for off, _ in lanes.values() for x in (cx[0], cx[-1])]
-    lo, hi = bounds_around(ends, (0.0, 0.0, -10.0), (length, width, 300.0), HARD_BOUNDS_MARGIN_M)
+    lo, hi = bounds_around(ends, (0.0, 0.0, -10.0), (length, width, 300.0), TARGET_MARGIN_M)
     xs = np.arange(lo[0] - 50.0, hi[0] + 51.0, 10.0)
     ys = np.arange(lo[1] - 50.0, hi[1] + 51.0, 10.0)
     gx, gy = np.meshgrid(xs, ys)
@@ -534,12 +539,15 @@ def valley(seed: int = 0, amplitude_m: float | None = None, wavelength_m: float 
     lo, hi = (0.0, 0.0, -10.0), (length, width, 300.0)
     if difficulty > 0.0:
         ends = (centreline[0], centreline[-1], middle[0], middle[-1])
-        lo, hi = bounds_around(ends, lo, hi, HARD_BOUNDS_MARGIN_M)
+        lo, hi = bounds_around(ends, lo, hi, TARGET_MARGIN_M)
+        xs = np.arange(lo[0] - 20.0, hi[0] + 21.0, 5.0)
+        ys = np.arange(lo[1] - 20.0, hi[1] + 21.0, 5.0)
+    else:  # beyond the targets (both ends and the middle path's), the canyon runs on
+        lo, hi = bounds_around((centreline[0], centreline[-1], middle[-1]), lo, hi, TARGET_MARGIN_M)
+        xs, ys = grid_axis(lo[0], hi[0], 20.0, 5.0, -20.0), grid_axis(lo[1], hi[1], 20.0, 5.0, -20.0)
     dense_x = np.linspace(lo[0] - 200.0, hi[0] + 200.0, 4001)
     dense = np.column_stack([dense_x, centre_y(dense_x)])
     tree = cKDTree(dense)
-    xs = np.arange(lo[0] - 20.0, hi[0] + 21.0, 5.0)
-    ys = np.arange(lo[1] - 20.0, hi[1] + 21.0, 5.0)
     gx, gy = np.meshgrid(xs, ys)
     lateral, nearest = tree.query(np.column_stack([gx.ravel(), gy.ravel()]))
     lateral = lateral.reshape(gx.shape)
@@ -577,8 +585,8 @@ def valley(seed: int = 0, amplitude_m: float | None = None, wavelength_m: float 
     )
 
 
-HARD_BOUNDS_MARGIN_M = 2.1 * TURN_RADIUS_M
-"""The hard tier's bounds stand this far beyond every target, so a wide pass can come back."""
+TARGET_MARGIN_M = 2.1 * TURN_RADIUS_M
+"""Every scene's bounds stand this far beyond each of its targets, so a wide pass can come back."""
 HARD_SILL_M = 25.0
 """Height of the sills across a hard canyon's floor at difficulty 1 (25 m below flight level)."""
 
@@ -591,6 +599,14 @@ def bounds_around(points, lo: tuple[float, float, float], hi: tuple[float, float
     x0, y0 = np.floor(np.minimum(lo[:2], xy.min(axis=0) - margin_m))
     x1, y1 = np.ceil(np.maximum(hi[:2], xy.max(axis=0) + margin_m))
     return (float(x0), float(y0), lo[2]), (float(x1), float(y1), hi[2])
+
+
+def grid_axis(lo: float, hi: float, pad_m: float, step_m: float, anchor: float) -> np.ndarray:
+    """Grid coordinates every ``step_m`` through ``anchor``, covering [lo - pad, hi + pad]: a
+    heightfield over grown bounds keeps the points it had (the terrain inside is unchanged)."""
+    first = anchor - step_m * math.ceil((anchor - (lo - pad_m)) / step_m - 1e-9)
+    last = anchor + step_m * math.ceil((hi + pad_m - anchor) / step_m - 1e-9)
+    return np.arange(first, last + 0.5 * step_m, step_m)
 
 
 def hard_valley_shape(difficulty: float) -> tuple[float, float]:
