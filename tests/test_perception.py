@@ -164,12 +164,14 @@ def test_collect_and_train_encoder_cli(cli, tmp_path):
     assert cli("perception", "collect", "--seeds", "x").code == 2
 
 
-def test_the_shipped_encoder_loads_and_encodes():
-    from fwcli.perception.models import load_encoder
+def test_the_shipped_encoders_load_and_encode():
+    from fwcli.perception.models import encoder_stem, load_encoder
 
-    enc = load_encoder()
-    z = enc(np.full((224, 224), 80.0, np.float32))
-    assert z.shape == (256,) and z.dtype == np.float32 and np.isfinite(z).all()
+    for name in ("encoder", "encoder-stream"):
+        enc = load_encoder(encoder_stem(name))
+        z = enc(np.full((224, 224), 80.0, np.float32))
+        assert z.shape == (256,) and z.dtype == np.float32 and np.isfinite(z).all()
+    assert enc.encoder.config.input_pool == 2 and enc.encoder.config.bands == 16
 
 
 def test_the_shipped_mono_depth_net_estimates_a_rendered_frame():
