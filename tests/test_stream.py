@@ -251,3 +251,20 @@ def test_training_on_the_shipped_scenes_is_the_papers_protocol_and_is_labelled_s
     label = run_label({"config": {"method": "ppo"}, "method": {"weights": flown.provenance}})
     assert label == "ppo (trained on the shipped scenes)"
     assert run_label({"config": {"method": "ppo"}, "method": {"weights": {"worlds": "stream"}}}) == "ppo"
+
+
+def test_a_snapshot_keeps_its_runs_encoder_and_worlds(tmp_path):
+    """`fwcli select` flies snapshots: each must read the encoder its run trained on."""
+    import json
+
+    import torch
+
+    from fwcli.learning.runs import TrainingRun
+    from fwcli.perception.models import ENCODER_STEM, encoder_record
+
+    manifest = {"encoder": encoder_record(ENCODER_STEM), "worlds": "shipped", "seed": 3, "reward": "full"}
+    run = TrainingRun(tmp_path, ["episodes"], "checkpoint.pt", manifest)
+    run.snapshot(torch.nn.Linear(2, 2), 480, 512, {"state_dim": 2}, 9000)
+    saved = json.loads((tmp_path / "snapshots" / "policy-ep500.json").read_text())
+    assert saved["encoder"] == manifest["encoder"] and saved["worlds"] == "shipped" and saved["seed"] == 3
+    assert "reward" not in saved and saved["episodes"] == 512 and saved["config"] == {"state_dim": 2}

@@ -45,7 +45,7 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    run = TrainingRun(out, LOG_FIELDS, "checkpoint.zip")
+    run = TrainingRun(out, LOG_FIELDS, "checkpoint.zip", manifest)
 
     def wrap(f):
         return (lambda: ContinuousYaw(f())) if name == "ddpg" else f

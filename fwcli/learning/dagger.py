@@ -204,7 +204,7 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
                  backend: Backend = LOCAL) -> Path:
     """Run DAgger into ``out`` (resuming a run there); returns the final student's path.
     ``backend``: where the envs run (processes here, or Ray actors); never what they do."""
-    run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt")
+    run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt", manifest)
     envs = vector_env(env_fns, backend)
     torch.manual_seed(config.seed)  # after the envs: building them may draw on torch's generator
     state_dim = envs.single_observation_space.shape[0]

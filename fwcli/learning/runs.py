@@ -109,6 +109,10 @@ def trim_log(log_path: Path, column: str, last: float) -> list[dict]:
     return kept
 
 
+SNAPSHOT_KEYS = ("encoder", "worlds", "seed", "command", "git_revision")
+"""What a snapshot's manifest keeps of its run's."""
+
+
 class TrainingRun:
     """One training run's directory, as every trainer writes it.
 
@@ -117,9 +121,11 @@ class TrainingRun:
     500-episode mark was crossed; ``finish`` writes the final policy with the training curve.
     """
 
-    def __init__(self, out: Path, fields: list[str], checkpoint_name: str):
+    def __init__(self, out: Path, fields: list[str], checkpoint_name: str, manifest: dict | None = None):
         self.out = out
         self.fields = fields
+        # A snapshot flies as its run's policy would: with the same encoder, and saying where it trained.
+        self.snapshot_keys = {k: v for k, v in (manifest or {}).items() if k in SNAPSHOT_KEYS}
         self.log_path = out / "log.csv"
         self.checkpoint_path = out / checkpoint_name
         out.mkdir(parents=True, exist_ok=True)
@@ -146,7 +152,7 @@ class TrainingRun:
         mark = snapshot_due(episodes_before, episodes_now)
         if mark is not None:
             save_weights(module, self.out / "snapshots" / f"policy-ep{mark}",
-                         {"config": policy_config, "episodes": episodes_now, "steps": steps})
+                         {**self.snapshot_keys, "config": policy_config, "episodes": episodes_now, "steps": steps})
 
     def finish(self, module: torch.nn.Module, manifest: dict) -> Path:
         """Write policy.pt / .json: ``manifest`` plus the training curve from the log."""

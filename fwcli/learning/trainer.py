@@ -110,7 +110,7 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
     from (e.g. the DAgger student; its state must be the envs')."""
     from fwcli.perception.weights import load_weights, read_manifest
 
-    run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt")
+    run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt", manifest)
     envs = vector_env(env_fns, backend)
     torch.manual_seed(config.seed)  # after the envs: building them may draw on torch's generator
     state_dim = envs.single_observation_space.shape[0]
