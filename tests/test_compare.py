@@ -194,3 +194,30 @@ def test_runs_of_other_weights_are_labelled_and_kept_apart(cli, tmp_path):
     assert table.label.tolist() == ["ppo [ppo-s0/policy]", "ipo (run-ipo)", "ipo (run-ipo-again)"]
     md = (tmp_path / "rep" / "comparison.md").read_text()
     assert "ppo [ppo-s0/policy] vs ipo (run-ipo)" in md and "ipo vs ipo" not in md
+
+
+def test_table2_marks_a_policy_trained_on_the_shipped_scenes(tmp_path):
+    """The paper's protocol gives seen-scene figures: Table II must say so beside the method."""
+    import json
+
+    from fwcli.report.compare import write_comparison
+    from fwcli.report.tables import SUCCESS_METRICS
+
+    runs = {}
+    for method, worlds in (("ipo-seen", "shipped"), ("ipo", "stream")):
+        run = tmp_path / method
+        run.mkdir()
+        (run / "manifest.json").write_text(json.dumps(
+            {"config": {"method": method}, "scene": {"name": "valley"}, "method": {"weights": {"worlds": worlds}}}))
+        df = outcomes("S", "S", "C")
+        df["min_clearance_m"] = [5.0, 7.0, 0.0]
+        for m in SUCCESS_METRICS:
+            df[m] = 1.0
+        df.to_csv(run / "episodes.csv", index=False)
+        runs[(method, "valley")] = run
+    write_comparison({k: runs[k] for k in [("ipo-seen", "valley")]}, ["ipo-seen"], ["valley"], tmp_path)
+    rows = [line for line in (tmp_path / "table2.md").read_text().splitlines() if line.startswith("| ipo")]
+    assert rows[0] == "| ipo-seen (trained on the shipped scenes) | 66.7 [20.8, 93.9] |"  # Wilson 2 / 3 by hand
+    write_comparison({("ipo", "valley"): runs[("ipo", "valley")]}, ["ipo"], ["valley"], tmp_path)
+    rows = [line for line in (tmp_path / "table2.md").read_text().splitlines() if line.startswith("| ipo")]
+    assert rows[0] == "| ipo | 66.7 [20.8, 93.9] |"

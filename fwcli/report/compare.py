@@ -15,7 +15,7 @@ from fwcli.methods.registry import is_privileged  # noqa: E402
 from fwcli.report.build import read_run  # noqa: E402
 from fwcli.report.run_plots import draw_expected, draw_flights, load_scene_map, map_handles, outcome_handles  # noqa: E402
 from fwcli.report.scene_plot import draw_map  # noqa: E402
-from fwcli.report.tables import fmt_rate, markdown_table, mcnemar, success_row  # noqa: E402
+from fwcli.report.tables import SEEN_SCENES, fmt_rate, markdown_table, mcnemar, success_row, trained_on_shipped  # noqa: E402
 
 PAPER = {"ipo": (86.0, 80.0, 74.0), "ppo": (82.0, 76.0, 69.0), "trpo": (80.0, 74.0, 68.0),
          "a3c": (78.0, 72.0, 66.0), "dqn": (77.0, 70.0, 64.0), "ddpg": (76.0, 68.0, 62.0)}
@@ -47,8 +47,11 @@ def write_comparison(runs: dict, methods: list[str], scenes: list[str], out: Pat
         hit = table[(table.method == m) & (table.scene == s)]
         return fmt_rate(int(hit.successes.iloc[0]), int(hit.episodes.iloc[0]))
 
-    md.append(markdown_table(["method", *scenes], [
-        [m + (" (privileged)" if is_privileged(m) else ""), *[cell(m, s) for s in scenes]] for m in methods]))
+    def label(m: str) -> str:
+        seen = any(trained_on_shipped(manifest) for (method, _), (manifest, _) in data.items() if method == m)
+        return m + (" (privileged)" if is_privileged(m) else "") + (SEEN_SCENES if seen else "")
+
+    md.append(markdown_table(["method", *scenes], [[label(m), *[cell(m, s) for s in scenes]] for m in methods]))
     shown = [m for m in methods if m in PAPER]
     if shown and tuple(scenes) == PAPER_SCENES:
         md += ["", "The paper's Table II (its scenes, not ours: compare order and spread):", "",

@@ -112,6 +112,15 @@ def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
     return {"paired": len(m), "only_first": only_a, "only_second": only_b, "p_value": p}
 
 
+SEEN_SCENES = " (trained on the shipped scenes)"
+"""The paper's protocol: a seen-scene figure, which a reader must not take for a held-out one."""
+
+
+def trained_on_shipped(manifest: dict) -> bool:
+    """Whether the run flew a policy that trained on the shipped scenes (``--worlds shipped``)."""
+    return ((manifest.get("method") or {}).get("weights") or {}).get("worlds") == "shipped"
+
+
 def run_label(manifest: dict) -> str:
     """The run's label (its method, or the weights it flew: 'ipo [ppo-s1/policy]'), and its depth
     source when it is not the oracle: 'mpp', 'mpp (mono depth)'; a policy trained on the shipped
@@ -121,8 +130,8 @@ def run_label(manifest: dict) -> str:
     cfg = manifest["config"]
     depth = cfg.get("depth_source", "oracle")
     privileged = " (privileged)" if is_privileged(cfg["method"]) else ""
-    if ((manifest.get("method") or {}).get("weights") or {}).get("worlds") == "shipped":
-        privileged = " (trained on the shipped scenes)"  # the paper's protocol: a seen-scene figure
+    if trained_on_shipped(manifest):
+        privileged = SEEN_SCENES
     conditions = cfg.get("conditions") or {}
     where = "" if not conditions else " [" + ", ".join(f"{k}={v}" for k, v in conditions.items()) + "]"
     from fwcli.methods.plugins import is_reference, short
