@@ -129,3 +129,80 @@ def test_without_frames_the_expert_flies_the_same_episode(tmp_path):
     assert set(unseen) == {None} and None not in seen and len(seen) == len(unseen) > 10
     pd.testing.assert_frame_equal(seeing.trajectory, blind.trajectory)
     assert seeing.row["outcome"] == blind.row["outcome"] == "success"
+
+
+def _observation_at(x: float, y: float, course: float, airspeed: float = 30.0):
+    from fwcli.mdp import Observation
+
+    return Observation(depth=None, t_s=0.0, position=(x, y, 40.0), course_rad=course, heading_rad=course,
+                       bank_rad=0.0, pitch_rad=0.0, airspeed_mps=airspeed, target_xy=(1000.0, 0.0), goal_radius_m=30.0)
+
+
+def test_in_a_crosswind_the_model_crabs_and_flies_the_course_at_the_reduced_ground_speed(tmp_path):
+    """Wind from the north (blowing south at 10 m/s), course east, straight on for 3 s: the
+    autopilot holds the course by crabbing into the wind, so the ground speed is
+    sqrt(30^2 - 10^2) = 28.28 m/s and the end is 84.85 m east, on the line. The still-air model
+    puts it at 90 m."""
+    from dataclasses import replace
+
+    from fwcli.flight.wind import Wind
+
+    _, mission_toml = write_world(tmp_path, [], start=(40.0, 0.0), target=(1000.0, 0.0), bounds=BOUNDS)
+    mission, scene = load_mission(mission_toml)
+    windy = replace(mission, wind=Wind(speed_mps=10.0, from_deg=0.0))
+    straight = int(np.flatnonzero((Expert()._sequences == 0).all(axis=1))[0])  # yaw change 0, three times
+    ends = {}
+    for knows in (True, False):
+        expert = Expert(ExpertConfig(knows_wind=knows))
+        expert.see_scene(scene)
+        expert.reset(windy, episode_spec(windy, 0, 0))
+        ends[knows] = expert.predicted_ends(_observation_at(100.0, 0.0, 0.0))[straight]
+    np.testing.assert_allclose(ends[True], [100.0 + 3 * math.sqrt(30.0**2 - 10.0**2), 0.0], atol=1e-6)
+    np.testing.assert_allclose(ends[False], [190.0, 0.0], atol=1e-6)
+    # A tailwind (from the west, 10 m/s) adds to the ground speed: 40 m/s, 120 m in 3 s.
+    expert = Expert()
+    expert.see_scene(scene)
+    tail = replace(mission, wind=Wind(speed_mps=10.0, from_deg=270.0))
+    expert.reset(tail, episode_spec(tail, 0, 0))
+    np.testing.assert_allclose(expert.predicted_ends(_observation_at(100.0, 0.0, 0.0))[straight], [220.0, 0.0],
+                               atol=1e-6)
+
+
+def test_knowing_the_wind_brings_the_model_nearer_the_flown_aircraft(tmp_path):
+    """Random 3-action sequences flown in JSBSim in a 10 m/s wind: where the X8 is 3 s later
+    against where each model put it. The wind-aware model must be nearer at the median."""
+    from dataclasses import replace
+
+    from fwcli.flight.wind import Wind
+    from fwcli.mdp import action_to_waypoint
+
+    _, mission_toml = write_world(tmp_path, [], start=(40.0, 0.0), target=(1500.0, 0.0), bounds=BOUNDS, episodes=1)
+    mission, scene = load_mission(mission_toml)
+    mission = replace(mission, wind=Wind(speed_mps=10.0, from_deg=30.0))
+    sim = Simulation(scene, mission)
+    experts = {k: Expert(ExpertConfig(knows_wind=k)) for k in (True, False)}
+    spec = episode_spec(mission, 0, 0)
+    obs = sim.reset(spec, False)
+    for e in experts.values():
+        e.see_scene(scene)
+        e.reset(mission, spec)
+    rng = np.random.default_rng(3)
+    errors = {True: [], False: []}
+    waypoint = None
+    for _ in range(6):
+        seq = rng.integers(0, 7, 3)  # turns and straight on (not "keep": it would leave the scene)
+        index = int(np.flatnonzero((experts[True]._sequences == seq).all(axis=1))[0])
+        predicted = {}
+        for k, e in experts.items():
+            e._waypoint = waypoint
+            predicted[k] = e.predicted_ends(obs)[index]
+        o, w = obs, waypoint
+        for a in seq:
+            w = action_to_waypoint(int(a), o, w, mission.waypoint_distance_m)
+            assert sim.advance(mission.decision_period_s, w) is None
+            o = sim.observe(False)
+        for k in errors:
+            errors[k].append(math.dist(o.position[:2], predicted[k]))
+        obs, waypoint = o, w
+    aware, still = np.median(errors[True]), np.median(errors[False])
+    assert aware < 0.5 * still and still > 15.0, (errors)  # 10 m/s for 3 s is 30 m of drift

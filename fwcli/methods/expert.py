@@ -65,6 +65,11 @@ class ExpertConfig:
     at the 90th percentile (benchmarks/expert_model.py; 7.8 m and 14.2 m with a 0.6 s lag and
     the autopilot's 45 deg)."""
 
+    knows_wind: bool = True
+    """Fly the model in the mission's steady wind (privileged, like the scene): the autopilot
+    holds the ground course, so in wind the X8 crabs and its ground speed changes with the
+    course. Turbulence and gusts are not modelled. False: the still-air model."""
+
     @property
     def turn_radius_m(self) -> float:
         """The kinematic model's turn radius at 30 m/s and its bank limit (the lattice's arcs)."""
@@ -120,6 +125,7 @@ class Expert:
         finite = self._field.cost[np.isfinite(self._field.cost)]
         self._unreachable = 10.0 * float(finite.max(initial=1000.0))
         self._goal = np.asarray(spec.target_xy, dtype=np.float64)
+        self._wind = mission.wind.velocity_en() if c.knows_wind else (0.0, 0.0)
         self._distance = mission.waypoint_distance_m
         self._period = mission.decision_period_s
         self._waypoint: Waypoint | None = None
@@ -180,11 +186,18 @@ class Expert:
         # The search tree level by level: sequences that share their first d actions share
         # their first d seconds, flown once (8 + 64 + 512 states, not 3 x 512).
         x, y = np.array([obs.position[0]]), np.array([obs.position[1]])
-        psi, bank = np.array([obs.course_rad]), np.array([obs.bank_rad])  # bank: right wing down positive
+        speed = max(obs.airspeed_mps, 1.0)
+        we, wn = self._wind
+        calm = we == 0.0 and wn == 0.0
+        # psi: the heading through the air; in wind, the one that flies the observed ground course
+        # (the wind triangle: the air velocity cancels the crosswind).
+        chi = obs.course_rad
+        cross = -we * math.sin(chi) + wn * math.cos(chi)
+        psi = np.array([chi if calm else chi - math.asin(max(-1.0, min(1.0, cross / speed)))])
+        bank = np.array([obs.bank_rad])  # right wing down positive
         bank_cmd = bank.copy()
         w = self._waypoint
         wx, wy = np.array([np.nan if w is None else w.x_m]), np.array([np.nan if w is None else w.y_m])
-        speed = max(obs.airspeed_mps, 1.0)
         limit = math.radians(c.bank_limit_deg)
         rate = math.radians(c.bank_rate_deg_s) * c.step_s
         margin = np.array([np.inf])
@@ -199,17 +212,18 @@ class Expert:
                 np.repeat(v, N_ACTIONS) for v in state)
             a = np.tile(np.arange(N_ACTIONS), len(x) // N_ACTIONS)
             keep = (a == KEEP_WAYPOINT) & np.isfinite(wx)
-            h = psi + yaw[a]
+            h = (psi if calm else course(psi, speed, we, wn)) + yaw[a]  # actions turn the course
             wx = np.where(keep, wx, x + self._distance * np.cos(h))
             wy = np.where(keep, wy, y + self._distance * np.sin(h))
             for _ in range(int(round(self._period / c.step_s))):
-                err = np.arctan2(wy - y, wx - x) - psi
+                chi = psi if calm else course(psi, speed, we, wn)
+                err = np.arctan2(wy - y, wx - x) - chi
                 err = np.arctan2(np.sin(err), np.cos(err))
                 bank_cmd += np.clip(np.clip(-c.course_kp * err, -limit, limit) - bank_cmd, -rate, rate)
                 bank += (bank_cmd - bank) * (c.step_s / c.roll_tau_s)
                 psi = psi - G * np.tan(bank) / speed * c.step_s
-                x = x + speed * np.cos(psi) * c.step_s
-                y = y + speed * np.sin(psi) * c.step_s
+                x = x + (speed * np.cos(psi) + we) * c.step_s
+                y = y + (speed * np.sin(psi) + wn) * c.step_s
                 t += c.step_s
                 xy = np.column_stack([x, y])
                 # The edge counts as clear from EDGE_CLEARANCE_M on, surfaces from min_clearance_m.
@@ -219,6 +233,12 @@ class Expert:
                 survived = np.where(margin >= c.min_clearance_m, t, survived)
                 arrival = np.where(reached, arrival, t)
                 reached |= (x - self._goal[0]) ** 2 + (y - self._goal[1]) ** 2 <= self._aim_radius**2
+        # From here on psi is the ground course (the field's arcs and the straight run-in below
+        # are over the ground).
+        ground = speed
+        if not calm:
+            ve, vn = speed * np.cos(psi) + we, speed * np.sin(psi) + wn
+            psi, ground = np.arctan2(vn, ve), np.hypot(ve, vn)
         # Flown on straight, does the sequence's end pass through the goal within a waypoint's
         # distance? Then it reaches it (the lattice is too coarse to say so near the goal).
         ux, uy = np.cos(psi), np.sin(psi)
@@ -226,7 +246,7 @@ class Expert:
         along = gx * ux + gy * uy
         across = np.abs(gx * uy - gy * ux)
         ahead = ~reached & (along >= 0) & (along <= self._distance) & (across <= self._aim_radius)
-        arrival = np.where(ahead, t + along / speed, arrival)
+        arrival = np.where(ahead, t + along / ground, arrival)
         reached |= ahead
         self._ends = np.column_stack([x, y])
         togo = self._field.at(self._map, self._ends, psi)
@@ -237,3 +257,8 @@ class Expert:
         cost = np.where(np.isfinite(togo), togo, fallback)
         # A sequence that reaches the goal beats any that does not; the sooner the better.
         return np.where(reached, -1e6 + speed * arrival, cost), margin, survived
+
+
+def course(psi: np.ndarray, speed: float, we: float, wn: float) -> np.ndarray:
+    """The ground course of air heading ``psi`` at airspeed ``speed`` in the wind (we, wn)."""
+    return np.arctan2(speed * np.sin(psi) + wn, speed * np.cos(psi) + we)
