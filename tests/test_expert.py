@@ -150,22 +150,18 @@ def test_in_a_crosswind_the_model_crabs_and_flies_the_course_at_the_reduced_grou
     _, mission_toml = write_world(tmp_path, [], start=(40.0, 0.0), target=(1000.0, 0.0), bounds=BOUNDS)
     mission, scene = load_mission(mission_toml)
     windy = replace(mission, wind=Wind(speed_mps=10.0, from_deg=0.0))
-    straight = int(np.flatnonzero((Expert()._sequences == 0).all(axis=1))[0])  # yaw change 0, three times
-    ends = {}
-    for knows in (True, False):
-        expert = Expert(ExpertConfig(knows_wind=knows))
-        expert.see_scene(scene)
-        expert.reset(windy, episode_spec(windy, 0, 0))
-        ends[knows] = expert.predicted_ends(_observation_at(100.0, 0.0, 0.0))[straight]
-    np.testing.assert_allclose(ends[True], [100.0 + 3 * math.sqrt(30.0**2 - 10.0**2), 0.0], atol=1e-6)
-    np.testing.assert_allclose(ends[False], [190.0, 0.0], atol=1e-6)
-    # A tailwind (from the west, 10 m/s) adds to the ground speed: 40 m/s, 120 m in 3 s.
-    expert = Expert()
+    tail = replace(mission, wind=Wind(speed_mps=10.0, from_deg=270.0))  # from the west: 40 m/s over the ground
+    expert = Expert()  # one instance: its clearance map and field are built once
     expert.see_scene(scene)
-    tail = replace(mission, wind=Wind(speed_mps=10.0, from_deg=270.0))
-    expert.reset(tail, episode_spec(tail, 0, 0))
-    np.testing.assert_allclose(expert.predicted_ends(_observation_at(100.0, 0.0, 0.0))[straight], [220.0, 0.0],
-                               atol=1e-6)
+    straight = int(np.flatnonzero((expert._sequences == 0).all(axis=1))[0])  # yaw change 0, three times
+    ends = {}
+    for m, knows in ((windy, True), (windy, False), (tail, True)):
+        expert.config = ExpertConfig(knows_wind=knows)
+        expert.reset(m, episode_spec(m, 0, 0))
+        ends[m.wind.from_deg, knows] = expert.predicted_ends(_observation_at(100.0, 0.0, 0.0))[straight]
+    np.testing.assert_allclose(ends[0.0, True], [100.0 + 3 * math.sqrt(30.0**2 - 10.0**2), 0.0], atol=1e-6)
+    np.testing.assert_allclose(ends[0.0, False], [190.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(ends[270.0, True], [220.0, 0.0], atol=1e-6)
 
 
 def test_knowing_the_wind_brings_the_model_nearer_the_flown_aircraft(tmp_path):

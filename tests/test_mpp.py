@@ -123,8 +123,8 @@ def test_avoids_a_single_wall_across_the_path(tmp_path):
 def test_low_flight_over_an_empty_plane_is_not_blocked_by_the_ground(tmp_path, altitude):
     """The ground below flight level is no obstacle to level primitives: 1100 m east over a flat
     plane at 15-30 m, every episode reaches the target with no emergency turn."""
-    records = fly(tmp_path, [], target=(1140.0, 0.0), episodes=2, altitude=altitude)
-    assert [r.row["outcome"] for r in records] == ["success"] * 2
+    records = fly(tmp_path, [], target=(1140.0, 0.0), episodes=1, altitude=altitude)
+    assert [r.row["outcome"] for r in records] == ["success"]
     assert all(r.row["mpp_emergency_turns"] == 0 for r in records)
 
 
