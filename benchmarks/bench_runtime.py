@@ -24,12 +24,18 @@ import numpy as np
 import torch
 
 
+WARM = 10
+"""Decisions left out of the percentiles: the first calls warm caches."""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--method", default="dagger")
     parser.add_argument("--weights", default=None, help="a policy file of the method's instead of the shipped one")
     parser.add_argument("--frames", type=int, default=300)
     args = parser.parse_args()
+    if args.frames <= WARM:
+        parser.error(f"--frames must be above {WARM}: the first {WARM} decisions warm caches and are not timed")
     torch.set_num_threads(1)
     from pathlib import Path
 
@@ -74,7 +80,7 @@ def main() -> None:
     base = np.median(times["torch eager"])
     print(f"{args.method}: one decision (depth -> action), 1 thread, {args.frames} Valley frames")
     for name, t in times.items():
-        t = 1e3 * np.asarray(t[10:])  # the first calls warm caches
+        t = 1e3 * np.asarray(t[WARM:])
         print(f"  {name:<18} p50 {np.median(t):6.2f} ms  p95 {np.percentile(t, 95):6.2f} ms  "
               f"p50 / torch {np.median(t) / (1e3 * base):.2f}")
 
