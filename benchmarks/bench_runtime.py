@@ -23,7 +23,6 @@ import time
 import numpy as np
 import torch
 
-
 WARM = 10
 """Decisions left out of the percentiles: the first calls warm caches."""
 
