@@ -5,7 +5,7 @@ check per physics step), then a depth frame and the encoder. Prints each part's 
 step (they should add up to nearly all of it) and env steps per second on one core; the
 trainers' own wall time per 1000 episodes is in each run's log.csv (wall_s).
 
-    python benchmarks/bench_train_step.py [--steps 400] [--labels] [--encoder NAME]
+    python benchmarks/bench_train_step.py [--steps 400] [--labels] [--encoder NAME] [--encoder-runtime onnx]
 
 With --labels the env is DAgger's: the stream of worlds, and the expert labelling every state
 (its share is printed as a part of the step too). --encoder: another encoder than the shipped
@@ -39,6 +39,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=400)
     parser.add_argument("--labels", action="store_true", help="DAgger's env: the stream, the expert labelling")
     parser.add_argument("--encoder", default=None, help="an encoder's name or weights path (default: the shipped one)")
+    parser.add_argument("--encoder-runtime", choices=("torch", "onnx"), default="torch")
     args = parser.parse_args()
     torch.set_num_threads(1)
     from fwcli.env import MultiWorldEnv, StreamEnv
@@ -47,7 +48,16 @@ def main() -> None:
     from fwcli.perception.models import load_encoder as load_stem
 
     def load_encoder():
-        return load_stem(encoder_stem(args.encoder))
+        latent = load_stem(encoder_stem(args.encoder))
+        if args.encoder_runtime == "torch":
+            return latent
+        import tempfile
+        from pathlib import Path
+
+        from fwcli.deploy.runtime import OnnxLatentEncoder
+        from fwcli.learning.train import training_graph
+
+        return OnnxLatentEncoder(training_graph(latent.stem, Path(tempfile.mkdtemp())), latent)
 
     totals: dict[str, float] = defaultdict(float)
     if args.labels:
@@ -80,7 +90,8 @@ def main() -> None:
             totals.update(before, reset=before.get("reset", 0.0) + time.perf_counter() - t_reset)
     wall = time.perf_counter() - t0
     per_step = (wall - totals["reset"]) / steps
-    print(f"{steps} env steps on one core: {steps / wall:.1f} steps/s, {per_step * 1e3:.2f} ms a step (resets aside)")
+    print(f"encoder {encoder_stem(args.encoder).name} on {args.encoder_runtime}: {steps} env steps on one core: "
+          f"{steps / wall:.1f} steps/s, {per_step * 1e3:.2f} ms a step (resets aside)")
     parts = {"flight (JSBSim + autopilot + collision)": totals["advance"],
              "depth frame (observe)": totals["observe"], "encoder": totals["encoder"]}
     if args.labels:

@@ -106,3 +106,46 @@ def test_a_policy_on_a_pooled_encoder_exports_and_matches_torch(tmp_path):
     assert out["source"]["encoder"] == "encoder-pooled.pt"
     result = ex.parity("dagger", tmp_path / "export", frames, per_frame=10, weights=tmp_path / "p")
     assert result["fp32_max_abs_logit_diff"] < 1e-4 and result["fp32_action_agreement"] >= 0.999
+
+
+def test_a_training_env_on_onnxruntime_sees_torchs_latent(tmp_path):
+    """``fwcli train --encoder-runtime onnx``: the frozen encoder's latent from onnxruntime is
+    torch's within 1e-4 (both shipped encoders, NaN rows included); an env flying the same
+    actions over a wall sees the same states within that, and ends the same way; the run
+    exports its encoder once, into its folder, and its manifest says where the latent ran."""
+    from fwcli.deploy.runtime import OnnxLatentEncoder
+    from fwcli.env import FixedWingAvoidEnv
+    from fwcli.learning.train import train_method, training_graph
+    from fwcli.perception.models import encoder_stem, load_encoder
+    from tests.worlds import write_world
+
+    frames = valley_frames(12)[:, 0]
+    frames[3, 100:104, :] = np.nan
+    for name in ("encoder", "encoder-stream"):
+        stem = encoder_stem(name)
+        torch_latent = load_encoder(stem)
+        onnx_latent = OnnxLatentEncoder(training_graph(stem, tmp_path / name), torch_latent)
+        assert onnx_latent.stem == stem and onnx_latent.latent_dim == torch_latent.latent_dim
+        diff = max(np.abs(onnx_latent(f) - torch_latent(f)).max() for f in frames)
+        assert diff < 1e-4, (name, diff)
+    scene_toml, mission_toml = write_world(tmp_path, [((300.0, 0.0, 50.0), (6.0, 100.0, 100.0))], episodes=1)
+    flights = []
+    for encoder in (torch_latent, onnx_latent):
+        env = FixedWingAvoidEnv(scene_toml, mission_toml, encoder=encoder, memory=True)
+        obs, _ = env.reset(seed=0, options={"episode": 0})
+        flight = [obs]
+        for action in [1, 1, 7, 2, 2, 0, 0, 7] * 3:
+            obs, reward, terminated, truncated, info = env.step(action)
+            flight.append(obs)
+            if terminated or truncated:
+                break
+        flights.append((np.stack(flight), info["outcome"]))
+    (a, end_a), (b, end_b) = flights
+    assert a.shape == b.shape and len(a) > 5 and end_a == end_b
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-4)
+    final = train_method("dagger", episodes=1, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream",
+                         episodes_per_world=1, encoder="encoder-stream", encoder_runtime="onnx")
+    assert json.loads(final.with_suffix(".json").read_text())["encoder_runtime"] == "onnx"
+    assert [p.name for p in (tmp_path / "run").glob("encoder-*.onnx")] == [training_graph(stem, tmp_path / "run").name]
+    with pytest.raises(ValueError, match="encoder_runtime"):
+        train_method("dagger", 1, 0, tmp_path / "other", encoder_runtime="tensorrt")

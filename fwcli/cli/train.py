@@ -34,6 +34,7 @@ def train(
     wind_mps: Annotated[float, typer.Option(help="With a stream: each world's steady wind is drawn from 0 to this (m/s, from any direction); 0: calm air, as before.", min=0.0, max=15.0)] = 0.0,
     turbulence: Annotated[str, typer.Option(help="With a stream: each world's turbulence is drawn from none up to this severity (none, light, moderate, severe), each equally likely.")] = "none",
     encoder: Annotated[str | None, typer.Option(help="The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) or a weights file; the manifest names it.")] = None,
+    encoder_runtime: Annotated[str, typer.Option(help="Where the envs run the frozen encoder: torch, or onnx (onnxruntime, the deploy extra: the same latent within 1e-4, several times cheaper; exported once into the run directory).")] = "torch",
     ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
 ) -> None:
     """Train a policy on worlds of other seeds than the shipped and validation ones.
@@ -44,7 +45,7 @@ def train(
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of, run_tag
-    from fwcli.learning.train import policy_stem, train_method, training_encoder
+    from fwcli.learning.train import ENCODER_RUNTIMES, policy_stem, train_method, training_encoder
     from fwcli.learning.worlds import WORLD_MODES
     from fwcli.methods.ipo import IMITATION_MODES
     from fwcli.perception.weights import read_manifest
@@ -74,6 +75,12 @@ def train(
         raise UserError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines train in local processes")
     if imitation not in IMITATION_MODES:
         raise UserError(f"--imitation must be one of {', '.join(IMITATION_MODES)}, got '{imitation}'")
+    if encoder_runtime not in ENCODER_RUNTIMES:
+        raise UserError(f"--encoder-runtime must be one of {', '.join(ENCODER_RUNTIMES)}, got '{encoder_runtime}'")
+    if encoder_runtime == "onnx":
+        from fwcli.deploy.onnxrt import onnx_libs
+
+        onnx_libs()  # not installed: the install hint, in one line, before any work
     init_stem = None if init is None else policy_stem(init)
     training_encoder(encoder, init_stem)  # an unknown or mismatched encoder: one line, before any work
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
@@ -93,7 +100,8 @@ def train(
 
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
-                             imitation_weight, critic_warmup, label_temperature, where, encoder, air)
+                             imitation_weight, critic_warmup, label_temperature, where, encoder, air,
+                             encoder_runtime)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -112,6 +112,21 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
     return manifest
 
 
+def export_encoder(encoder: nn.Module, path: Path) -> Path:
+    """The encoder alone as ``path`` (depth -> latent, as ``encoder.onnx``), written whole or not
+    at all, so that env processes starting beside it never read half a graph."""
+    onnx, _ = onnx_libs()
+    px = encoder.config.image_px
+    partial = path.with_name(path.name + ".partial")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.onnx.export(encoder.eval(), (torch.full((1, 1, px, px), 50.0),), str(partial), input_names=["depth"],
+                      output_names=["latent"], dynamic_axes={"depth": {0: "batch"}, "latent": {0: "batch"}},
+                      opset_version=OPSET, dynamo=False)
+    onnx.checker.check_model(str(partial))
+    partial.replace(path)
+    return path
+
+
 def world_frames(n: int, seed: int, sample_seed: int) -> np.ndarray:
     """(n, 1, 224, 224) float32 depth frames from the worlds of generator seed ``seed``."""
     from fwcli.perception.dataset import CollectConfig, collect

@@ -40,6 +40,20 @@ class OnnxPolicy(LearnedMethod):
         return self._waypoint
 
 
+class OnnxLatentEncoder:
+    """A ``LatentEncoder``'s latent from its exported graph on onnxruntime, one thread: a training
+    env's frozen encoder at a fraction of torch eager's cost (``fwcli train --encoder-runtime``)."""
+
+    def __init__(self, graph: Path, like):
+        self._session = session(graph)
+        self.latent_dim = like.latent_dim
+        self.stem = like.stem  # the weights it was exported from: what a policy's manifest names
+
+    def __call__(self, depth: np.ndarray) -> np.ndarray:
+        x = np.nan_to_num(depth, nan=0.0).astype(np.float32)[None, None]
+        return self._session.run(None, {"depth": x})[0][0]
+
+
 def check_runtime(runtime: str) -> None:
     if runtime not in RUNTIMES:
         raise UserError(f"--runtime must be one of {', '.join(RUNTIMES)}, got '{runtime}'")

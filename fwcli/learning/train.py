@@ -24,6 +24,20 @@ def policy_stem(ref: str) -> Path:
     raise UserError(f"--init {ref}: neither a shipped policy nor a policy file (with its .json beside it)")
 
 
+ENCODER_RUNTIMES = ("torch", "onnx")
+"""Where a training env runs its frozen encoder (``fwcli train --encoder-runtime``)."""
+
+
+def training_graph(encoder: Path, out: Path) -> Path:
+    """The run's encoder exported once into its folder, named by the weights' hash (a resumed run
+    finds it there)."""
+    from fwcli.deploy.export import export_encoder
+    from fwcli.perception.models import encoder_record, load_encoder
+
+    path = out / f"encoder-{encoder_record(encoder)['weights_sha256'][:12]}.onnx"
+    return path if path.is_file() else export_encoder(load_encoder(encoder).encoder, path)
+
+
 def training_encoder(encoder: str | None, init: Path | None) -> Path:
     """The weights stem of the encoder a run trains on: ``encoder`` (a shipped name or a path;
     None: the shipped one), or with ``init`` the one that policy reads (another is refused: a
@@ -46,7 +60,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  episodes_per_world: int = 4, memory: bool = False, init: str | None = None,
                  imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
                  label_temperature_m: float | None = None, backend: Backend = LOCAL,
-                 encoder: str | None = None, air=None) -> Path:
+                 encoder: str | None = None, air=None, encoder_runtime: str = "torch") -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on
     the training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -58,7 +72,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     ``encoder``: the encoder the policy reads (a shipped one's name or a weights path; None: the
     shipped 'encoder', or with ``init`` the one that policy reads), named in the manifest.
     ``air``: on a stream, each world's wind and turbulence are drawn within it (a ``DrawnAir``;
-    None: calm air)."""
+    None: calm air). ``encoder_runtime``: 'onnx' runs the frozen encoder in the envs on
+    onnxruntime (exported once into ``out``); the policy is the same torch policy either way."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
@@ -83,13 +98,16 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     else:
         where = {"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
                  "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence}}
+    if encoder_runtime not in ENCODER_RUNTIMES:
+        raise ValueError(f"encoder_runtime must be one of {ENCODER_RUNTIMES}, got '{encoder_runtime}'")
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
-                "encoder": encoder_record(enc)}
+                "encoder": encoder_record(enc), "encoder_runtime": encoder_runtime}
+    graph = None if encoder_runtime == "torch" else training_graph(enc, out)
     if method == "dagger":
         from fwcli.learning.dagger import DaggerConfig, train_dagger
 
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=True, encoder=enc,
-                            air=air) for i in range(n_envs)]
+                            air=air, encoder_graph=graph) for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, episodes_per_world=episodes_per_world, seed=seed)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
@@ -103,7 +121,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         config = replace(config, imitation=imitation, imitation_weight=imitation_weight if imitation != "none" else 0.0,
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
-                            encoder=enc, air=air) for i in range(n_envs)]
+                            encoder=enc, air=air, encoder_graph=graph) for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
                      backend=backend)
     if backend.is_ray:
@@ -111,7 +129,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if memory or label_temperature_m is not None or init is not None or imitation != "none":
         raise ValueError("--memory and --label-temperature are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
-    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air)
+    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph)
                for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 

@@ -37,12 +37,14 @@ def method_config(method: str, episodes: int, seed: int, entropy: float | None) 
 
 
 def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world: int = 4, memory: bool = False,
-             labels: bool = False, encoder: Path | None = None, air=None) -> Callable[[], gym.Env]:
+             labels: bool = False, encoder: Path | None = None, air=None,
+             encoder_graph: Path | None = None) -> Callable[[], gym.Env]:
     """A thunk for training env process ``index``, the encoder at ``encoder`` (None: the shipped
     one) in it: a stream (its own stream of fresh worlds, from the run's seed; ``stream-hard``
     adds the hard tier's kinds; each world in air drawn within ``air``, a ``DrawnAir``) or the fixed
     nine worlds, or the three shipped scenes (``shipped``); ``memory`` and ``labels`` as
-    ``FixedWingAvoidEnv`` takes them."""
+    ``FixedWingAvoidEnv`` takes them; ``encoder_graph``: that encoder exported to ONNX, run on
+    onnxruntime instead of torch (the same latent, cheaper)."""
     def thunk() -> gym.Env:
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
         from fwcli.env import MultiWorldEnv, RewardConfig, StreamEnv
@@ -51,6 +53,10 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
 
         reward_config = reward or RewardConfig()
         latent = load_encoder() if encoder is None else load_encoder(encoder)
+        if encoder_graph is not None:
+            from fwcli.deploy.runtime import OnnxLatentEncoder
+
+            latent = OnnxLatentEncoder(encoder_graph, latent)
         if worlds == "shipped":
             return MultiWorldEnv(shipped_worlds(), reward=reward_config, encoder=latent, memory=memory, labels=labels)
         if worlds != "fixed":
