@@ -147,6 +147,20 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
     assert r.code == 0, r.err
     assert len(list((run / "selection").glob("final-*-city"))) == 2
 
+    # Asked again with more episodes, it extends the runs it flew (the first two unchanged);
+    # with fewer, it counts only their first episodes.
+    two = pd.read_csv(next((run / "selection").glob("ep500-*-city")) / "episodes.csv")
+    assert cli("select", str(run), "--episodes", "3", "--worlds", str(tmp_path / "worlds")).code == 0
+    three = pd.read_csv(next((run / "selection").glob("ep500-*-city")) / "episodes.csv").sort_values("episode")
+    assert len(three) == 3 and set(pd.read_csv(run / "selection.csv").episodes) == {9}
+    columns = ["episode", "outcome", "start_x_m", "start_y_m"]
+    first_two = two.sort_values("episode")[columns].reset_index(drop=True)
+    assert three[columns].head(2).reset_index(drop=True).equals(first_two)
+    assert cli("select", str(run), "--episodes", "1", "--worlds", str(tmp_path / "worlds")).code == 0
+    one = pd.read_csv(run / "selection.csv").set_index("checkpoint")
+    assert set(one.episodes) == {3}
+    assert one.loc["ep500", "city"] == int(three.outcome.iloc[0] == "success")
+
 
 def test_ship_policy_copies_weights_and_manifest_that_load(tmp_path, monkeypatch):
     import json

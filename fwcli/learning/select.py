@@ -79,9 +79,13 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
             config = RunConfig(scene=str(scene_toml), mission=str(mission_toml), method=method, episodes=episodes,
                                seed=0, method_options={"weights": str(cand.stem.resolve())})
             done = (out / "manifest.json").is_file()
-            flown = run_evaluation(config, out, workers=workers, resume=done, on_episode=on_episode)
+            # A selection asked again with more episodes extends the runs it flew before; with
+            # fewer, it counts their first episodes (the same episodes as a fresh run's).
+            grown = done and episodes > json.loads((out / "manifest.json").read_text())["config"]["episodes"]
+            flown = run_evaluation(config, out, workers=workers, resume=done, on_episode=on_episode,
+                                   extend_to=episodes if grown else None)
             df = pd.read_csv(flown.episodes_csv)
-            row[kind] = int((df.outcome == "success").sum())
+            row[kind] = int((df[df.episode < episodes].outcome == "success").sum())
         row["successes"] = sum(row[k] for k in KINDS)
         row["episodes"] = episodes * len(KINDS)
         rows.append(row)
