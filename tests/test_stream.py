@@ -227,7 +227,7 @@ def test_a_windy_stream_draws_each_worlds_wind_from_its_seed():
 
 def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
     for args in (("--worlds", "fixed", "--wind-mps", "5"), ("--wind-mps", "20"), ("--turbulence", "gale"),
-                 ("--worlds", "fixed", "--turbulence", "light")):
+                 ("--worlds", "fixed", "--turbulence", "light"), ("--encoder-runtime", "tensorrt")):
         r = cli("train", "--method", "dagger", "--episodes", "1", *args, "--out", str(tmp_path / "run"))
         assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
     assert not (tmp_path / "run").exists()
