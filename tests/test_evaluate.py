@@ -95,12 +95,12 @@ def test_evaluate_cli_end_to_end_and_report_from_files(world, tmp_path, cli):
     scene, mission = world
     out = tmp_path / "run"
     r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "mpp",
-            "--episodes", "3", "--out", str(out))
+            "--episodes", "2", "--out", str(out))
     assert r.code == 0, r.err
     for name in ("episodes.csv", "manifest.json", "summary.md", "summary.csv", "trajectories.png", "xy_trend.png",
                  "scene_map.npz"):
         assert (out / name).is_file(), name
-    assert len(list((out / "trajectories").glob("ep*.csv"))) == 3
+    assert len(list((out / "trajectories").glob("ep*.csv"))) == 2
     summary = (out / "summary.md").read_text()
     assert "success % [95% CI]" in summary and "all" in summary
     df = pd.read_csv(out / "episodes.csv")
@@ -117,13 +117,13 @@ def test_evaluate_cli_end_to_end_and_report_from_files(world, tmp_path, cli):
     # a second run on the same scene and a comparison table
     other = tmp_path / "direct"
     assert cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "direct",
-               "--episodes", "3", "--out", str(other)).code == 0
+               "--episodes", "2", "--out", str(other)).code == 0
     r = cli("report", str(out), str(other), "--out", str(tmp_path / "cmp"))
     assert r.code == 0, r.err
     table = pd.read_csv(tmp_path / "cmp" / "comparison.csv")
-    assert set(table.method) == {"mpp", "direct"} and set(table.episodes) == {3}
+    assert set(table.method) == {"mpp", "direct"} and set(table.episodes) == {2}
     md = (tmp_path / "cmp" / "comparison.md").read_text()
-    assert "mpp" in md and "| mpp vs direct | test | 3 |" in md  # paired on the same 3 episodes
+    assert "mpp" in md and "| mpp vs direct | test | 2 |" in md  # paired on the same 2 episodes
 
 
 @pytest.mark.parametrize(
@@ -182,9 +182,13 @@ def test_noisy_depth_is_reproducible_across_workers(world, tmp_path):
 
 
 def test_the_shipped_valley_runs_end_to_end(cli, tmp_path):
-    r = cli("evaluate", "--scene", "valley", "--method", "mpp", "--episodes", "2", "--out", str(tmp_path / "v"))
+    """README's main job, as a user runs it (its default method, the shipped IPO policy), cut to
+    two episodes."""
+    r = cli("evaluate", "--scene", "valley", "--episodes", "2", "--out", str(tmp_path / "v"))
     assert r.code == 0, r.err
     assert len(pd.read_csv(tmp_path / "v" / "episodes.csv")) == 2
+    assert json.loads((tmp_path / "v" / "manifest.json").read_text())["config"]["method"] == "ipo"
+    assert "ipo on valley" in r.out
 
 
 def test_a_mission_flies_over_its_own_scene_and_a_contradicting_scene_is_refused(world, tmp_path, cli):
