@@ -62,7 +62,7 @@ def policy_parts(name: str, weights: Path | None = None):
 def export(name: str, out: Path, int8: bool = False, weights: Path | None = None,
            on_step=lambda _: None) -> dict:
     """Write the graphs and export.json for policy ``name`` into ``out``; returns the manifest."""
-    onnx, _ = onnx_libs()
+    onnx_libs()  # not installed: the install hint, before any work
     from fwcli.provenance import provenance
 
     encoder, actor, policy, encoder_manifest, memory = policy_parts(name, weights)
@@ -79,11 +79,7 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
               "actor.onnx": (actor, (state,), ["state"])}
     for file, (module, args, inputs) in graphs.items():
         on_step(f"exporting {file}")
-        output = "latent" if file == "encoder.onnx" else "logits"
-        torch.onnx.export(module, args, str(out / file), input_names=inputs, output_names=[output],
-                          dynamic_axes={k: {0: "batch"} for k in [*inputs, output]}, opset_version=OPSET,
-                          dynamo=False)
-        onnx.checker.check_model(str(out / file))
+        write_graph(module, args, inputs, "latent" if file == "encoder.onnx" else "logits", out / file)
     if int8:
         on_step("calibrating int8 on validation-world frames")
         quantize(out / "policy.onnx", out / "policy-int8.onnx", n_features)
@@ -112,19 +108,23 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
     return manifest
 
 
-def export_encoder(encoder: nn.Module, path: Path) -> Path:
-    """The encoder alone as ``path`` (depth -> latent, as ``encoder.onnx``), written whole or not
-    at all, so that env processes starting beside it never read half a graph."""
+def write_graph(module: nn.Module, args: tuple, inputs: list[str], output: str, path: Path) -> Path:
+    """``module`` as the ONNX graph ``path`` (batch dimension free, the fixed opset), checked, and
+    written whole or not at all: processes starting beside it never read half a graph."""
     onnx, _ = onnx_libs()
-    px = encoder.config.image_px
     partial = path.with_name(path.name + ".partial")
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.onnx.export(encoder.eval(), (torch.full((1, 1, px, px), 50.0),), str(partial), input_names=["depth"],
-                      output_names=["latent"], dynamic_axes={"depth": {0: "batch"}, "latent": {0: "batch"}},
-                      opset_version=OPSET, dynamo=False)
+    torch.onnx.export(module, args, str(partial), input_names=inputs, output_names=[output],
+                      dynamic_axes={k: {0: "batch"} for k in [*inputs, output]}, opset_version=OPSET, dynamo=False)
     onnx.checker.check_model(str(partial))
     partial.replace(path)
     return path
+
+
+def export_encoder(encoder: nn.Module, path: Path) -> Path:
+    """The encoder alone as ``path`` (depth -> latent, as ``encoder.onnx``)."""
+    px = encoder.config.image_px
+    return write_graph(encoder.eval(), (torch.full((1, 1, px, px), 50.0),), ["depth"], "latent", path)
 
 
 def world_frames(n: int, seed: int, sample_seed: int) -> np.ndarray:
