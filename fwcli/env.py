@@ -26,7 +26,7 @@ from fwcli.mdp import (
     Observation,
     Waypoint,
     action_to_waypoint,
-    memory_features,
+    extra_features,
     policy_state,
     state_bounds,
     target_features,
@@ -92,6 +92,7 @@ class FixedWingAvoidEnv(gym.Env):
     encoder : optional callable (H, W) depth -> (K,) latent; the observation is then the
         learned methods' state, ``fwcli.mdp.policy_state`` (K + 2,), instead of the depth dict
     memory : with an encoder, append ``fwcli.mdp.memory_features`` (bank, previous action)
+    geometry : with an encoder, append ``fwcli.mdp.geometry_features`` (the target in turn radii)
     labels : put the privileged expert's action for every observation in ``info["expert_action"]``
         (DAgger's labels; -1 after the episode's end) and its per-action costs in
         ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end)
@@ -109,10 +110,11 @@ class FixedWingAvoidEnv(gym.Env):
         depth_source: str = "oracle",
         memory: bool = False,
         labels: bool = False,
+        geometry: bool = False,
     ):
         super().__init__()
-        if memory and encoder is None:
-            raise ValueError("memory features extend the encoder's state: pass an encoder")
+        if (memory or geometry) and encoder is None:
+            raise ValueError("memory and geometry features extend the encoder's state: pass an encoder")
         the_scene = scene if isinstance(scene, Scene) else load_scene(scene)
         if isinstance(mission, Mission):
             the_mission = mission
@@ -129,9 +131,10 @@ class FixedWingAvoidEnv(gym.Env):
             self.observation_space = spaces.Dict({"depth": image, "target": target_space})
         else:
             # The learned methods' state, as one vector (fwcli.mdp.policy_state).
-            self.observation_space = spaces.Box(*state_bounds(encoder.latent_dim, memory), dtype=np.float32)
+            self.observation_space = spaces.Box(*state_bounds(encoder.latent_dim, memory, geometry), dtype=np.float32)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.memory = memory
+        self.geometry = geometry
         self._previous: int | None = None
         self._expert = None
         if labels:
@@ -147,8 +150,8 @@ class FixedWingAvoidEnv(gym.Env):
         if self.encoder is None:
             # Pixels without an estimate (NaN, from the noisy source) read 0.
             return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target_features(obs)}
-        memory = memory_features(obs.bank_rad, self._previous) if self.memory else None
-        return policy_state(self.encoder(obs.depth), obs, memory)
+        extra = extra_features(obs, self._previous, self.memory, self.geometry)
+        return policy_state(self.encoder(obs.depth), obs, extra)
 
     def _distance(self, obs: Observation) -> float:
         d = obs.distance_m
@@ -222,11 +225,12 @@ class MultiWorldEnv(FixedWingAvoidEnv):
     """
 
     def __init__(self, worlds, reward: RewardConfig = RewardConfig(), camera: CameraConfig = CameraConfig(),
-                 encoder=None, depth_source: str = "oracle", memory: bool = False, labels: bool = False):
+                 encoder=None, depth_source: str = "oracle", memory: bool = False, labels: bool = False,
+                 geometry: bool = False):
         if not worlds:
             raise ValueError("MultiWorldEnv needs at least one (scene, mission)")
         scene, mission = worlds[0]
-        super().__init__(scene, mission, reward, camera, encoder, depth_source, memory, labels)
+        super().__init__(scene, mission, reward, camera, encoder, depth_source, memory, labels, geometry)
         self._sims = [self.sim] + [Simulation(s, m, camera, depth_source=depth_source) for s, m in worlds[1:]]
         self._missions = [mission] + [m for _, m in worlds[1:]]
 
@@ -249,7 +253,7 @@ class StreamEnv(FixedWingAvoidEnv):
     def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4,
                  kinds: tuple[str, ...] | None = None, reward: RewardConfig = RewardConfig(),
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
-                 memory: bool = False, labels: bool = False, air=None):
+                 memory: bool = False, labels: bool = False, air=None, geometry: bool = False):
         from fwcli.learning.worlds import WorldStream
         from fwcli.world.stream import BASE_KINDS, CALM
 
@@ -259,7 +263,8 @@ class StreamEnv(FixedWingAvoidEnv):
                                   make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source),
                                   air=air or CALM)
         self.world, sim = next(self.worlds)
-        super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels)
+        super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels,
+                         geometry)
         self.sim = sim  # the stream's, already set up (the one super() built is dropped)
         self.worlds.expert = self._expert  # checks the next worlds with the labeller's cached maps
         self.episodes_per_world = episodes_per_world

@@ -102,12 +102,12 @@ def target_features(obs: Observation) -> np.ndarray:
                     dtype=np.float32)
 
 
-def policy_state(latent: np.ndarray, obs: Observation, memory: np.ndarray | None = None) -> np.ndarray:
+def policy_state(latent: np.ndarray, obs: Observation, extra: np.ndarray | None = None) -> np.ndarray:
     """(K + 2,) float32: the paper's state [f, d, alpha], the encoder latent of the current depth
     map and the target features; what every learned method is trained on and flies with. With
-    ``memory`` (``memory_features``), (K + 2 + 9,)."""
+    ``extra`` (``extra_features``: the memory and geometry options), (K + 2 + len(extra),)."""
     parts = [np.asarray(latent, dtype=np.float32), target_features(obs)]
-    return np.concatenate(parts if memory is None else [*parts, memory])
+    return np.concatenate(parts if extra is None else [*parts, extra])
 
 
 MEMORY_DIM = 1 + N_ACTIONS
@@ -127,9 +127,49 @@ def memory_features(bank_rad: float, previous_action: int | None) -> np.ndarray:
     return out
 
 
-def state_bounds(latent_dim: int, memory: bool = False) -> tuple[np.ndarray, np.ndarray]:
+GEOMETRY_DIM = 4
+"""Length of ``geometry_features``."""
+TURN_RADIUS_M = 30.0**2 / (9.80665 * math.tan(math.radians(40.0)))
+"""R, the X8's turn radius at 30 m/s and a 40 deg bank (the bank it reaches in a second or two;
+``ExpertConfig``'s model), 109 m: the unit of ``geometry_features``."""
+GEOMETRY_CLIP = 8.0
+"""The target's coordinates are fed in R up to 8 R (870 m); beyond, d / d_max tells the rest."""
+
+
+def geometry_features(obs: Observation) -> np.ndarray:
+    """(4,) float32: [x / R, y / R, e_left, e_right]: the target in the aircraft's course frame
+    (x ahead, y to the left) in turn radii, and its distance from the centre of the left and
+    of the right minimum-radius turn circle, minus R, in R (clipped to [-1, 4]).
+
+    e < 0 says the target lies inside that turn circle: turning towards it now orbits it and
+    never arrives, and the way in is to fly on first. The paper's d / d_max resolves 30 m near
+    the goal as 0.02, and the students circled just outside the goal disc (docs/dagger.md);
+    this is the same geometry in the units a turn is decided in."""
+    d, b = obs.distance_m / TURN_RADIUS_M, obs.bearing_rad
+    x, y = d * math.cos(b), d * math.sin(b)
+    e_left, e_right = math.hypot(x, y - 1.0) - 1.0, math.hypot(x, y + 1.0) - 1.0
+    c = GEOMETRY_CLIP
+    return np.array([min(max(x, -c), c), min(max(y, -c), c), min(e_left, 4.0), min(e_right, 4.0)], dtype=np.float32)
+
+
+def extra_features(obs: Observation, previous_action: int | None, memory: bool, geometry: bool) -> np.ndarray | None:
+    """What the state options add after the target features: ``memory_features``, then
+    ``geometry_features``; None with neither."""
+    parts = ([memory_features(obs.bank_rad, previous_action)] if memory else []) + (
+        [geometry_features(obs)] if geometry else [])
+    return np.concatenate(parts) if parts else None
+
+
+def extra_dim(memory: bool, geometry: bool) -> int:
+    return MEMORY_DIM * memory + GEOMETRY_DIM * geometry
+
+
+def state_bounds(latent_dim: int, memory: bool = False, geometry: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of ``policy_state`` (unbounded latent, bounded target features),
-    with ``memory_features`` after it when ``memory``."""
-    lo = [np.full(latent_dim, -np.inf), [0.0, -1.0]] + ([[-2.0], np.zeros(N_ACTIONS)] if memory else [])
-    hi = [np.full(latent_dim, np.inf), [MAX_DISTANCE_FEATURE, 1.0]] + ([[2.0], np.ones(N_ACTIONS)] if memory else [])
+    with ``memory_features`` after it when ``memory`` and ``geometry_features`` when ``geometry``."""
+    c = GEOMETRY_CLIP
+    lo = ([np.full(latent_dim, -np.inf), [0.0, -1.0]] + ([[-2.0], np.zeros(N_ACTIONS)] if memory else [])
+          + ([[-c, -c, -1.0, -1.0]] if geometry else []))
+    hi = ([np.full(latent_dim, np.inf), [MAX_DISTANCE_FEATURE, 1.0]] + ([[2.0], np.ones(N_ACTIONS)] if memory else [])
+          + ([[c, c, 4.0, 4.0]] if geometry else []))
     return np.concatenate(lo).astype(np.float32), np.concatenate(hi).astype(np.float32)

@@ -26,6 +26,7 @@ def train(
     worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of the five base kinds each --episodes-per-world episodes (the default); stream-hard: the hard tier's three kinds too, at drawn difficulties; fixed: the nine worlds of seeds 1-3 the first shipped policies trained on; shipped: the three shipped scenes themselves, the paper's protocol (its scores there are seen-scene figures).")] = "stream",
     episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream or stream-hard: episodes flown in each world before the next.", min=1)] = 4,
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
+    geometry: Annotated[bool, typer.Option(help="dagger: add the target in turn radii (x, y ahead and to the left, and its distance from either minimum-radius turn circle) to the state.")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
     init: Annotated[str | None, typer.Option(help="ipo, ppo: start from this policy (a shipped one's name, e.g. dagger, or a policy file); the critic learns alone for --critic-warmup updates first.")] = None,
     critic_warmup: Annotated[int, typer.Option(help="With --init: updates in which only the critic learns.", min=0)] = 5,
@@ -66,8 +67,8 @@ def train(
         raise UserError(f"--wind-mps and --turbulence draw each stream world's air; the {worlds} worlds stay as built")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
-    if (memory or label_temperature is not None) and method != "dagger":
-        raise UserError("--memory and --label-temperature apply to --method dagger only")
+    if (memory or geometry or label_temperature is not None) and method != "dagger":
+        raise UserError("--memory, --geometry and --label-temperature apply to --method dagger only")
     if (init is not None or imitation != "none") and method not in ("ipo", "ppo"):
         raise UserError("--init and --imitation apply to --method ipo or ppo only")
     where = Backend(backend, address)
@@ -84,7 +85,7 @@ def train(
     init_stem = None if init is None else policy_stem(init)
     training_encoder(encoder, init_stem)  # an unknown or mismatched encoder: one line, before any work
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
-                  hard_labels=label_temperature == 0)
+                  hard_labels=label_temperature == 0, geometry=geometry)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     check_output_dir(run, "training run directory")
@@ -101,7 +102,7 @@ def train(
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
-                             encoder_runtime)
+                             encoder_runtime, geometry)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -49,6 +49,8 @@ class DaggerConfig:
     """beta_i = beta_decay ** i: the expert flies the first iteration alone."""
     memory: bool = False
     """Add the bank and the previous action to the state (``fwcli.mdp.memory_features``)."""
+    geometry: bool = False
+    """Add the target in turn radii to the state (``fwcli.mdp.geometry_features``)."""
     epochs: int = 4
     """Passes over the aggregated labels after each iteration."""
     lr: float = 1e-3
@@ -211,7 +213,7 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     n_actions = int(envs.single_action_space.n)
     model = ActorCritic(state_dim, n_actions, config.hidden, config.normalize)
     policy_config = {"state_dim": state_dim, "n_actions": n_actions, "hidden": model.hidden,
-                     "memory": config.memory, "normalize": config.normalize}
+                     "memory": config.memory, "geometry": config.geometry, "normalize": config.normalize}
     opt = torch.optim.AdamW(model.pi.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     generator = torch.Generator().manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)

@@ -60,20 +60,22 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  episodes_per_world: int = 4, memory: bool = False, init: str | None = None,
                  imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
                  label_temperature_m: float | None = None, backend: Backend = LOCAL,
-                 encoder: str | None = None, air=None, encoder_runtime: str = "torch") -> Path:
-    """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on
-    the training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
+                 encoder: str | None = None, air=None, encoder_runtime: str = "torch",
+                 geometry: bool = False) -> Path:
+    """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
+    training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
-    action. ``init`` (ipo, ppo): a shipped policy's name or a weights stem to start from, the
-    critic trained alone for ``critic_warmup`` updates first; ``imitation``: IPO's soft
-    imitation term ('buffer', 'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``:
-    dagger's soft targets (None: ``DaggerConfig``'s; 0: the expert's action alone). ``backend``:
-    where dagger's, ipo's and ppo's envs run (the baselines' are always local processes).
-    ``encoder``: the encoder the policy reads (a shipped one's name or a weights path; None: the
-    shipped 'encoder', or with ``init`` the one that policy reads), named in the manifest.
-    ``air``: on a stream, each world's wind and turbulence are drawn within it (a ``DrawnAir``;
-    None: calm air). ``encoder_runtime``: 'onnx' runs the frozen encoder in the envs on
-    onnxruntime (exported once into ``out``); the policy is the same torch policy either way."""
+    action; ``geometry``: with the target in turn radii (``fwcli.mdp.geometry_features``). ``init``
+    (ipo, ppo): a shipped policy's name or a weights stem to start from, the critic trained alone
+    for ``critic_warmup`` updates first; ``imitation``: IPO's soft imitation term ('buffer',
+    'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``: dagger's soft targets
+    (None: ``DaggerConfig``'s; 0: the expert's action alone). ``backend``: where dagger's, ipo's and
+    ppo's envs run (the baselines' are always local processes). ``encoder``: the encoder the policy
+    reads (a shipped one's name or a weights path; None: the shipped 'encoder', or with ``init`` the
+    one that policy reads), named in the manifest. ``air``: on a stream, each world's wind and
+    turbulence are drawn within it (a ``DrawnAir``; None: calm air). ``encoder_runtime``: 'onnx'
+    runs the frozen encoder in the envs on onnxruntime (exported once into ``out``); the policy is
+    the same torch policy either way."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
@@ -107,8 +109,9 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         from fwcli.learning.dagger import DaggerConfig, train_dagger
 
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=True, encoder=enc,
-                            air=air, encoder_graph=graph) for i in range(n_envs)]
-        config = DaggerConfig(episodes=episodes, memory=memory, episodes_per_world=episodes_per_world, seed=seed)
+                            air=air, encoder_graph=graph, geometry=geometry) for i in range(n_envs)]
+        config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry,
+                              episodes_per_world=episodes_per_world, seed=seed)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
         return train_dagger(config, out, env_fns, on_update, manifest, backend)
@@ -116,18 +119,19 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         from fwcli.learning.trainer import train
 
         if init_stem is not None:
-            memory = bool(read_manifest(init_stem)["config"].get("memory", False))
+            init_config = read_manifest(init_stem)["config"]
+            memory, geometry = bool(init_config.get("memory", False)), bool(init_config.get("geometry", False))
         config = method_config(method, episodes, seed, entropy)
         config = replace(config, imitation=imitation, imitation_weight=imitation_weight if imitation != "none" else 0.0,
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
-                            encoder=enc, air=air, encoder_graph=graph) for i in range(n_envs)]
+                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry) for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
                      backend=backend)
     if backend.is_ray:
         raise ValueError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines' train in local processes")
-    if memory or label_temperature_m is not None or init is not None or imitation != "none":
-        raise ValueError("--memory and --label-temperature are dagger's options; "
+    if memory or geometry or label_temperature_m is not None or init is not None or imitation != "none":
+        raise ValueError("--memory, --geometry and --label-temperature are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
     env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph)
                for i in range(n_envs)]

@@ -38,12 +38,12 @@ def method_config(method: str, episodes: int, seed: int, entropy: float | None) 
 
 def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world: int = 4, memory: bool = False,
              labels: bool = False, encoder: Path | None = None, air=None,
-             encoder_graph: Path | None = None) -> Callable[[], gym.Env]:
+             encoder_graph: Path | None = None, geometry: bool = False) -> Callable[[], gym.Env]:
     """A thunk for training env process ``index``, the encoder at ``encoder`` (None: the shipped
     one) in it: a stream (its own stream of fresh worlds, from the run's seed; ``stream-hard``
     adds the hard tier's kinds; each world in air drawn within ``air``, a ``DrawnAir``) or the fixed
-    nine worlds, or the three shipped scenes (``shipped``); ``memory`` and ``labels`` as
-    ``FixedWingAvoidEnv`` takes them; ``encoder_graph``: that encoder exported to ONNX, run on
+    nine worlds, or the three shipped scenes (``shipped``); ``memory``, ``geometry`` and ``labels``
+    as ``FixedWingAvoidEnv`` takes them; ``encoder_graph``: that encoder exported to ONNX, run on
     onnxruntime instead of torch (the same latent, cheaper)."""
     def thunk() -> gym.Env:
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
@@ -58,12 +58,13 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
 
             latent = OnnxLatentEncoder(encoder_graph, latent)
         if worlds == "shipped":
-            return MultiWorldEnv(shipped_worlds(), reward=reward_config, encoder=latent, memory=memory, labels=labels)
+            return MultiWorldEnv(shipped_worlds(), reward=reward_config, encoder=latent, memory=memory, labels=labels,
+                                 geometry=geometry)
         if worlds != "fixed":
             return StreamEnv(seed, index, episodes_per_world, stream_kinds(worlds), reward=reward_config,
-                             encoder=latent, memory=memory, labels=labels, air=air)
+                             encoder=latent, memory=memory, labels=labels, air=air, geometry=geometry)
         return MultiWorldEnv(training_worlds(TRAIN_SEEDS), reward=reward_config, encoder=latent,
-                             memory=memory, labels=labels)
+                             memory=memory, labels=labels, geometry=geometry)
     return thunk
 
 
@@ -128,11 +129,11 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
     if init is not None:
         load_weights(model, init)
     try:
-        memory = bool(envs.get_attr("memory")[0])
+        memory, geometry = bool(envs.get_attr("memory")[0]), bool(envs.get_attr("geometry")[0])
     except AttributeError:  # an env of another kind (the tests' toy worlds)
-        memory = False
+        memory = geometry = False
     policy_config = {"state_dim": state_dim, "n_actions": int(model.n_actions), "hidden": hidden, "memory": memory,
-                     "normalize": normalize}
+                     "geometry": geometry, "normalize": normalize}
     buffer = SuccessBuffer(config.buffer_size)
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
     progress = Progress()

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from fwcli.mdp import Command, EpisodeSpec, Observation, Waypoint, action_to_waypoint, memory_features, policy_state
+from fwcli.mdp import Command, EpisodeSpec, Observation, Waypoint, action_to_waypoint, extra_features, policy_state
 
 if TYPE_CHECKING:  # only for annotations: a method needs no simulator to be imported
     from fwcli.world.mission import Mission
@@ -60,11 +60,13 @@ class LearnedMethod:
     decision_period_s: float | None = None
     stat_names: tuple[str, ...] = ()
 
-    def __init__(self, name: str, encoder, memory: bool = False):
+    def __init__(self, name: str, encoder, memory: bool = False, geometry: bool = False):
         self.name = name
         self.encoder = encoder
         self.memory = memory
-        """The state ends with ``memory_features`` (bank, previous action), as the policy was trained."""
+        """The state has ``memory_features`` (bank, previous action), as the policy was trained."""
+        self.geometry = geometry
+        """The state ends with ``geometry_features`` (the target in turn radii)."""
         self.provenance: dict = {}
         """Which weights fly (path, hash, the command and seed that trained them), for manifests."""
 
@@ -74,8 +76,8 @@ class LearnedMethod:
         self._distance = mission.waypoint_distance_m
 
     def act(self, obs: Observation) -> Command:
-        memory = memory_features(obs.bank_rad, self._previous) if self.memory else None
-        action = self.action(policy_state(self.encoder(obs.depth), obs, memory))
+        extra = extra_features(obs, self._previous, self.memory, self.geometry)
+        action = self.action(policy_state(self.encoder(obs.depth), obs, extra))
         self._previous = action
         self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)
         return self._waypoint

@@ -23,8 +23,8 @@ from fwcli.perception.weights import beside, load_weights, read_manifest
 class PolicyMethod(LearnedMethod):
     """Flies a trained actor: the most probable action at each decision (deterministic)."""
 
-    def __init__(self, name: str, model: ActorCritic, encoder, memory: bool = False):
-        super().__init__(name, encoder, memory)
+    def __init__(self, name: str, model: ActorCritic, encoder, memory: bool = False, geometry: bool = False):
+        super().__init__(name, encoder, memory, geometry)
         self.model = model.eval()
 
     def action(self, state: np.ndarray) -> int:
@@ -76,7 +76,8 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
         model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
         load_weights(model, stem, manifest)
         # The latent must come from the encoder the policy was trained on.
-        method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)))
+        method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)),
+                              bool(cfg.get("geometry", False)))
     method.provenance = {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
                          **{k: manifest.get(k) for k in PROVENANCE_KEYS}}
     return method
