@@ -41,11 +41,11 @@ def main() -> None:
     from fwcli.deploy.export import PolicyGraph, policy_parts, random_features
     from fwcli.deploy.onnxrt import session
     from fwcli.deploy.runtime import export_dir
-    from fwcli.mdp import MEMORY_DIM
+    from fwcli.mdp import extra_dim
     from fwcli.world.camera import DepthCamera
     from fwcli.world.scene import load_scene
 
-    encoder, actor, _, _, memory = policy_parts(args.method, None if args.weights is None else Path(args.weights))
+    encoder, actor, _, _, options = policy_parts(args.method, None if args.weights is None else Path(args.weights))
     graph = PolicyGraph(encoder.eval(), actor.eval())
     folder = export_dir(args.method, args.weights, int8=True)
     runs = {"onnx fp32": session(folder / "policy.onnx"), "onnx int8": session(folder / "policy-int8.onnx")}
@@ -54,8 +54,8 @@ def main() -> None:
     rng = np.random.default_rng(0)
     frames = [camera.render((rng.uniform(100, 1100), rng.uniform(200, 500), 50.0), 0.0, 0.0,
                             rng.uniform(-math.pi, math.pi))[None, None].astype(np.float32) for _ in range(args.frames)]
-    features = random_features(args.frames, 2 + (MEMORY_DIM if memory else 0), rng)
-    remote = _remote(runs["onnx fp32"], 2 + (MEMORY_DIM if memory else 0))
+    features = random_features(args.frames, options, rng)
+    remote = _remote(runs["onnx fp32"], 2 + extra_dim(**options))
     server, remote_process = _server_process(args.method, args.weights)
     times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}, "loopback, thread": [],
                                      "loopback, process": [], "  of which link": []}

@@ -4,9 +4,11 @@ the held-out accuracy of a student on subsets of its state.
     python benchmarks/dagger_labels.py runs/train/dagger-memory-s0/aggregate.npz [--epochs 10]
 
 Fits IPO's actor (256-256, tanh) by cross-entropy on 80 % of the labels (a random split) and
-scores the rest, on the target features alone, with the latent, and (for a memory run) with the
-bank and previous action too. For a run with soft targets (``--temperature`` its T, metres),
-also how far the second-best action's cost is from the best's: the gap is T ln(p1 / p2).
+scores the rest, on the target features alone, with the latent, and (for a memory or a geometry
+run) with the bank and previous action, or the target in turn radii, too; over all held-out states
+and over those within 300 m of the target (where the students circled). For a run with soft
+targets (``--temperature`` its T, metres), also how far the second-best action's cost is from
+the best's: the gap is T ln(p1 / p2).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 import torch
 
 from fwcli.learning.dagger import fit
-from fwcli.mdp import MEMORY_DIM, N_ACTIONS
+from fwcli.mdp import D_MAX_M, GEOMETRY_DIM, MEMORY_DIM, N_ACTIONS
 from fwcli.methods.ipo import ActorCritic
 
 
@@ -33,7 +35,10 @@ def main() -> None:
         x, y = saved["states"], saved["labels"]
         targets = saved["targets"] if "targets" in saved else None
     k = args.latent
-    memory = x.shape[1] == k + 2 + MEMORY_DIM
+    extra = x.shape[1] - k - 2
+    both = MEMORY_DIM + GEOMETRY_DIM
+    memory, geometry = extra in (MEMORY_DIM, both), extra in (GEOMETRY_DIM, both)
+    near = x[:, k] * D_MAX_M < 300.0
     share = np.bincount(y, minlength=N_ACTIONS) / len(y)
     print(f"{len(y)} labels; share of each action 0..7: {np.round(100 * share, 1).tolist()} %")
     if targets is not None and args.temperature > 0:
@@ -44,9 +49,14 @@ def main() -> None:
               f"tied (< 0.1 m) {100 * np.mean(gap < 0.1):.1f} %")
     train = np.random.default_rng(0).random(len(y)) < 0.8
     subsets = {"target features": list(range(k, k + 2)), "latent + target": list(range(k + 2))}
+    m = list(range(k + 2, k + 2 + MEMORY_DIM)) if memory else []
+    g = list(range(k + 2 + len(m), x.shape[1])) if geometry else []
     if memory:
-        subsets["target + memory"] = list(range(k, x.shape[1]))
-        subsets["latent + target + memory"] = list(range(x.shape[1]))
+        subsets["target + memory"] = list(range(k, k + 2)) + m
+        subsets["latent + target + memory"] = list(range(k + 2)) + m
+    if geometry:
+        subsets["target + geometry"] = list(range(k, k + 2)) + g
+        subsets["latent + target + memory + geometry"] = list(range(k + 2)) + m + g
     for name, cols in subsets.items():
         xs = np.ascontiguousarray(x[:, cols])
         torch.manual_seed(0)
@@ -55,8 +65,9 @@ def main() -> None:
         hard = np.eye(N_ACTIONS, dtype=np.float32)[y[train]]
         _, accuracy = fit(model, opt, xs[train], y[train], hard, args.epochs, 512, torch.Generator().manual_seed(0))
         with torch.no_grad():
-            held = float((model.pi(torch.from_numpy(xs[~train])).argmax(-1).numpy() == y[~train]).mean())
-        print(f"  {name:<26} train {100 * accuracy:5.1f} %   held out {100 * held:5.1f} %")
+            right = model.pi(torch.from_numpy(xs[~train])).argmax(-1).numpy() == y[~train]
+        print(f"  {name:<36} train {100 * accuracy:5.1f} %   held out {100 * right.mean():5.1f} %   "
+              f"within 300 m {100 * right[near[~train]].mean():5.1f} % ({near[~train].sum()} states)")
 
 
 if __name__ == "__main__":

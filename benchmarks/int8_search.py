@@ -24,10 +24,7 @@ def main() -> None:
     args = parser.parse_args()
     from fwcli.deploy import export as ex
     from fwcli.deploy.runtime import export_dir
-    from fwcli.mdp import MEMORY_DIM
-
-    memory = ex.policy_parts(args.method)[4]
-    n_features = 2 + (MEMORY_DIM if memory else 0)
+    options = ex.policy_parts(args.method)[4]
     encoder = lambda n: n.startswith("/encoder/")  # noqa: E731
     variants = {
         "everything": (lambda n: True, False),
@@ -46,7 +43,7 @@ def main() -> None:
         folder = Path(tmp)
         shutil.copy(source / "policy.onnx", folder / "policy.onnx")
         for label, (quantized, per_channel) in variants.items():
-            ex.quantize(folder / "policy.onnx", folder / "policy-int8.onnx", n_features, quantized, per_channel)
+            ex.quantize(folder / "policy.onnx", folder / "policy-int8.onnx", options, quantized, per_channel)
             r = ex.parity(args.method, folder, frames)
             print(f"| {label} | {r['int8_max_abs_logit_diff']:.2f} | {100 * r['int8_action_agreement']:.1f} % |",
                   flush=True)

@@ -164,6 +164,23 @@ def extra_dim(memory: bool, geometry: bool) -> int:
     return MEMORY_DIM * memory + GEOMETRY_DIM * geometry
 
 
+def state_features(obs: Observation, previous_action: int | None, memory: bool, geometry: bool) -> np.ndarray:
+    """Everything of ``policy_state`` but the latent: the target features and the options' ones
+    (what an exported graph or a policy server takes beside the depth frame)."""
+    extra = extra_features(obs, previous_action, memory, geometry)
+    return target_features(obs) if extra is None else np.concatenate([target_features(obs), extra])
+
+
+def feature_names(memory: bool, geometry: bool) -> list[str]:
+    """``state_features``' entries, in order, with their units (for export manifests)."""
+    return (["d / 1300 m (capped at 4)", "bearing of the target / pi (CCW positive)"]
+            + (["bank / 45 deg (clipped to +-2)", "one-hot of the previous action (8; all 0 at the start)"]
+               if memory else [])
+            + (["target ahead / R (R = 109 m; clipped to +-8)", "target to the left / R (clipped to +-8)",
+                "distance from the left turn circle's centre / R - 1 (capped at 4)",
+                "distance from the right turn circle's centre / R - 1 (capped at 4)"] if geometry else []))
+
+
 def state_bounds(latent_dim: int, memory: bool = False, geometry: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of ``policy_state`` (unbounded latent, bounded target features),
     with ``memory_features`` after it when ``memory`` and ``geometry_features`` when ``geometry``."""

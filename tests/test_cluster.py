@@ -222,7 +222,7 @@ def test_the_ray_vector_env_steps_like_the_local_one_across_episode_ends():
 
 
 class Walk(Corridor):
-    memory = False  # what the IPO trainer asks its envs (the fwcli env's state option)
+    memory = geometry = False  # what the IPO trainer asks its envs (the fwcli env's state options)
 
     def __init__(self):
         super().__init__()

@@ -228,3 +228,67 @@ def test_the_memory_state_and_the_labels_are_what_the_flying_policy_and_the_expe
     method.act(obs)
     np.testing.assert_array_equal(seen[0], policy_state(PooledDepth()(obs.depth), obs, state[-9:]))
     np.testing.assert_array_equal(seen[0], state)
+
+
+def test_geometry_features_by_hand_and_against_the_turn_circle_chord():
+    """The target in turn radii, and the sign of e: a target at distance d and bearing b (left
+    positive) lies inside the left minimum-radius turn circle exactly when d < 2 R sin b (the
+    circle through the aircraft, centred R to its left, has that chord along the bearing)."""
+    from fwcli.mdp import TURN_RADIUS_M as R
+    from fwcli.mdp import Observation, geometry_features, state_bounds
+
+    def at(x_m, y_m, course=0.0):
+        return Observation(None, 0.0, (0.0, 0.0, 50.0), course, course, 0.0, 0.0, 30.0, (x_m, y_m), 30.0)
+
+    assert R == pytest.approx(900.0 / (9.80665 * math.tan(math.radians(40.0))))
+    ahead = geometry_features(at(3 * R, 0.0))
+    np.testing.assert_allclose(ahead, [3.0, 0.0, math.sqrt(10) - 1, math.sqrt(10) - 1], atol=1e-5)
+    # On the far side of the left circle, at its centre, and behind-right; heading north (course pi/2).
+    np.testing.assert_allclose(geometry_features(at(0.0, 2 * R)), [0.0, 2.0, 0.0, 2.0], atol=1e-5)
+    np.testing.assert_allclose(geometry_features(at(-R, 0.0, math.pi / 2)), [0.0, 1.0, -1.0, 1.0], atol=1e-5)
+    np.testing.assert_allclose(geometry_features(at(1e5, 0.0, math.pi)), [-8.0, 0.0, 4.0, 4.0], atol=1e-5)
+    rng = np.random.default_rng(0)
+    lo, hi = state_bounds(0, geometry=True)
+    for d, b in zip(rng.uniform(1.0, 4 * R, 500), rng.uniform(-math.pi, math.pi, 500), strict=True):
+        f = geometry_features(at(d * math.cos(b), d * math.sin(b)))
+        assert np.all(f >= lo[2:]) and np.all(f <= hi[2:])
+        chord = 2 * R * abs(math.sin(b))
+        if abs(d - chord) > 1e-3 * R:
+            assert ((f[2] if b > 0 else f[3]) < 0) == (d < chord)
+            assert (f[3] if b > 0 else f[2]) >= 0  # never inside the circle on the other side
+
+
+def test_the_geometry_state_is_what_the_flying_policy_builds(world):
+    """With geometry (and memory), the env's state ends with the target in turn radii, after the
+    memory features, and a PolicyMethod with both options builds the same state."""
+    from fwcli.mdp import geometry_features, memory_features, policy_state
+    from fwcli.methods.policy import PolicyMethod
+    from tests.test_ipo import PooledDepth
+
+    scene, mission = world
+    env = FixedWingAvoidEnv(str(scene), str(mission), encoder=PooledDepth(), memory=True, geometry=True)
+    spec = EpisodeSpec(index=0, path="a", start_xy=(40.0, 0.0), heading_rad=0.3, target_xy=(400.0, 0.0))
+    env.reset(options={"spec": spec})
+    state, *_ = env.step(1)
+    obs = env.sim.observe()
+    assert state.shape == (PooledDepth.latent_dim + 2 + 9 + 4,) and env.observation_space.contains(state)
+    np.testing.assert_array_equal(state[-4:], geometry_features(obs))
+    np.testing.assert_array_equal(state[-13:-4], memory_features(obs.bank_rad, 1))
+    seen = []
+
+    class Recorder:
+        def pi(self, s):
+            import torch
+
+            seen.append(s.numpy().copy())
+            return torch.zeros(8)
+
+        def eval(self):
+            return self
+
+    method = PolicyMethod("probe", Recorder(), PooledDepth(), memory=True, geometry=True)
+    method.reset(env.mission, spec)
+    method._previous = 1
+    method.act(obs)
+    np.testing.assert_array_equal(seen[0], state)
+    np.testing.assert_array_equal(seen[0], policy_state(PooledDepth()(obs.depth), obs, state[-13:]))

@@ -47,7 +47,7 @@ def test_int8_keeps_every_action_its_error_cannot_flip(tmp_path, monkeypatch):
     monkeypatch.setattr(ex, "CALIBRATION_FRAMES", 30)
     ex.export("dagger", tmp_path, int8=True)
     frames = valley_frames(60)
-    features = ex.random_features(len(frames), 11, np.random.default_rng(3))
+    features = ex.random_features(len(frames), {"memory": True, "geometry": False}, np.random.default_rng(3))
     fp32 = session(tmp_path / "policy.onnx").run(None, {"depth": frames, "features": features})[0]
     int8 = session(tmp_path / "policy-int8.onnx").run(None, {"depth": frames, "features": features})[0]
     err = np.abs(int8 - fp32).max()

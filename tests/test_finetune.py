@@ -105,7 +105,8 @@ def test_bad_fine_tuning_options_are_one_line_errors(cli, tmp_path):
                        (("--method", "ipo", "--init", "dagger", "--encoder", str(other)), "reads another encoder"),
                        (("--method", "ipo", "--imitation", "teacher"), "--imitation must be one of"),
                        (("--method", "ipo", "--init", str(tmp_path / "nothing")), "neither a shipped policy"),
-                       (("--method", "ipo", "--memory"), "--memory and --label-temperature apply to --method dagger"),
+                       (("--method", "ipo", "--memory"), "--memory, --geometry and --label-temperature apply to"),
+                       (("--method", "ppo", "--geometry"), "--memory, --geometry and --label-temperature apply to"),
                        (("--method", "ppo", "--label-temperature", "2"), "apply to --method dagger only")):
         r = cli("train", *args, "--episodes", "1", "--out", str(tmp_path / "run"))
         assert r.code == 2, (args, r.err)

@@ -167,7 +167,8 @@ def test_a_short_training_run_learns_to_reach_the_target(tmp_path, monkeypatch):
 
     trained = ActorCritic(PooledDepth.latent_dim + 2, 8, 64)
     manifest = load_weights(trained, tmp_path / "run" / "policy")
-    assert manifest["config"] == {"state_dim": 18, "n_actions": 8, "hidden": 64, "memory": False, "normalize": False}
+    assert manifest["config"] == {"state_dim": 18, "n_actions": 8, "hidden": 64, "memory": False,
+                                  "geometry": False, "normalize": False}
     assert len(read_manifest(tmp_path / "run" / "policy")["curve"]["episodes"]) == len(log)
     untrained = ActorCritic(PooledDepth.latent_dim + 2, 8, 64)
 

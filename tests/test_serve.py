@@ -124,3 +124,38 @@ def test_an_answer_says_how_long_the_server_took_to_decide(running):
     round_trip_ms = 1e3 * (time.perf_counter() - t0)
     assert reply["action"] == 7
     assert 50.0 <= reply["decide_ms"] < round_trip_ms
+
+
+def test_a_geometry_policy_flies_the_same_episodes_in_process_on_onnx_and_through_a_server(
+        cli, tmp_path, running, monkeypatch):
+    """A student with the memory and geometry options (``fwcli train --method dagger --memory
+    --geometry``): onnxruntime and the policy server build its 13 extra features as the torch
+    policy does, so the same episodes come out (an untrained network: any mix-up of the features
+    changes its actions)."""
+    import json
+
+    import torch
+
+    from fwcli.methods.ipo import ActorCritic
+    from fwcli.models import POLICY_DIR
+    from fwcli.perception.weights import save_weights
+
+    monkeypatch.chdir(tmp_path)  # the graphs are exported into ./runs/onnx
+    manifest = json.loads((POLICY_DIR / "dagger.json").read_text())
+    config = {**manifest["config"], "state_dim": 256 + 2 + 9 + 4, "memory": True, "geometry": True}
+    torch.manual_seed(0)
+    model = ActorCritic(config["state_dim"], 8, config["hidden"], bool(config.get("normalize", False)))
+    save_weights(model, tmp_path / "geo", {**manifest, "config": config})
+    server = server_for("dagger", weights=str(tmp_path / "geo"))
+    assert server.n_features == 15 and server.state_options == {"memory": True, "geometry": True}
+    endpoint = running(server)
+    flights = {"torch": ("--method", "dagger", "--weights", str(tmp_path / "geo")),
+               "onnx": ("--method", "dagger", "--weights", str(tmp_path / "geo"), "--runtime", "onnx"),
+               "remote": ("--policy-endpoint", endpoint)}
+    for out, args in flights.items():
+        r = cli("evaluate", "--scene", "valley", *args, "--episodes", "2", "--out", out)
+        assert r.code == 0, r.err
+    a, *others = (pd.read_csv(tmp_path / out / "episodes.csv") for out in flights)
+    keep = [c for c in a.columns if not c.startswith("time_")]
+    for b in others:
+        pd.testing.assert_frame_equal(a[keep], b[keep])

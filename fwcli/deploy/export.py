@@ -12,6 +12,7 @@ SHA-256).
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from torch import nn
 
 from fwcli.deploy.onnxrt import onnx_libs, session
 from fwcli.errors import UserError
-from fwcli.mdp import MEMORY_DIM
+from fwcli.mdp import BANK_SCALE_RAD, D_MAX_M, Observation, extra_dim, feature_names, state_features
 
 OPSET = 17
 CALIBRATION_FRAMES = 150
@@ -46,8 +47,8 @@ class PolicyGraph(nn.Module):
 
 
 def policy_parts(name: str, weights: Path | None = None):
-    """(encoder module, actor module, the policy's provenance, the encoder's manifest, whether
-    its state has the memory features) of a shipped policy or of the weights at ``weights``."""
+    """(encoder module, actor module, the policy's provenance, the encoder's manifest, its state
+    options ``{"memory": bool, "geometry": bool}``) of a shipped policy or of the weights at ``weights``."""
     from fwcli.methods.policy import PolicyMethod
     from fwcli.methods.registry import make_method
     from fwcli.perception.weights import read_manifest
@@ -56,7 +57,8 @@ def policy_parts(name: str, weights: Path | None = None):
     if not isinstance(method, PolicyMethod):
         raise UserError(f"--method {name}: only our actor-critic policies (ipo, ppo, dagger and their variants) "
                         "export; this one is not")
-    return method.encoder.encoder, method.model.pi, method.provenance, read_manifest(method.encoder.stem), method.memory
+    return (method.encoder.encoder, method.model.pi, method.provenance, read_manifest(method.encoder.stem),
+            {"memory": method.memory, "geometry": method.geometry})
 
 
 def export(name: str, out: Path, int8: bool = False, weights: Path | None = None,
@@ -65,11 +67,11 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
     onnx_libs()  # not installed: the install hint, before any work
     from fwcli.provenance import provenance
 
-    encoder, actor, policy, encoder_manifest, memory = policy_parts(name, weights)
+    encoder, actor, policy, encoder_manifest, options = policy_parts(name, weights)
     encoder, actor = encoder.eval(), actor.eval()
     cfg = encoder.config
     h = w = cfg.image_px
-    n_features = 2 + (MEMORY_DIM if memory else 0)
+    n_features = 2 + extra_dim(**options)
     out.mkdir(parents=True, exist_ok=True)
     depth = torch.full((1, 1, h, w), 50.0)
     features = torch.zeros((1, n_features))
@@ -82,17 +84,15 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
         write_graph(module, args, inputs, "latent" if file == "encoder.onnx" else "logits", out / file)
     if int8:
         on_step("calibrating int8 on validation-world frames")
-        quantize(out / "policy.onnx", out / "policy-int8.onnx", n_features)
-    feature_doc = ["d / 1300 m (capped at 4)", "bearing of the target / pi (CCW positive)"]
-    if memory:
-        feature_doc += ["bank / 45 deg (clipped to +-2)", "one-hot of the previous action (8; all 0 at the start)"]
+        quantize(out / "policy.onnx", out / "policy-int8.onnx", options)
     manifest = {
         **provenance(),
         "method": name, "opset": OPSET, "export_version": EXPORT_VERSION,
         "graphs": sorted(p.name for p in out.glob("*.onnx")),
         "inputs": {"depth": {"shape": ["batch", 1, h, w], "dtype": "float32",
                              "units": f"metres of z-depth; NaN: no estimate; beyond {cfg.max_range_m:g} m reads as it"},
-                   "features": {"shape": ["batch", n_features], "dtype": "float32", "order": feature_doc},
+                   "features": {"shape": ["batch", n_features], "dtype": "float32",
+                                "order": feature_names(**options), "state_options": options},
                    "state (actor.onnx)": {"shape": ["batch", encoder.latent_dim + n_features], "dtype": "float32",
                                           "units": "the encoder latent, then the features"}},
         "outputs": {"logits": {"shape": ["batch", 8], "dtype": "float32",
@@ -142,29 +142,31 @@ def calibration_frames(n: int) -> np.ndarray:
     return world_frames(n, VALIDATION_SEED, sample_seed=1)
 
 
-def random_features(n: int, n_features: int, rng: np.random.Generator) -> np.ndarray:
-    """Plausible state features: a target within 0-2.6 km at any bearing, a bank within +-45
-    deg, a random previous action."""
-    f = np.zeros((n, n_features), dtype=np.float32)
-    f[:, 0] = rng.uniform(0.0, 2.0, n)
-    f[:, 1] = rng.uniform(-1.0, 1.0, n)
-    if n_features > 2:
-        f[:, 2] = rng.uniform(-1.0, 1.0, n)
-        f[np.arange(n), 3 + rng.integers(0, 8, n)] = 1.0
-    return f
+def random_features(n: int, options: dict, rng: np.random.Generator) -> np.ndarray:
+    """Plausible state features (``options``: the policy's state options): a target within
+    0-2.6 km at any bearing, a bank within +-45 deg, a random previous action."""
+    target = np.stack([rng.uniform(0.0, 2.0, n), rng.uniform(-1.0, 1.0, n)], axis=1)
+    bank, previous = rng.uniform(-1.0, 1.0, n) * BANK_SCALE_RAD, rng.integers(0, 8, n)
+    rows = []
+    for (d, b), phi, a in zip(target, bank, previous, strict=True):
+        # The geometry of the same target: the features stay consistent, as in flight.
+        obs = Observation(None, 0.0, (0.0, 0.0, 0.0), 0.0, 0.0, float(phi), 0.0, 30.0,
+                          (d * D_MAX_M * math.cos(b * math.pi), d * D_MAX_M * math.sin(b * math.pi)), 30.0)
+        rows.append(state_features(obs, int(a), **options))
+    return np.array(rows, dtype=np.float32).reshape(n, 2 + extra_dim(**options))
 
 
 def in_int8_stages(node: str) -> bool:
     return any(f"/encoder/stages/stages.{s}/" in node for s in INT8_STAGES)
 
 
-def quantize(fp32: Path, int8: Path, n_features: int, quantized: Callable[[str], bool] = in_int8_stages,
+def quantize(fp32: Path, int8: Path, options: dict, quantized: Callable[[str], bool] = in_int8_stages,
              per_channel: bool = False) -> None:
     """Static int8 quantisation of the graph's nodes that ``quantized`` names (by node name)."""
     from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
 
     frames = calibration_frames(CALIBRATION_FRAMES)
-    features = random_features(len(frames), n_features, np.random.default_rng(0))
+    features = random_features(len(frames), options, np.random.default_rng(0))
 
     class Reader(CalibrationDataReader):
         def __init__(self):
@@ -196,13 +198,12 @@ def parity(name: str, folder: Path, frames: np.ndarray, per_frame: int = 10, wei
     with random state features): the largest logit difference and the share of equal actions,
     fp32 and (if exported) int8, and the median gap between torch's two largest logits (how
     near a tie the policy's choices are, which is what an int8 error can flip)."""
-    encoder, actor, _, _, memory = policy_parts(name, weights)
-    n_features = 2 + (MEMORY_DIM if memory else 0)
+    encoder, actor, _, _, options = policy_parts(name, weights)
     with torch.no_grad():  # torch's latent once per frame, its actor once per state
         latent = torch.cat([encoder.eval()(torch.from_numpy(np.nan_to_num(frames[i:i + 32], nan=0.0)))
                             for i in range(0, len(frames), 32)])
         frames = np.repeat(frames.astype(np.float32), per_frame, axis=0)
-        features = random_features(len(frames), n_features, np.random.default_rng(1))
+        features = random_features(len(frames), options, np.random.default_rng(1))
         reference = actor.eval()(torch.cat([latent.repeat_interleave(per_frame, 0),
                                             torch.from_numpy(features)], dim=1)).numpy()
     top2 = np.sort(reference, axis=1)[:, -2:]

@@ -13,7 +13,7 @@ import numpy as np
 
 from fwcli.deploy.onnxrt import session
 from fwcli.errors import UserError
-from fwcli.mdp import Command, Observation, action_to_waypoint, memory_features, target_features
+from fwcli.mdp import Command, Observation, action_to_waypoint, state_features
 from fwcli.methods.base import LearnedMethod
 
 RUNTIMES = ("torch", "onnx", "onnx-int8")
@@ -23,15 +23,13 @@ EXPORT_ROOT = Path("runs/onnx")
 class OnnxPolicy(LearnedMethod):
     """An exported policy graph: depth and the state features in, the most probable action out."""
 
-    def __init__(self, name: str, graph: Path, memory: bool):
-        super().__init__(name, encoder=None, memory=memory)
+    def __init__(self, name: str, graph: Path, memory: bool, geometry: bool = False):
+        super().__init__(name, encoder=None, memory=memory, geometry=geometry)
         self.graph = graph
         self._session = session(graph)
 
     def act(self, obs: Observation) -> Command:
-        features = target_features(obs)
-        if self.memory:
-            features = np.concatenate([features, memory_features(obs.bank_rad, self._previous)])
+        features = state_features(obs, self._previous, self.memory, self.geometry)
         logits = self._session.run(None, {"depth": obs.depth[None, None].astype(np.float32),
                                           "features": features[None].astype(np.float32)})[0]
         action = int(np.argmax(logits[0]))
@@ -82,8 +80,10 @@ def _current(manifest: Path) -> bool:
 def onnx_method(name: str, weights: str | None, int8: bool) -> OnnxPolicy:
     folder = export_dir(name, weights, int8)
     manifest = json.loads((folder / "export.json").read_text())
-    memory = manifest["inputs"]["features"]["shape"][1] > 2
+    features = manifest["inputs"]["features"]
+    # An export from before the geometry option: more than the two target features is memory.
+    options = features.get("state_options", {"memory": features["shape"][1] > 2, "geometry": False})
     graph = folder / ("policy-int8.onnx" if int8 else "policy.onnx")
-    method = OnnxPolicy(name, graph, memory)
+    method = OnnxPolicy(name, graph, **options)
     method.provenance = {**manifest["source"]["policy"], "onnx": str(graph), "runtime": "onnx-int8" if int8 else "onnx"}
     return method

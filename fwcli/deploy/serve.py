@@ -23,7 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from fwcli.errors import UserError, require
-from fwcli.mdp import Command, Observation, action_to_waypoint, memory_features, target_features
+from fwcli.mdp import Command, Observation, action_to_waypoint, state_features
 from fwcli.methods.base import LearnedMethod
 
 VERSION = 1
@@ -39,8 +39,11 @@ def _libs():
 class PolicyServer:
     """Answers decisions for one policy: ``decide(depth (1,1,H,W), features (1,E)) -> logits``."""
 
-    def __init__(self, name: str, decide: Callable[[np.ndarray, np.ndarray], np.ndarray], n_features: int):
+    def __init__(self, name: str, decide: Callable[[np.ndarray, np.ndarray], np.ndarray], n_features: int,
+                 state_options: dict | None = None):
         self.name, self.decide, self.n_features = name, decide, n_features
+        self.state_options = state_options or {"memory": n_features > 2, "geometry": False}
+        """Which features the policy's state has beyond the target's (the client builds them)."""
         self.served = 0
 
     def answer(self, raw: bytes) -> dict:
@@ -57,7 +60,8 @@ class PolicyServer:
         if msg.get("v") != VERSION:
             return {"v": VERSION, "error": f"protocol version {msg.get('v')!r}; this server speaks {VERSION}"}
         if msg.get("hello"):
-            return {"v": VERSION, "name": self.name, "features": self.n_features, "shape": list(FRAME_SHAPE)}
+            return {"v": VERSION, "name": self.name, "features": self.n_features, "shape": list(FRAME_SHAPE),
+                    "state_options": self.state_options}
         try:
             depth, features = self._parse(msg)
         except ValueError as exc:
@@ -112,10 +116,10 @@ def server_for(name: str, runtime: str = "torch", weights: str | None = None) ->
     from pathlib import Path
 
     from fwcli.deploy.export import PolicyGraph, policy_parts
-    from fwcli.mdp import MEMORY_DIM
+    from fwcli.mdp import extra_dim
 
-    encoder, actor, _, _, memory = policy_parts(name, None if weights is None else Path(weights))
-    n_features = 2 + (MEMORY_DIM if memory else 0)
+    encoder, actor, _, _, options = policy_parts(name, None if weights is None else Path(weights))
+    n_features = 2 + extra_dim(**options)
     if runtime == "torch":
         import torch
 
@@ -134,7 +138,7 @@ def server_for(name: str, runtime: str = "torch", weights: str | None = None) ->
 
         def decide(depth, features):
             return s.run(None, {"depth": depth, "features": features})[0]
-    return PolicyServer(name, decide, n_features)
+    return PolicyServer(name, decide, n_features, options)
 
 
 class RemotePolicy(LearnedMethod):
@@ -153,7 +157,9 @@ class RemotePolicy(LearnedMethod):
             hello = self._ask({"v": VERSION, "hello": True})
         except RuntimeError as exc:
             raise UserError(f"{exc}; start one with: fwcli serve --bind {endpoint}") from None
-        super().__init__(f"remote:{hello['name']}", encoder=None, memory=hello["features"] > 2)
+        # A server from before the geometry option says only how many features it takes.
+        options = hello.get("state_options", {"memory": hello["features"] > 2, "geometry": False})
+        super().__init__(f"remote:{hello['name']}", encoder=None, **options)
         self.n_features = int(hello["features"])
         self.provenance = {"endpoint": endpoint, "server_policy": hello["name"], "timeout_ms": timeout_ms}
         self.round_trips_ms: list[float] = []
@@ -175,9 +181,7 @@ class RemotePolicy(LearnedMethod):
         return reply
 
     def act(self, obs: Observation) -> Command:
-        features = target_features(obs)
-        if self.memory:
-            features = np.concatenate([features, memory_features(obs.bank_rad, self._previous)])
+        features = state_features(obs, self._previous, self.memory, self.geometry)
         t0 = time.perf_counter()
         reply = self._ask({"v": VERSION, "depth": np.ascontiguousarray(obs.depth, dtype="<f4").tobytes(),
                            "shape": list(obs.depth.shape), "features": [float(v) for v in features]})
