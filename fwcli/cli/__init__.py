@@ -32,6 +32,7 @@ def _root() -> None:
 def _register() -> None:
     from fwcli.cli import (
         compare,
+        ensemble,
         evaluate,
         export,
         fly,
@@ -49,6 +50,7 @@ def _register() -> None:
     app.command("report")(report.report)
     app.command("train")(train.train)
     app.command("select")(select.select)
+    app.command("ensemble")(ensemble.ensemble)
     app.command("compare")(compare.compare)
     app.command("sweep")(sweep.sweep)
     app.command("export")(export.export)

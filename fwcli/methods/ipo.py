@@ -128,6 +128,31 @@ class ActorCritic(nn.Module):
         return self.v(state).squeeze(-1)
 
 
+class MeanPolicy(nn.Module):
+    """An ensemble's actor: the log of its members' mean action probabilities. Students of one
+    recipe differ a lot from seed to seed and from one checkpoint to the next (docs/dagger.md);
+    the mean keeps what they agree on. Over one state, so one encoder latent serves them all."""
+
+    def __init__(self, members: list[nn.Module]):
+        super().__init__()
+        self.members = nn.ModuleList(members)
+
+    def forward(self, state: torch.Tensor) -> torch.Tensor:
+        logp = torch.stack([torch.log_softmax(m(state), dim=-1) for m in self.members])
+        return torch.logsumexp(logp, dim=0) - math.log(len(self.members))
+
+
+class Ensemble(nn.Module):
+    """Actor-critics flown as one policy (``MeanPolicy``); only their actors are kept."""
+
+    def __init__(self, members: list[ActorCritic]):
+        super().__init__()
+        first = members[0]
+        self.state_dim, self.n_actions, self.hidden, self.normalize = (first.state_dim, first.n_actions,
+                                                                        first.hidden, first.normalize)
+        self.pi = MeanPolicy([m.pi for m in members])
+
+
 # -- advantages ------------------------------------------------------------------------------
 
 

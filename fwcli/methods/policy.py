@@ -15,7 +15,7 @@ import torch
 
 from fwcli.errors import UserError
 from fwcli.methods.base import LearnedMethod
-from fwcli.methods.ipo import ActorCritic
+from fwcli.methods.ipo import ActorCritic, Ensemble
 from fwcli.models import POLICY_DIR
 from fwcli.perception.weights import beside, load_weights, read_manifest
 
@@ -23,7 +23,8 @@ from fwcli.perception.weights import beside, load_weights, read_manifest
 class PolicyMethod(LearnedMethod):
     """Flies a trained actor: the most probable action at each decision (deterministic)."""
 
-    def __init__(self, name: str, model: ActorCritic, encoder, memory: bool = False, geometry: bool = False):
+    def __init__(self, name: str, model: ActorCritic | Ensemble, encoder, memory: bool = False,
+                 geometry: bool = False):
         super().__init__(name, encoder, memory, geometry)
         self.model = model.eval()
 
@@ -73,8 +74,13 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
 
         method = load_sb3_policy(name, stem, manifest, policy_encoder(manifest))
     else:
-        model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
-        load_weights(model, stem, manifest)
+        if cfg.get("ensemble"):
+            from fwcli.learning.ensemble import load_ensemble
+
+            model = load_ensemble(stem, manifest)
+        else:
+            model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
+            load_weights(model, stem, manifest)
         # The latent must come from the encoder the policy was trained on.
         method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)),
                               bool(cfg.get("geometry", False)))

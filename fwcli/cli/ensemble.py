@@ -1,0 +1,44 @@
+"""``fwcli ensemble``: several trained students flown as one policy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from fwcli.cli.common import out_console
+
+
+def ensemble(
+    members: Annotated[list[str], typer.Argument(help="The policies: shipped names or policy files (e.g. runs/train/RUN/selected.pt), two or more, one encoder and one state.")],
+    out: Annotated[Path, typer.Option(help="Where it is written: OUT.pt and OUT.json.")] = Path("runs/ensemble/policy"),
+    ship: Annotated[bool, typer.Option(help="Ship it (fwcli/models/policies/NAME) with its manifest and the members' training curves.")] = False,
+    ship_as: Annotated[str | None, typer.Option(help="The name to ship it as (default: the members' method, then '-ensemble').")] = None,
+) -> None:
+    """Average trained students: the policy flies the mean of their action probabilities.
+
+    Seeds and checkpoints of one recipe differ by 10-25 points on a scene; the mean keeps what
+    they agree on. The members share the encoder, so a decision costs one latent and one small
+    actor per member. Fly it with fwcli evaluate --method dagger --weights OUT.pt."""
+    import re
+
+    from fwcli.errors import UserError
+    from fwcli.learning.ensemble import build_ensemble, member_logs
+    from fwcli.perception.weights import read_manifest
+
+    if ship_as is not None and not re.fullmatch(r"[a-z0-9][a-z0-9.-]*", ship_as):
+        raise UserError(f"--ship-as {ship_as!r}: a method name is lowercase letters, digits, '.' and '-'")
+    stem = out.with_name(out.stem) if out.suffix in (".pt", ".json") else out
+    pt = build_ensemble(members, stem)
+    manifest = read_manifest(stem)
+    out_console.print(f"wrote {pt} (+ .json): the mean of {len(members)} policies; "
+                      f"fly it with fwcli evaluate --method {manifest.get('method', 'dagger')} --weights {pt}")
+    if ship:
+        from fwcli.methods.policy import ship_policy
+        from fwcli.report.training_plot import plot_reward_curves
+
+        name = ship_as or f"{manifest.get('method', 'dagger')}-ensemble"
+        logs = member_logs(manifest)
+        png = plot_reward_curves(logs, stem.with_suffix(".png"), f"{name}: its members' training") if logs else None
+        out_console.print(f"shipped as {ship_policy(stem, name, png)} (+ .json); evaluate it with --method {name}")

@@ -1,0 +1,100 @@
+"""Ensembles of trained students: several seeds or checkpoints of one recipe flown as one policy.
+
+The students of one recipe differ by 10-25 points on a scene from one seed or checkpoint to the
+next (docs/dagger.md), more than most changes of recipe move them. Averaging their action
+probabilities (``fwcli.methods.ipo.MeanPolicy``) is the standard answer to such variance, and
+here it is nearly free: the members read one state, so the encoder (the decision's cost) runs
+once and only the 0.14 M-parameter actors are repeated.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fwcli.errors import UserError
+from fwcli.methods.ipo import ActorCritic, Ensemble
+from fwcli.models import POLICY_DIR
+from fwcli.perception.weights import beside, load_weights, read_manifest, save_weights
+
+SAME = ("state_dim", "n_actions", "hidden", "memory", "geometry", "normalize")
+"""What every member's network and state must share."""
+MEMBER_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "selected_checkpoint")
+
+
+def member_stem(ref: str) -> Path:
+    """A member: a shipped policy's name or a policy file (``.pt`` with its ``.json``)."""
+    path = Path(ref)
+    stem = path.with_name(path.stem) if path.suffix in (".pt", ".json") else path
+    for candidate in (POLICY_DIR / ref, stem):
+        if beside(candidate, ".json").is_file() and beside(candidate, ".pt").is_file():
+            return candidate
+    raise UserError(f"{ref}: neither a shipped policy nor a policy file (with its .json beside it)")
+
+
+def build_ensemble(refs: list[str], out: Path) -> Path:
+    """Write the ensemble of ``refs`` as ``out.pt`` / ``out.json`` (the members' provenance in
+    its manifest); returns the weights' path. Members must read one state with one encoder."""
+    from fwcli.provenance import provenance
+
+    if len(refs) < 2:
+        raise UserError("an ensemble needs two members or more")
+    stems = [member_stem(r) for r in refs]
+    manifests = [read_manifest(s) for s in stems]
+    first = manifests[0]
+    for ref, m in zip(refs, manifests, strict=True):
+        cfg = m["config"]
+        if "sb3" in cfg or cfg.get("ensemble"):
+            raise UserError(f"{ref}: only our actor-critic students (dagger, ipo, ppo) join an ensemble")
+        if any(cfg.get(k) != first["config"].get(k) for k in SAME):
+            raise UserError(f"{ref}: another network or state than {refs[0]}'s ({', '.join(SAME)} must agree)")
+        if (m.get("encoder") or {}).get("weights_sha256") != (first.get("encoder") or {}).get("weights_sha256"):
+            raise UserError(f"{ref}: reads another encoder than {refs[0]}; an ensemble's members share one latent")
+    cfg = first["config"]
+    members = []
+    for stem, m in zip(stems, manifests, strict=True):
+        member = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
+        load_weights(member, stem, m)
+        members.append(member)
+    inherited = {k: first[k] for k in ("method", "worlds", "kinds", "air", "seen_scenes", "encoder", "reward")
+                 if k in first}
+    manifest = {
+        **provenance(), **inherited,
+        "config": {**{k: cfg.get(k) for k in SAME}, "ensemble": len(members)},
+        "seed": [m.get("seed") for m in manifests],
+        **trained(manifests),
+        "members": [{"weights": str(beside(s, ".pt")), "weights_sha256": m["weights_sha256"],
+                     **{k: m.get(k) for k in MEMBER_KEYS if k in m}} for s, m in zip(stems, manifests, strict=True)],
+    }
+    pt, _ = save_weights(Ensemble(members), out, manifest)
+    return pt
+
+
+def trained(manifests: list[dict]) -> dict[str, int]:
+    """Episodes and env steps that trained the members, each run counted once (two checkpoints
+    of one run share its command and seed: the later one's count includes the earlier's)."""
+    runs: dict[tuple, tuple[int, int]] = {}
+    for m in manifests:
+        key = (m.get("command"), m.get("seed"))
+        e, s = int(m.get("episodes") or 0), int(m.get("steps") or 0)
+        runs[key] = max(runs.get(key, (0, 0)), (e, s))
+    return {"episodes": sum(e for e, _ in runs.values()), "steps": sum(s for _, s in runs.values())}
+
+
+def load_ensemble(stem: Path, manifest: dict) -> Ensemble:
+    cfg = manifest["config"]
+    model = Ensemble([ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
+                      for _ in range(int(cfg["ensemble"]))])
+    load_weights(model, stem, manifest)
+    return model
+
+
+def member_logs(manifest: dict) -> dict[str, Path]:
+    """The training logs of an ensemble's members (a run's log.csv beside or above its weights)."""
+    logs = {}
+    for i, m in enumerate(manifest.get("members", [])):
+        weights = Path(m["weights"])
+        for folder in (weights.parent, weights.parent.parent):
+            if (folder / "log.csv").is_file():
+                logs[f"member {i} (seed {m.get('seed')})"] = folder / "log.csv"
+                break
+    return logs

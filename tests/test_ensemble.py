@@ -1,0 +1,87 @@
+"""``fwcli ensemble``: the mean of students' action probabilities, by hand; built, flown,
+refused and exported as a user would."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from torch import nn
+
+from fwcli.methods.ipo import ActorCritic, MeanPolicy
+from fwcli.models import POLICY_DIR
+from fwcli.perception.weights import save_weights
+
+
+def constant(logits: list[float]) -> nn.Module:
+    """A member that answers ``logits`` for any state of 3 features."""
+    layer = nn.Linear(3, len(logits))
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.copy_(torch.tensor(logits))
+    return layer
+
+
+def test_the_mean_policy_is_the_log_of_the_members_mean_probabilities():
+    a, b = [0.0, math.log(3.0), 0.0], [math.log(4.0), 0.0, math.log(3.0)]
+    # By hand: softmax(a) = (1, 3, 1) / 5, softmax(b) = (4, 1, 3) / 8.
+    want = np.log(((np.array([1, 3, 1]) / 5) + (np.array([4, 1, 3]) / 8)) / 2)
+    got = MeanPolicy([constant(a), constant(b)])(torch.zeros(2, 3))
+    np.testing.assert_allclose(got.detach().numpy(), np.stack([want, want]), atol=1e-6)
+    # Copies of one member: that member's log-probabilities, so its choices.
+    one = MeanPolicy([constant(a), constant(a)])(torch.zeros(1, 3))
+    np.testing.assert_allclose(one.detach().numpy()[0], torch.log_softmax(torch.tensor(a), 0).numpy(), atol=1e-6)
+
+
+@pytest.fixture
+def members(tmp_path):
+    """Two students of the shipped dagger-hard's shape: the shipped one and a perturbed copy."""
+    manifest = json.loads((POLICY_DIR / "dagger-hard.json").read_text())
+    cfg = manifest["config"]
+    model = ActorCritic(cfg["state_dim"], 8, cfg["hidden"], cfg["normalize"])
+    model.load_state_dict(torch.load(POLICY_DIR / "dagger-hard.pt", weights_only=True))
+    torch.manual_seed(0)
+    with torch.no_grad():
+        for p in model.pi.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    save_weights(model, tmp_path / "other", {**manifest, "seed": 7})
+    return ["dagger-hard", str(tmp_path / "other.pt")]
+
+
+def test_an_ensemble_flies_and_says_what_it_is_made_of(cli, tmp_path, members):
+    r = cli("ensemble", *members, "--out", str(tmp_path / "ens"))
+    assert r.code == 0, r.err
+    manifest = json.loads((tmp_path / "ens.json").read_text())
+    assert manifest["config"]["ensemble"] == 2 and manifest["seed"] == [0, 7]
+    assert [m["weights_sha256"] for m in manifest["members"]][0] == json.loads(
+        (POLICY_DIR / "dagger-hard.json").read_text())["weights_sha256"]
+    r = cli("evaluate", "--scene", "valley", "--method", "dagger", "--weights", str(tmp_path / "ens.pt"),
+            "--episodes", "1", "--out", str(tmp_path / "run"))
+    assert r.code == 0, r.err
+    assert pd.read_csv(tmp_path / "run" / "episodes.csv").outcome.notna().all()
+    run = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert run["method"]["weights"]["weights_sha256"] == manifest["weights_sha256"]
+
+
+def test_what_cannot_join_an_ensemble_is_refused_in_one_line(cli, tmp_path, members):
+    for args, says in (((members[0],), "two members or more"),
+                       ((members[0], "dagger"), "another network or state"),  # dagger reads no standardised state
+                       ((members[0], str(tmp_path / "nothing.pt")), "neither a shipped policy")):
+        r = cli("ensemble", *args, "--out", str(tmp_path / "ens"))
+        assert r.code == 2 and says in r.err and len(r.err.strip().splitlines()) == 1, r.err
+    assert not (tmp_path / "ens.pt").exists()
+
+
+def test_an_ensemble_exports_and_matches_torch(tmp_path, members, cli):
+    pytest.importorskip("onnxruntime", reason='the deploy extra: pip install -e ".[deploy]"')
+    from fwcli.deploy import export as ex
+    from tests.test_export import valley_frames
+
+    assert cli("ensemble", *members, "--out", str(tmp_path / "ens")).code == 0
+    ex.export("dagger", tmp_path / "export", weights=tmp_path / "ens")
+    result = ex.parity("dagger", tmp_path / "export", valley_frames(20), per_frame=10, weights=tmp_path / "ens")
+    assert result["fp32_max_abs_logit_diff"] < 1e-4 and result["fp32_action_agreement"] >= 0.999
