@@ -18,7 +18,7 @@ from fwcli.perception.weights import beside, load_weights, read_manifest, save_w
 
 SAME = ("state_dim", "n_actions", "hidden", "memory", "geometry", "normalize")
 """What every member's network and state must share."""
-MEMBER_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "selected_checkpoint")
+MEMBER_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "selected_checkpoint", "selected_at_episodes")
 
 
 def member_stem(ref: str) -> Path:
