@@ -20,6 +20,22 @@ def world(tmp_path_factory):
     return write_world(folder, boxes=[((400.0, 150.0, 50.0), (40.0, 40.0, 100.0))], target=(400.0, 0.0))
 
 
+class Recorder:
+    """A stand-in actor: records the states it is asked about and answers action 0."""
+
+    def __init__(self):
+        self.seen: list[np.ndarray] = []
+
+    def pi(self, s):
+        import torch
+
+        self.seen.append(s.numpy().copy())
+        return torch.zeros(8)
+
+    def eval(self):
+        return self
+
+
 def test_gymnasium_and_sb3_checkers_pass(world):
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -139,22 +155,11 @@ def test_the_env_state_is_the_state_a_policy_flies_with(world):
     # The target features by hand: 360 m away over d_max, bearing -0.3 rad over pi.
     assert state[-2:] == pytest.approx([360.0 / D_MAX_M, -0.3 / math.pi], abs=2e-3)
 
-    seen = []
-
-    class Recorder:
-        def pi(self, s):
-            import torch
-
-            seen.append(s.numpy().copy())
-            return torch.zeros(8)
-
-        def eval(self):
-            return self
-
-    method = PolicyMethod("probe", Recorder(), PooledDepth())
+    recorder = Recorder()
+    method = PolicyMethod("probe", recorder, PooledDepth())
     method.reset(env.mission, spec)
     method.act(obs)
-    np.testing.assert_array_equal(seen[0], state)
+    np.testing.assert_array_equal(recorder.seen[0], state)
 
 
 def test_the_env_is_made_by_id_after_importing_fwcli_alone(world):
@@ -210,24 +215,13 @@ def test_the_memory_state_and_the_labels_are_what_the_flying_policy_and_the_expe
     assert info["expert_action"] == int(np.argmin(costs))
     np.testing.assert_array_equal(costs, expert.label_costs(obs, env._waypoint))
 
-    seen = []
-
-    class Recorder:
-        def pi(self, s):
-            import torch
-
-            seen.append(s.numpy().copy())
-            return torch.zeros(8)  # argmax 0
-
-        def eval(self):
-            return self
-
-    method = PolicyMethod("probe", Recorder(), PooledDepth(), memory=True)
+    recorder = Recorder()
+    method = PolicyMethod("probe", recorder, PooledDepth(), memory=True)
     method.reset(env.mission, spec)
     method._previous = 5
     method.act(obs)
-    np.testing.assert_array_equal(seen[0], policy_state(PooledDepth()(obs.depth), obs, state[-9:]))
-    np.testing.assert_array_equal(seen[0], state)
+    np.testing.assert_array_equal(recorder.seen[0], policy_state(PooledDepth()(obs.depth), obs, state[-9:]))
+    np.testing.assert_array_equal(recorder.seen[0], state)
 
 
 def test_geometry_features_by_hand_and_against_the_turn_circle_chord():
@@ -274,21 +268,10 @@ def test_the_geometry_state_is_what_the_flying_policy_builds(world):
     assert state.shape == (PooledDepth.latent_dim + 2 + 9 + 4,) and env.observation_space.contains(state)
     np.testing.assert_array_equal(state[-4:], geometry_features(obs))
     np.testing.assert_array_equal(state[-13:-4], memory_features(obs.bank_rad, 1))
-    seen = []
-
-    class Recorder:
-        def pi(self, s):
-            import torch
-
-            seen.append(s.numpy().copy())
-            return torch.zeros(8)
-
-        def eval(self):
-            return self
-
-    method = PolicyMethod("probe", Recorder(), PooledDepth(), memory=True, geometry=True)
+    recorder = Recorder()
+    method = PolicyMethod("probe", recorder, PooledDepth(), memory=True, geometry=True)
     method.reset(env.mission, spec)
     method._previous = 1
     method.act(obs)
-    np.testing.assert_array_equal(seen[0], state)
-    np.testing.assert_array_equal(seen[0], policy_state(PooledDepth()(obs.depth), obs, state[-13:]))
+    np.testing.assert_array_equal(recorder.seen[0], state)
+    np.testing.assert_array_equal(recorder.seen[0], policy_state(PooledDepth()(obs.depth), obs, state[-13:]))

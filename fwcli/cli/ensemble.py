@@ -18,7 +18,7 @@ def ensemble(
 ) -> None:
     """Average trained students: the policy flies the mean of their action probabilities.
 
-    Seeds and checkpoints of one recipe differ by 10-25 points on a scene; the mean keeps what
+    Seeds and checkpoints of one recipe differ by up to 23 points on a scene; the mean keeps what
     they agree on. The members share the encoder, so a decision costs one latent and one small
     actor per member. Fly it with fwcli evaluate --method dagger --weights OUT.pt."""
     import re

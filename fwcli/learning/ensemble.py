@@ -1,6 +1,6 @@
 """Ensembles of trained students: several seeds or checkpoints of one recipe flown as one policy.
 
-The students of one recipe differ by 10-25 points on a scene from one seed or checkpoint to the
+The students of one recipe differ by up to 23 points on a scene from one seed or checkpoint to the
 next (docs/dagger.md), more than most changes of recipe move them. Averaging their action
 probabilities (``fwcli.methods.ipo.MeanPolicy``) is the standard answer to such variance, and
 here it is nearly free: the members read one state, so the encoder (the decision's cost) runs
@@ -12,23 +12,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from fwcli.errors import UserError
+from fwcli.learning.train import policy_stem
 from fwcli.methods.ipo import ActorCritic, Ensemble
-from fwcli.models import POLICY_DIR
 from fwcli.perception.weights import beside, load_weights, read_manifest, save_weights
 
 SAME = ("state_dim", "n_actions", "hidden", "memory", "geometry", "normalize")
 """What every member's network and state must share."""
 MEMBER_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "selected_checkpoint", "selected_at_episodes")
-
-
-def member_stem(ref: str) -> Path:
-    """A member: a shipped policy's name or a policy file (``.pt`` with its ``.json``)."""
-    path = Path(ref)
-    stem = path.with_name(path.stem) if path.suffix in (".pt", ".json") else path
-    for candidate in (POLICY_DIR / ref, stem):
-        if beside(candidate, ".json").is_file() and beside(candidate, ".pt").is_file():
-            return candidate
-    raise UserError(f"{ref}: neither a shipped policy nor a policy file (with its .json beside it)")
 
 
 def build_ensemble(refs: list[str], out: Path) -> Path:
@@ -38,7 +28,7 @@ def build_ensemble(refs: list[str], out: Path) -> Path:
 
     if len(refs) < 2:
         raise UserError("an ensemble needs two members or more")
-    stems = [member_stem(r) for r in refs]
+    stems = [policy_stem(r, option="") for r in refs]
     manifests = [read_manifest(s) for s in stems]
     first = manifests[0]
     for ref, m in zip(refs, manifests, strict=True):

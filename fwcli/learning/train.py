@@ -11,8 +11,9 @@ from fwcli.perception.weights import beside, read_manifest
 from fwcli.world.generators import SCENE_KINDS
 
 
-def policy_stem(ref: str) -> Path:
-    """A policy to start from: a shipped policy's name (e.g. 'dagger') or a weights path."""
+def policy_stem(ref: str, option: str = "--init ") -> Path:
+    """A policy to start from: a shipped policy's name (e.g. 'dagger') or a weights path;
+    ``option`` begins the message when it is neither."""
     from fwcli.errors import UserError
     from fwcli.models import POLICY_DIR
 
@@ -21,7 +22,7 @@ def policy_stem(ref: str) -> Path:
     for candidate in (POLICY_DIR / ref, stem):
         if beside(candidate, ".json").is_file() and beside(candidate, ".pt").is_file():
             return candidate
-    raise UserError(f"--init {ref}: neither a shipped policy nor a policy file (with its .json beside it)")
+    raise UserError(f"{option}{ref}: neither a shipped policy nor a policy file (with its .json beside it)")
 
 
 ENCODER_RUNTIMES = ("torch", "onnx")
