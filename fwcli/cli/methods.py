@@ -16,7 +16,9 @@ def methods() -> None:
 
     t = Table(title="methods (--method NAME)")
     for col in ("name", "kind", "what it is", "trained by", "seed"):
-        t.add_column(col, overflow="fold")
+        # What a method is stays readable beside a long training command (an ensemble's names
+        # every member's weights).
+        t.add_column(col, overflow="fold", min_width=24 if col == "what it is" else None)
     for e in entries():
         m = policy_manifest(e.name) if e.kind == "learned" else None
         if e.kind != "learned":
@@ -24,6 +26,7 @@ def methods() -> None:
         elif m is None:
             trained, seed = f"not shipped (fwcli train --method {e.name} --ship)", "-"
         else:
-            trained, seed = m.get("command") or "unknown", str(m.get("seed", "?"))
+            seeds = m.get("seed", "?")
+            trained, seed = m.get("command") or "unknown", ", ".join(map(str, seeds)) if isinstance(seeds, list) else str(seeds)
         t.add_row(e.name, e.kind, e.help, trained, seed)
     out_console.print(t)
