@@ -70,14 +70,6 @@ def trained(manifests: list[dict]) -> dict[str, int]:
     return {"episodes": sum(e for e, _ in runs.values()), "steps": sum(s for _, s in runs.values())}
 
 
-def load_ensemble(stem: Path, manifest: dict) -> Ensemble:
-    cfg = manifest["config"]
-    model = Ensemble([ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
-                      for _ in range(int(cfg["ensemble"]))])
-    load_weights(model, stem, manifest)
-    return model
-
-
 def member_logs(manifest: dict) -> dict[str, Path]:
     """The training logs of an ensemble's members (a run's log.csv beside or above its weights)."""
     logs = {}

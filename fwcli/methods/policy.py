@@ -74,13 +74,11 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
 
         method = load_sb3_policy(name, stem, manifest, policy_encoder(manifest))
     else:
-        if cfg.get("ensemble"):
-            from fwcli.learning.ensemble import load_ensemble
-
-            model = load_ensemble(stem, manifest)
-        else:
-            model = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
-            load_weights(model, stem, manifest)
+        # An ensemble (fwcli ensemble) holds its members' actors; one member is one actor-critic.
+        members = [ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
+                   for _ in range(int(cfg.get("ensemble", 1)))]
+        model = Ensemble(members) if cfg.get("ensemble") else members[0]
+        load_weights(model, stem, manifest)
         # The latent must come from the encoder the policy was trained on.
         method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)),
                               bool(cfg.get("geometry", False)))
