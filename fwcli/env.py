@@ -247,13 +247,14 @@ class MultiWorldEnv(FixedWingAvoidEnv):
 class StreamEnv(FixedWingAvoidEnv):
     """The same MDP over a stream of fresh worlds (``fwcli.learning.worlds.WorldStream``): a new,
     expert-checked world every ``episodes_per_world`` episodes, so a run of N episodes meets
-    about N / K worlds it has never seen, each in air drawn within ``air``. ``info`` names
-    the world an episode flies."""
+    about N / K worlds it has never seen, each in air drawn within ``air``, its height drawn by
+    ``altitudes`` (``WorldStream``'s). ``info`` names the world an episode flies."""
 
     def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4,
                  kinds: tuple[str, ...] | None = None, reward: RewardConfig = RewardConfig(),
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
-                 memory: bool = False, labels: bool = False, air=None, geometry: bool = False):
+                 memory: bool = False, labels: bool = False, air=None, geometry: bool = False,
+                 altitudes: str = "uniform"):
         from fwcli.learning.worlds import WorldStream
         from fwcli.world.stream import BASE_KINDS, CALM
 
@@ -261,7 +262,7 @@ class StreamEnv(FixedWingAvoidEnv):
             raise ValueError("episodes_per_world must be >= 1")
         self.worlds = WorldStream(run_seed, stream, kinds or BASE_KINDS,
                                   make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source),
-                                  air=air or CALM)
+                                  air=air or CALM, altitudes=altitudes)
         self.world, sim = next(self.worlds)
         super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels,
                          geometry)

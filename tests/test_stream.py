@@ -70,6 +70,27 @@ def test_drawn_missions_keep_to_their_ranges(kind):
             assert clearance >= 10.0, (seed, clearance)
 
 
+@pytest.mark.parametrize("kind", ["open", "field"])
+def test_log_heights_map_the_same_draw_through_the_log(kind):
+    # rng.uniform(a, b) is a + (b - a) U: either law reads the same U, so a world's log height is
+    # lo (hi / lo) ** ((h_uniform - lo) / (hi - lo)) and the rest of its draws are unchanged.
+    lo, hi = ALTITUDE_AGL_M
+    for seed in range(1, 13 if kind == "open" else 4):
+        flat, logged = stream_world(kind, seed), stream_world(kind, seed, "log")
+        u = (flat.params["altitude_agl_m"] - lo) / (hi - lo)
+        assert logged.params["altitude_agl_m"] == pytest.approx(lo * (hi / lo) ** u, abs=0.12)
+        assert {k: v for k, v in logged.params.items() if k != "altitude_agl_m"} == \
+            {k: v for k, v in flat.params.items() if k != "altitude_agl_m"}
+        assert logged.scene.name == flat.scene.name + "-log"
+    if kind == "open":  # the heights alone (a field world takes a while to build)
+        low = [stream_world(kind, seed, "log").params["altitude_agl_m"] < 30.0 for seed in range(1, 201)]
+        assert 0.14 <= np.mean(low) <= 0.32  # ln 1.5 / ln 6 = 0.226 (uniform: 0.10); 3 sigma of 200 draws
+    city = stream_world("city", 3)
+    assert stream_world("city", 3, "log").params == city.params  # the paper kinds fly their lanes' levels
+    with pytest.raises(ValueError, match="altitudes"):
+        stream_world(kind, 1, "normal")
+
+
 def test_a_field_world_leaves_room_to_turn_ahead_of_its_start():
     # Level rays from the start at flight level, across the sector ahead: the first surface each
     # meets stands beyond the sector (hills and rolling ground included: they are the mesh too).

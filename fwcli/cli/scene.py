@@ -73,6 +73,7 @@ def build(
     seed: Annotated[int, typer.Option(help="Generator seed; 0 makes the shipped scene.", min=0)] = 0,
     stream: Annotated[bool, typer.Option(help="The training stream's world of this kind and seed: parameters and mission drawn (always so for field).")] = False,
     difficulty: Annotated[float | None, typer.Option(help="City, line-cruising or valley at this difficulty, 0 (the shipped tier) to 1 (the hard tier); docs/scenes.md says what it changes.")] = None,
+    altitudes: Annotated[str, typer.Option(help="With --stream, open and field: the height drawn uniform or log-uniform in 20-120 m, as fwcli train --altitudes.")] = "uniform",
     out: Annotated[Path | None, typer.Option(
         help="Root for scenes/ and missions/ (default: this checkout, i.e. regenerate in place).")] = None,
 ) -> None:
@@ -80,18 +81,22 @@ def build(
     from fwcli.errors import UserError
     from fwcli.provenance import project_root
     from fwcli.world.build import build as build_scene
-    from fwcli.world.stream import STREAM_KINDS, build_stream_world
+    from fwcli.world.stream import ALTITUDE_DRAWS, STREAM_KINDS, build_stream_world
 
     if (stream or kind == "field") and kind not in STREAM_KINDS:
         raise UserError(f"unknown stream kind '{kind}' (choose from {', '.join(STREAM_KINDS)})")
     root = out or project_root()
+    if altitudes not in ALTITUDE_DRAWS:
+        raise UserError(f"--altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
+    if altitudes != "uniform" and not (stream or kind == "field"):
+        raise UserError("--altitudes draws a stream world's height: add --stream")
     if difficulty is not None and (stream or kind == "field"):
         raise UserError("--difficulty makes a scene of a fixed tier; the stream draws its own parameters")
     if (stream or kind == "field") and out is None:
         root = Path("runs/stream")  # a stream world never overwrites the shipped scenes
     with err_console.status(f"generating {kind} (seed {seed})"):
         if stream or kind == "field":
-            built = build_stream_world(kind, seed, root / "scenes", root / "missions")
+            built = build_stream_world(kind, seed, root / "scenes", root / "missions", altitudes)
         else:
             built = build_scene(kind, seed, root / "scenes", root / "missions", difficulty)
     out_console.print(f"{built.name}: wrote {built.mesh}, {built.scene_toml}, {built.mission_toml}")

@@ -34,6 +34,7 @@ def train(
     imitation_weight: Annotated[float, typer.Option(help="The imitation term's weight at the first update (it decays by 0.97 an update).", min=0.0)] = 0.1,
     wind_mps: Annotated[float, typer.Option(help="With a stream: each world's steady wind is drawn from 0 to this (m/s, from any direction); 0: calm air, as before.", min=0.0, max=15.0)] = 0.0,
     turbulence: Annotated[str, typer.Option(help="With a stream: each world's turbulence is drawn from none up to this severity (none, light, moderate, severe), each equally likely.")] = "none",
+    altitudes: Annotated[str, typer.Option(help="With a stream: how the open and field worlds draw their height above the ground, 20-120 m: uniform (as before), or log (log-uniform, each doubling as often: 20-30 m in 23 % of them, not 10 %).")] = "uniform",
     encoder: Annotated[str | None, typer.Option(help="The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) or a weights file; the manifest names it.")] = None,
     encoder_runtime: Annotated[str, typer.Option(help="Where the envs run the frozen encoder: torch, or onnx (onnxruntime, the deploy extra: the same latent within 1e-4, several times cheaper; exported once into the run directory).")] = "torch",
     ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
@@ -58,13 +59,17 @@ def train(
     if worlds not in WORLD_MODES:
         raise UserError(f"--worlds must be one of {', '.join(WORLD_MODES)}, got '{worlds}'")
     from fwcli.flight.wind import TURBULENCE
-    from fwcli.world.stream import DrawnAir
+    from fwcli.world.stream import ALTITUDE_DRAWS, DrawnAir
 
     if turbulence not in TURBULENCE:
         raise UserError(f"--turbulence must be one of {', '.join(TURBULENCE)}, got '{turbulence}'")
     air = DrawnAir(wind_mps, turbulence)
     if not air.calm and worlds in ("fixed", "shipped"):
         raise UserError(f"--wind-mps and --turbulence draw each stream world's air; the {worlds} worlds stay as built")
+    if altitudes not in ALTITUDE_DRAWS:
+        raise UserError(f"--altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
+    if altitudes != "uniform" and worlds in ("fixed", "shipped"):
+        raise UserError(f"--altitudes draws each stream world's height; the {worlds} worlds stay as built")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (memory or geometry or label_temperature is not None) and method != "dagger":
@@ -102,7 +107,7 @@ def train(
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
-                             encoder_runtime, geometry)
+                             encoder_runtime, geometry, altitudes)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

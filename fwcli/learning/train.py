@@ -62,7 +62,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
                  label_temperature_m: float | None = None, backend: Backend = LOCAL,
                  encoder: str | None = None, air=None, encoder_runtime: str = "torch",
-                 geometry: bool = False) -> Path:
+                 geometry: bool = False, altitudes: str = "uniform") -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -74,7 +74,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     ppo's envs run (the baselines' are always local processes). ``encoder``: the encoder the policy
     reads (a shipped one's name or a weights path; None: the shipped 'encoder', or with ``init`` the
     one that policy reads), named in the manifest. ``air``: on a stream, each world's wind and
-    turbulence are drawn within it (a ``DrawnAir``; None: calm air). ``encoder_runtime``: 'onnx'
+    turbulence are drawn within it (a ``DrawnAir``; None: calm air); ``altitudes``: how its open
+    and field worlds draw their height (``fwcli.world.stream.ALTITUDE_DRAWS``). ``encoder_runtime``: 'onnx'
     runs the frozen encoder in the envs on onnxruntime (exported once into ``out``); the policy is
     the same torch policy either way."""
     from dataclasses import replace
@@ -92,15 +93,16 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if worlds not in WORLD_MODES:
         raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
     air = air or CALM
-    if not air.calm and worlds in ("fixed", "shipped"):
-        raise ValueError("drawn air is for stream worlds: the fixed and shipped worlds stay as built")
+    if (not air.calm or altitudes != "uniform") and worlds in ("fixed", "shipped"):
+        raise ValueError("drawn air and heights are for stream worlds: the fixed and shipped worlds stay as built")
     if worlds == "fixed":
         where = {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)}
     elif worlds == "shipped":
         where = {"worlds": "shipped", "training_scenes": list(SCENE_KINDS), "seen_scenes": True}
     else:
         where = {"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
-                 "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence}}
+                 "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence},
+                 "altitudes": altitudes}
     if encoder_runtime not in ENCODER_RUNTIMES:
         raise ValueError(f"encoder_runtime must be one of {ENCODER_RUNTIMES}, got '{encoder_runtime}'")
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
@@ -110,7 +112,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         from fwcli.learning.dagger import DaggerConfig, train_dagger
 
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=True, encoder=enc,
-                            air=air, encoder_graph=graph, geometry=geometry) for i in range(n_envs)]
+                            air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes)
+                   for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry,
                               episodes_per_world=episodes_per_world, seed=seed)
         if label_temperature_m is not None:
@@ -126,7 +129,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         config = replace(config, imitation=imitation, imitation_weight=imitation_weight if imitation != "none" else 0.0,
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
-                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry) for i in range(n_envs)]
+                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes)
+                   for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
                      backend=backend)
     if backend.is_ray:
@@ -134,8 +138,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if memory or geometry or label_temperature_m is not None or init is not None or imitation != "none":
         raise ValueError("--memory, --geometry and --label-temperature are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
-    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph)
-               for i in range(n_envs)]
+    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph,
+                        altitudes=altitudes) for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 
     return train_baseline(method, env_fns, episodes, seed, out, on_update=on_update, manifest=manifest)

@@ -23,7 +23,16 @@ from fwcli.world.build import GEO, SHIPPED_SEED, generate, mission_from, scene_n
 from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
-from fwcli.world.stream import BASE_KINDS, CALM, STREAM_KINDS, DrawnAir, StreamWorld, stream_world, windy
+from fwcli.world.stream import (
+    ALTITUDE_DRAWS,
+    BASE_KINDS,
+    CALM,
+    STREAM_KINDS,
+    DrawnAir,
+    StreamWorld,
+    stream_world,
+    windy,
+)
 
 TRAIN_SEEDS = (1, 2, 3)
 """The fixed training worlds (``fwcli train --worlds fixed``)."""
@@ -130,16 +139,19 @@ def check_flyable(world: StreamWorld, sim=None, expert=None) -> Verdict:
 class WorldStream:
     """Accepted worlds, one after another, from the training partition: kinds in turn, each
     world's seed ``stream_seed(run_seed, stream, n)``. Yields each with its simulation (built
-    once: the check flies in it too); counts what it rejects, per kind."""
+    once: the check flies in it too); counts what it rejects, per kind. ``altitudes``: how the
+    open and field worlds draw their height (``ALTITUDE_DRAWS``)."""
 
     def __init__(self, run_seed: int, stream: int = 0, kinds: tuple[str, ...] = BASE_KINDS, check: bool = True,
-                 make_sim=None, air: DrawnAir = CALM):
+                 make_sim=None, air: DrawnAir = CALM, altitudes: str = "uniform"):
         unknown = sorted(set(kinds) - set(STREAM_KINDS))
         if unknown or not kinds:
             raise ValueError(f"stream kinds must be among {', '.join(STREAM_KINDS)}, got {kinds}")
+        if altitudes not in ALTITUDE_DRAWS:
+            raise ValueError(f"altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
         self.run_seed, self.stream, self.kinds, self.check = run_seed, stream, tuple(kinds), check
-        self.air = air
-        """Each world's wind and turbulence are drawn within this (``windy``)."""
+        self.air, self.altitudes = air, altitudes
+        """Each world's wind and turbulence are drawn within ``air`` (``windy``)."""
         if make_sim is None:
             from fwcli.simulation import Simulation
 
@@ -158,8 +170,8 @@ class WorldStream:
         while True:
             n = self.drawn
             self.drawn += 1
-            world = windy(stream_world(self.kinds[n % len(self.kinds)], stream_seed(self.run_seed, self.stream, n)),
-                          self.air)
+            kind, seed = self.kinds[n % len(self.kinds)], stream_seed(self.run_seed, self.stream, n)
+            world = windy(stream_world(kind, seed, self.altitudes), self.air)
             sim = self.make_sim(world.scene, world.mission)
             if not self.check or check_flyable(world, sim, self.expert).accepted:
                 self.accepted[world.kind] += 1

@@ -46,6 +46,11 @@ HARD_KINDS = ("city-hard", "line-cruising-hard", "valley-hard")
 """The hard tier's generators at a drawn difficulty and layout: ``--worlds stream-hard`` adds them."""
 STREAM_KINDS = BASE_KINDS + HARD_KINDS
 ALTITUDE_AGL_M = (20.0, 120.0)
+ALTITUDE_DRAWS = ("uniform", "log")
+"""How the open and field worlds draw their height above the ground within ``ALTITUDE_AGL_M``:
+uniform, or log-uniform (each doubling of height as often). The ground's depth image scales with
+the height (a pixel's depth is h / sin of its angle below the horizon), so log-uniform draws every
+look of the ground as often: 20-30 m in 23 % of those worlds instead of 10 %."""
 DISTANCE_M = (600.0, 1500.0)
 MAX_BEARING_DEG = 120.0
 BOUNDS_MARGIN_M = 2.5 * TURN_RADIUS_M
@@ -73,10 +78,14 @@ class StreamWorld:
     """What was drawn (for the log and for a user rebuilding the world)."""
 
 
-def stream_world(kind: str, seed: int) -> StreamWorld:
-    """The world of ``kind`` and ``seed`` (a pure function of the two)."""
+def stream_world(kind: str, seed: int, altitudes: str = "uniform") -> StreamWorld:
+    """The world of ``kind`` and ``seed`` (a pure function of the two, and of ``altitudes``, one of
+    ``ALTITUDE_DRAWS``, for the open and field kinds: their world is named ``...-log`` so)."""
     if kind not in STREAM_KINDS:
         raise ValueError(f"unknown stream kind '{kind}' (choose from {', '.join(STREAM_KINDS)})")
+    if altitudes not in ALTITUDE_DRAWS:
+        raise ValueError(f"altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
+    name = f"stream-{kind}-s{seed}"
     rng = np.random.default_rng([seed, STREAM_KINDS.index(kind), 14])
     if kind in PAPER_ALTITUDES_M:
         gen, params = _paper_kind(kind, seed, rng)
@@ -85,8 +94,8 @@ def stream_world(kind: str, seed: int) -> StreamWorld:
         params = {**params, "path": path.name, "altitude_m": altitude}
         gen = replace(gen, paths=(replace(path, altitude_m=None),), altitude_m=altitude)
     else:
-        gen, params = _drawn_mission_world(kind, seed, rng)
-    name = f"stream-{kind}-s{seed}"
+        gen, params = _drawn_mission_world(kind, seed, rng, altitudes)
+        name += "-log" if altitudes == "log" else ""
     scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max,
                   geo=GEO[base_kind(kind)], mesh_path=Path(f"<generated {name}>"),
                   meta={"generator": f"stream:{kind}", "seed": seed, **params})
@@ -190,11 +199,15 @@ def _expected(start: np.ndarray, heading: float, target: np.ndarray) -> np.ndarr
     return start + local @ np.array([[c, s], [-s, c]])
 
 
-def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
+def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator,
+                         altitudes: str) -> tuple[GeneratedScene, dict]:
     heading = float(rng.uniform(-math.pi, math.pi))
     bearing = float(rng.uniform(-1, 1) * math.radians(MAX_BEARING_DEG))
     distance = float(rng.uniform(*DISTANCE_M))
-    agl = float(rng.uniform(*ALTITUDE_AGL_M))
+    lo_agl, hi_agl = ALTITUDE_AGL_M
+    # One draw either way: the rest of the world is the same at either law.
+    agl = float(rng.uniform(lo_agl, hi_agl) if altitudes == "uniform"
+                else math.exp(rng.uniform(math.log(lo_agl), math.log(hi_agl))))
     rolling = bool(rng.random() < 0.5)
     start = np.zeros(2)
     target = distance * np.array([math.cos(heading + bearing), math.sin(heading + bearing)])
@@ -309,12 +322,14 @@ def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, headin
     return with_hills, parts, counts
 
 
-def build_stream_world(kind: str, seed: int, scene_dir: Path, mission_dir: Path) -> BuiltScene:
+def build_stream_world(kind: str, seed: int, scene_dir: Path, mission_dir: Path,
+                       altitudes: str = "uniform") -> BuiltScene:
     """Write the stream's world of ``kind`` and ``seed`` like any generated scene."""
-    w = stream_world(kind, seed)
+    w = stream_world(kind, seed, altitudes)
     s = w.scene
     meta = {"generator": f"stream:{kind}", "seed": seed, "description": f"a training-stream world of kind {kind}",
             **{k: (list(v) if isinstance(v, tuple) else v) for k, v in w.params.items()}}
     return write_world(s.name, s.mesh, s.bounds_min, s.bounds_max, s.geo, meta,
-                       f"fwcli scene build {kind} --seed {seed} --stream",
+                       f"fwcli scene build {kind} --seed {seed} --stream"
+                       + (f" --altitudes {altitudes}" if altitudes != "uniform" else ""),
                        lambda ref: replace(w.mission, scene_ref=ref), scene_dir, mission_dir)
