@@ -201,6 +201,12 @@ def test_scene_build_writes_a_field_world_that_loads(cli, tmp_path):
     assert scene.sha256 == geometry_sha256(stream_world("field", 3).scene.mesh)
     bad = cli("scene", "build", "forest", "--stream", "--out", str(tmp_path))
     assert bad.code == 2 and "unknown stream kind" in bad.err
+    r = cli("scene", "build", "open", "--seed", "3", "--stream", "--altitudes", "log", "--out", str(tmp_path))
+    assert r.code == 0, r.err
+    mission, scene = load_mission(tmp_path / "missions" / "stream-open-s3-log.toml")
+    assert mission.altitude_m == stream_world("open", 3, "log").mission.altitude_m
+    bad = cli("scene", "build", "city", "--altitudes", "log", "--out", str(tmp_path))
+    assert bad.code == 2 and "--stream" in bad.err
 
 
 def test_the_survey_writes_its_table(cli, tmp_path):
@@ -244,11 +250,17 @@ def test_a_windy_stream_draws_each_worlds_wind_from_its_seed():
     assert all(0.0 <= w.speed_mps <= 8.0 and 0.0 <= w.from_deg < 360.0 for w in winds)
     assert len({(w.speed_mps, w.from_deg) for w in winds}) == 30 and max(w.speed_mps for w in winds) > 4.0
     assert {w.turbulence for w in winds} == {"none", "light", "moderate"}  # never above the most asked
+    logged = WorldStream(3, kinds=("open", "field"), check=False, make_sim=lambda s, m: None, altitudes="log")
+    flat = WorldStream(3, kinds=("open", "field"), check=False, make_sim=lambda s, m: None)
+    for _ in range(4):  # the same worlds, their heights drawn through the log
+        (a, _), (b, _) = next(logged), next(flat)
+        assert a.scene.name == b.scene.name + "-log" and a.params["heading_deg"] == b.params["heading_deg"]
 
 
 def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
     for args in (("--worlds", "fixed", "--wind-mps", "5"), ("--wind-mps", "20"), ("--turbulence", "gale"),
-                 ("--worlds", "fixed", "--turbulence", "light"), ("--encoder-runtime", "tensorrt")):
+                 ("--worlds", "fixed", "--turbulence", "light"), ("--encoder-runtime", "tensorrt"),
+                 ("--altitudes", "normal"), ("--worlds", "shipped", "--altitudes", "log")):
         r = cli("train", "--method", "dagger", "--episodes", "1", *args, "--out", str(tmp_path / "run"))
         assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
     assert not (tmp_path / "run").exists()
