@@ -77,6 +77,10 @@ def test_what_cannot_export_is_refused_in_one_line(cli, tmp_path, monkeypatch):
     r = cli("evaluate", "--scene", "valley", "--method", "dagger", "--runtime", "tensorrt",
             "--out", str(tmp_path / "y"))
     assert r.code == 2 and "--runtime must be one of torch, onnx, onnx-int8" in r.err
+    r = cli("export", "--method", "dagger", "--format", "rknn", "--out", str(tmp_path / "w"), "--check", "0")
+    assert r.code == 2 and "onnx only" in r.err and not (tmp_path / "w").exists()
+    r = cli("export", "--method", "dagger", "--format", "onnx", "--out", str(tmp_path / "ok"), "--check", "0")
+    assert r.code == 0 and (tmp_path / "ok" / "policy.onnx").is_file(), r.err
     monkeypatch.setitem(sys.modules, "onnxruntime", None)
     r = cli("export", "--method", "dagger", "--out", str(tmp_path / "z"), "--check", "0")
     assert r.code == 2 and 'pip install -e ".[deploy]"' in r.err

@@ -13,6 +13,7 @@ from fwcli.cli.common import err_console, out_console
 def export(
     method: Annotated[str, typer.Option(help="A shipped policy of ours: ipo, ppo, dagger or a variant.")] = "dagger",
     weights: Annotated[Path | None, typer.Option(help="A training run's policy file to export instead of the shipped one.", dir_okay=False)] = None,
+    graph_format: Annotated[str, typer.Option("--format", help="The graph format: onnx (opset 17; the one there is today).")] = "onnx",
     int8: Annotated[bool, typer.Option(help="Also an int8 graph, onnxruntime's static quantisation calibrated on validation-world frames.")] = False,
     check: Annotated[int, typer.Option(help="Depth frames (of training worlds, x10 random states each) to check the graphs against torch on; 0: none.", min=0)] = 200,
     out: Annotated[Path | None, typer.Option(help="Directory for the graphs and export.json (default runs/export/METHOD).", file_okay=False)] = None,
@@ -24,6 +25,10 @@ def export(
     the weights' SHA-256."""
     from fwcli.deploy.export import check_frames, parity
     from fwcli.deploy.export import export as run_export
+    from fwcli.errors import UserError
+
+    if graph_format != "onnx":
+        raise UserError(f"--format {graph_format}: fwcli exports onnx only (RKNN, TensorRT and the like convert from it)")
 
     folder = out or Path("runs/export") / method
     weights_stem = None if weights is None else weights.with_suffix("")
