@@ -230,6 +230,9 @@ def test_the_nearest_pool_keeps_each_blocks_nearest_return():
     # By hand: the least positive depth of each 2 x 2 block; a block of no returns stays 0.
     assert nearest_pool(d, 2)[0, 0].tolist() == [[3.0, 7.0], [0.0, 2.5]]
     assert torch.equal(nearest_pool(d, 1), d)
+    holed = d.clone()
+    holed[0, 0, 0, 1] = holed[0, 0, 2, 0] = float("nan")  # NaN (no estimate) reads as no return, as 0 does
+    assert nearest_pool(holed, 2)[0, 0].tolist() == [[3.0, 7.0], [0.0, 2.5]]
     # A one-pixel cable across a far frame survives a shrink by 4, which an average would wash out.
     frame = torch.full((1, 1, 224, 224), 200.0)
     frame[..., 101, :] = 35.0

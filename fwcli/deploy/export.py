@@ -26,9 +26,10 @@ from fwcli.mdp import BANK_SCALE_RAD, D_MAX_M, Observation, extra_dim, feature_n
 
 OPSET = 17
 CALIBRATION_FRAMES = 150
-EXPORT_VERSION = 2
-"""Bumped when the graphs an export writes change (2: int8 in the last encoder stages only), so
-that cached exports (``fwcli.deploy.runtime``) are written again."""
+EXPORT_VERSION = 3
+"""Bumped when the graphs an export writes change (2: int8 in the last encoder stages only; 3: no
+full-size constant frames, one NaN pass), so that cached exports (``fwcli.deploy.runtime``) are
+written again."""
 INT8_STAGES = (2, 3)
 """The encoder stages quantised to int8: the last two, at 1/16 and 1/32 of the frame."""
 
@@ -40,9 +41,12 @@ class PolicyGraph(nn.Module):
     def __init__(self, encoder: nn.Module, actor: nn.Module):
         super().__init__()
         self.encoder, self.actor = encoder, actor
+        # A pooling encoder reads NaN as no return already (``nearest_pool``): no second pass.
+        self.pools = getattr(getattr(encoder, "config", None), "input_pool", 1) > 1
 
     def forward(self, depth: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
-        depth = torch.where(torch.isnan(depth), torch.zeros_like(depth), depth)
+        if not self.pools:
+            depth = torch.where(torch.isnan(depth), 0.0, depth)
         return self.actor(torch.cat([self.encoder(depth), features], dim=1))
 
 

@@ -54,13 +54,13 @@ STARNET_S1 = EncoderConfig(widths=(24, 48, 96, 192), depths=(2, 2, 8, 3), mlp_ra
 
 def nearest_pool(depth: torch.Tensor, k: int) -> torch.Tensor:
     """(B, 1, H, W) -> (B, 1, H / k, W / k): the nearest positive depth of each k x k block; a
-    block with no return at all (0: dropout or a hole) stays 0."""
+    block with no return at all (0 or NaN: dropout or a hole) stays 0. Scalars, not full-size
+    constant frames: an exported graph then builds none per call."""
     if k == 1:
         return depth
     far = torch.finfo(depth.dtype).max
-    x = torch.where(depth > 0, depth, torch.full_like(depth, far))
-    x = -nn.functional.max_pool2d(-x, k)
-    return torch.where(x < far, x, torch.zeros_like(x))
+    x = -nn.functional.max_pool2d(-torch.where(depth > 0, depth, far), k)  # NaN > 0 is false: no return
+    return torch.where(x < far, x, 0.0)
 
 
 def conv_bn(cin: int, cout: int, k: int, stride: int = 1, groups: int = 1) -> nn.Sequential:
