@@ -1,0 +1,116 @@
+"""How near a tie a policy's choices are in flight, and what any lower precision does to them.
+
+    python benchmarks/int8_ties.py --method dagger-ensemble --episodes 6
+
+Flies the policy (torch) on training worlds (generator seed 1, the paper's three kinds,
+``--episodes`` each) and records every decision's depth frame and state features. On those
+recorded states it compares torch's action with: the exported fp32 and int8 graphs
+(onnxruntime), and torch's own actor in float16 and bfloat16 on torch's fp32 latent (the encoder
+untouched, so only the small actor's arithmetic is coarser). Then the share of states whose two
+best logits are within a margin, the agreement above each margin, and which action pairs the
+int8 graph swaps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import Counter
+
+import numpy as np
+import torch
+
+from fwcli.deploy import export as ex
+from fwcli.deploy.onnxrt import session
+from fwcli.deploy.runtime import export_dir
+from fwcli.evaluate.episode import run_episode
+from fwcli.learning.worlds import make_world
+from fwcli.mdp import extra_features, policy_state
+from fwcli.methods.registry import make_method
+from fwcli.simulation import Simulation, episode_spec
+
+MARGINS = (0.001, 0.01, 0.05, 0.1)
+ACTIONS = ("straight", "+30", "-30", "+45", "-45", "+60", "-60", "keep")
+
+
+class Recorder:
+    """Flies ``policy`` unchanged and keeps each decision's (depth, features)."""
+
+    reads_depth = True
+    decision_period_s = None
+    stat_names = ()
+
+    def __init__(self, policy):
+        self.policy, self.depth, self.features = policy, [], []
+
+    def reset(self, mission, spec) -> None:
+        self.policy.reset(mission, spec)
+
+    def act(self, obs):
+        p = self.policy
+        latent = p.encoder(obs.depth)
+        state = policy_state(latent, obs, extra_features(obs, p._previous, p.memory, p.geometry))
+        self.depth.append(np.asarray(obs.depth, dtype=np.float32))
+        self.features.append(state[len(latent):].astype(np.float32))
+        return p.act(obs)
+
+    def episode_stats(self) -> dict[str, float]:
+        return {}
+
+
+def onnx_logits(path, depth: np.ndarray, features: np.ndarray) -> np.ndarray:
+    s = session(path)
+    return np.concatenate([s.run(None, {"depth": depth[i:i + 128], "features": features[i:i + 128]})[0]
+                           for i in range(0, len(depth), 128)])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--method", default="dagger-ensemble")
+    ap.add_argument("--episodes", type=int, default=6, help="episodes per world")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    recorder = Recorder(make_method(args.method, options={}))
+    t0, outcomes = time.perf_counter(), Counter()
+    for kind in ("city", "line-cruising", "valley"):
+        scene, mission = make_world(kind, 1)
+        sim = Simulation(scene, mission)
+        for i in range(args.episodes):
+            outcomes[run_episode(sim, recorder, episode_spec(mission, i, 1), 1).row["outcome"]] += 1
+    depth, features = np.stack(recorder.depth)[:, None], np.stack(recorder.features)
+    print(f"{args.method}: {len(depth)} recorded states from {sum(outcomes.values())} episodes "
+          f"({dict(outcomes)}), {time.perf_counter() - t0:.0f} s\n")
+
+    encoder, actor, _, _, _ = ex.policy_parts(args.method)
+    with torch.no_grad():
+        latent = torch.cat([encoder.eval()(torch.from_numpy(np.nan_to_num(depth[i:i + 32], nan=0.0)))
+                            for i in range(0, len(depth), 32)])
+        state = torch.cat([latent, torch.from_numpy(features)], dim=1)
+        reference = actor.eval()(state).numpy()
+        coarse = {dtype: actor.to(dtype)(state.to(dtype)).float().numpy()
+                  for dtype in (torch.float16, torch.bfloat16)}
+        actor.float()
+    folder = export_dir(args.method, None, int8=True)
+    int8 = onnx_logits(folder / "policy-int8.onnx", depth, features)
+    rows = {"onnxruntime fp32": onnx_logits(folder / "policy.onnx", depth, features),
+            "onnxruntime int8": int8,
+            "torch actor in float16 (fp32 latent)": coarse[torch.float16],
+            "torch actor in bfloat16 (fp32 latent)": coarse[torch.bfloat16]}
+    action = reference.argmax(1)
+    top2 = np.sort(reference, axis=1)[:, -2:]
+    gap = top2[:, 1] - top2[:, 0]
+    print(f"median gap of torch's two best logits {np.median(gap):.3f}; "
+          + ", ".join(f"{100 * np.mean(gap < m):.1f} % of states under {m:g}" for m in MARGINS) + "\n")
+    print("| against torch | actions equal | " + " | ".join(f"where the gap >= {m:g}" for m in MARGINS) + " |")
+    print("|---|---|" + "---|" * len(MARGINS))
+    for label, logits in rows.items():
+        equal = logits.argmax(1) == action
+        print(f"| {label} | {100 * equal.mean():.2f} % | "
+              + " | ".join(f"{100 * equal[gap >= m].mean():.2f} %" for m in MARGINS) + " |")
+    swapped = Counter(tuple(sorted((ACTIONS[a], ACTIONS[b]))) for a, b in zip(action, int8.argmax(1), strict=True)
+                      if a != b)
+    print("\nint8's swaps (unordered pairs):", ", ".join(f"{a}/{b} {n}" for (a, b), n in swapped.most_common()))
+
+
+if __name__ == "__main__":
+    main()
