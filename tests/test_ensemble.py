@@ -13,6 +13,7 @@ import torch
 from torch import nn
 
 from fwcli.methods.ipo import ActorCritic, MeanPolicy
+from fwcli.methods.policy import load_policy
 from fwcli.models import POLICY_DIR
 from fwcli.perception.weights import save_weights
 
@@ -65,6 +66,32 @@ def test_an_ensemble_flies_and_says_what_it_is_made_of(cli, tmp_path, members):
     assert pd.read_csv(tmp_path / "run" / "episodes.csv").outcome.notna().all()
     run = json.loads((tmp_path / "run" / "manifest.json").read_text())
     assert run["method"]["weights"]["weights_sha256"] == manifest["weights_sha256"]
+
+
+def test_an_ensemble_joins_with_its_members_each_weighing_as_one(cli, tmp_path, members):
+    """A seed added to an ensemble of two: the mean of the three, not of the pair and the one."""
+    assert cli("ensemble", *members, "--out", str(tmp_path / "pair")).code == 0
+    manifest = json.loads((tmp_path / "other.json").read_text())
+    cfg = manifest["config"]
+    third = ActorCritic(cfg["state_dim"], 8, cfg["hidden"], cfg["normalize"])
+    third.load_state_dict(torch.load(tmp_path / "other.pt", weights_only=True))
+    with torch.no_grad():
+        for p in third.pi.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    save_weights(third, tmp_path / "third", {**manifest, "seed": 9})
+    r = cli("ensemble", str(tmp_path / "pair.pt"), str(tmp_path / "third.pt"), "--out", str(tmp_path / "three"))
+    assert r.code == 0, r.err
+    three = json.loads((tmp_path / "three.json").read_text())
+    pair = json.loads((tmp_path / "pair.json").read_text())
+    assert three["config"]["ensemble"] == 3 and three["seed"] == [*pair["seed"], 9]
+    assert [m["weights_sha256"] for m in three["members"][:2]] == [m["weights_sha256"] for m in pair["members"]]
+    # Its logits are the equal-weight mean of the three actors' probabilities, by hand.
+    actors = [*load_policy("pair", tmp_path / "pair").model.pi.members, third.pi]
+    state = torch.randn(16, three["config"]["state_dim"])
+    with torch.no_grad():
+        want = torch.log(torch.stack([torch.softmax(a(state), -1) for a in actors]).mean(0))
+        got = load_policy("three", tmp_path / "three").model.pi(state)
+    np.testing.assert_allclose(got.numpy(), want.numpy(), atol=1e-5)
 
 
 def test_what_cannot_join_an_ensemble_is_refused_in_one_line(cli, tmp_path, members):

@@ -11,7 +11,7 @@ from fwcli.cli.common import out_console
 
 
 def ensemble(
-    members: Annotated[list[str], typer.Argument(help="The policies: shipped names or policy files (e.g. runs/train/RUN/selected.pt), two or more, one encoder and one state.")],
+    members: Annotated[list[str], typer.Argument(help="The policies: shipped names or policy files (e.g. runs/train/RUN/selected.pt), two or more, one encoder and one state; an ensemble joins with its members, each weighing as one.")],
     out: Annotated[Path, typer.Option(help="Where it is written: OUT.pt and OUT.json.")] = Path("runs/ensemble/policy"),
     ship: Annotated[bool, typer.Option(help="Ship it (fwcli/models/policies/NAME) with its manifest and the members' training curves.")] = False,
     ship_as: Annotated[str | None, typer.Option(help="The name to ship it as (default: the members' method, then '-ensemble').")] = None,

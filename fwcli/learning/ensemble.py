@@ -23,7 +23,9 @@ MEMBER_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "selected
 
 def build_ensemble(refs: list[str], out: Path) -> Path:
     """Write the ensemble of ``refs`` as ``out.pt`` / ``out.json`` (the members' provenance in
-    its manifest); returns the weights' path. Members must read one state with one encoder."""
+    its manifest); returns the weights' path. Members must read one state with one encoder. An
+    ensemble among ``refs`` joins with its members, each weighing as one (a seed added to a
+    shipped ensemble is the mean of all the seeds, not of the ensemble and the seed)."""
     from fwcli.provenance import provenance
 
     if len(refs) < 2:
@@ -33,30 +35,47 @@ def build_ensemble(refs: list[str], out: Path) -> Path:
     first = manifests[0]
     for ref, m in zip(refs, manifests, strict=True):
         cfg = m["config"]
-        if "sb3" in cfg or cfg.get("ensemble"):
+        if "sb3" in cfg:
             raise UserError(f"{ref}: only our actor-critic students (dagger, ipo, ppo) join an ensemble")
         if any(cfg.get(k) != first["config"].get(k) for k in SAME):
             raise UserError(f"{ref}: another network or state than {refs[0]}'s ({', '.join(SAME)} must agree)")
         if (m.get("encoder") or {}).get("weights_sha256") != (first.get("encoder") or {}).get("weights_sha256"):
             raise UserError(f"{ref}: reads another encoder than {refs[0]}; an ensemble's members share one latent")
     cfg = first["config"]
-    members = []
-    for stem, m in zip(stems, manifests, strict=True):
-        member = ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
-        load_weights(member, stem, m)
-        members.append(member)
+    members = [member for stem, m in zip(stems, manifests, strict=True) for member in _members(stem, m)]
     inherited = {k: first[k] for k in ("method", "worlds", "kinds", "air", "seen_scenes", "encoder", "reward")
                  if k in first}
+    provenances = [p for _, p in members]
     manifest = {
         **provenance(), **inherited,
         "config": {**{k: cfg.get(k) for k in SAME}, "ensemble": len(members)},
-        "seed": [m.get("seed") for m in manifests],
-        **trained(manifests),
-        "members": [{"weights": str(beside(s, ".pt")), "weights_sha256": m["weights_sha256"],
-                     **{k: m.get(k) for k in MEMBER_KEYS if k in m}} for s, m in zip(stems, manifests, strict=True)],
+        "seed": [p.get("seed") for p in provenances],
+        **trained(provenances),
+        "members": provenances,
     }
-    pt, _ = save_weights(Ensemble(members), out, manifest)
+    pt, _ = save_weights(Ensemble([model for model, _ in members]), out, manifest)
     return pt
+
+
+def _members(stem: Path, manifest: dict) -> list[tuple[ActorCritic, dict]]:
+    """(network, provenance) of the policy at ``stem``: itself, or each member of an ensemble."""
+    cfg = manifest["config"]
+
+    def network() -> ActorCritic:
+        return ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
+
+    if not cfg.get("ensemble"):
+        model = network()
+        load_weights(model, stem, manifest)
+        return [(model, {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
+                         **{k: manifest.get(k) for k in MEMBER_KEYS if k in manifest}})]
+    ensemble = Ensemble([network() for _ in range(int(cfg["ensemble"]))])
+    load_weights(ensemble, stem, manifest)
+    # An ensemble keeps only its members' actors: each joins in a network of its own, the actor set.
+    models = [network() for _ in ensemble.pi.members]
+    for model, actor in zip(models, ensemble.pi.members, strict=True):
+        model.pi = actor
+    return list(zip(models, manifest["members"], strict=True))
 
 
 def trained(manifests: list[dict]) -> dict[str, int]:
