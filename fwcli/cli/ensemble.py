@@ -32,7 +32,7 @@ def ensemble(
     stem = out.with_name(out.stem) if out.suffix in (".pt", ".json") else out
     pt = build_ensemble(members, stem)
     manifest = read_manifest(stem)
-    out_console.print(f"wrote {pt} (+ .json): the mean of {len(members)} policies; "
+    out_console.print(f"wrote {pt} (+ .json): the mean of {manifest['config']['ensemble']} policies; "
                       f"fly it with fwcli evaluate --method {manifest.get('method', 'dagger')} --weights {pt}")
     if ship:
         from fwcli.methods.policy import ship_policy
