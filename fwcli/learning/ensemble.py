@@ -71,7 +71,7 @@ def _members(stem: Path, manifest: dict) -> list[tuple[ActorCritic, dict]]:
                          **{k: manifest.get(k) for k in MEMBER_KEYS if k in manifest}})]
     ensemble = Ensemble([network() for _ in range(int(cfg["ensemble"]))])
     load_weights(ensemble, stem, manifest)
-    # An ensemble keeps only its members' actors: each joins in a network of its own, the actor set.
+    # An ensemble keeps only its members' actors: each goes into a fresh network (its critic unused).
     models = [network() for _ in ensemble.pi.members]
     for model, actor in zip(models, ensemble.pi.members, strict=True):
         model.pi = actor
