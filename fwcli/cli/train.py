@@ -28,6 +28,7 @@ def train(
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
     geometry: Annotated[bool, typer.Option(help="dagger: add the target in turn radii (x, y ahead and to the left, and its distance from either minimum-radius turn circle) to the state.")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
+    teacher: Annotated[str | None, typer.Option(help="dagger: learn this trained policy's choices (a shipped one's name, e.g. dagger-ensemble3, or a policy file) in the privileged expert's place, on hard labels: distillation into one actor. Its state (memory, geometry, encoder) is the student's.")] = None,
     init: Annotated[str | None, typer.Option(help="ipo, ppo: start from this policy (a shipped one's name, e.g. dagger, or a policy file); the critic learns alone for --critic-warmup updates first.")] = None,
     critic_warmup: Annotated[int, typer.Option(help="With --init: updates in which only the critic learns.", min=0)] = 5,
     imitation: Annotated[str, typer.Option(help="ipo, ppo: the soft imitation term, to actions of our own successful episodes (buffer) or to the expert's labels (expert); none (default).")] = "none",
@@ -74,6 +75,16 @@ def train(
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (memory or geometry or label_temperature is not None) and method != "dagger":
         raise UserError("--memory, --geometry and --label-temperature apply to --method dagger only")
+    if teacher is not None:
+        if method != "dagger":
+            raise UserError("--teacher applies to --method dagger only")
+        if label_temperature is not None:
+            raise UserError("--label-temperature weighs the expert's costs; a --teacher's choice is the label itself")
+        teacher_config = read_manifest(policy_stem(teacher, option="--teacher "))["config"]
+        for flag, wanted in (("memory", memory), ("geometry", geometry)):
+            if wanted and not teacher_config.get(flag):
+                raise UserError(f"--{flag}: the --teacher {teacher} reads a state without it; the student reads its teacher's")
+        memory, geometry = bool(teacher_config.get("memory")), bool(teacher_config.get("geometry"))
     if (init is not None or imitation != "none") and method not in ("ipo", "ppo"):
         raise UserError("--init and --imitation apply to --method ipo or ppo only")
     where = Backend(backend, address)
@@ -88,9 +99,12 @@ def train(
 
         onnx_libs()  # not installed: the install hint, in one line, before any work
     init_stem = None if init is None else policy_stem(init)
-    training_encoder(encoder, init_stem)  # an unknown or mismatched encoder: one line, before any work
+    if teacher is None:
+        training_encoder(encoder, init_stem)  # an unknown or mismatched encoder: one line, before any work
+    else:
+        training_encoder(encoder, policy_stem(teacher, option="--teacher "), option="--teacher")
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
-                  hard_labels=label_temperature == 0, geometry=geometry)
+                  hard_labels=label_temperature == 0, geometry=geometry, distilled=teacher is not None)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     check_output_dir(run, "training run directory")
@@ -102,12 +116,13 @@ def train(
             bar.update(task, completed=min(row["episodes"], episodes), description=(
                 f"training {tag} (success {row['success_rate']:.0%}, return {row['mean_return']:.1f}"
                 + (f", entropy w {row['entropy_weight']:.3f}" if "entropy_weight" in row else "")
-                + (f", agrees with the expert {row['agreement']:.0%}" if "agreement" in row else "") + ")"))
+                + (f", agrees with the {'teacher' if teacher else 'expert'} {row['agreement']:.0%}"
+                   if "agreement" in row else "") + ")"))
 
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
-                             encoder_runtime, geometry, altitudes)
+                             encoder_runtime, geometry, altitudes, teacher)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -17,12 +17,19 @@ also the bank and the previous action), and is the actor of the IPO actor-critic
 
 The student's agreement with the expert on each iteration's new states, measured before it is
 trained on them, is its accuracy on worlds it has never seen; the log records it.
+
+With a ``teacher`` (a trained policy that reads the same state) in the expert's place, the same
+loop is policy distillation (Rusu et al. 2016): the teacher's most probable action is the label,
+one-hot. An ensemble's mean has near-exact ties between actions its members prefer (12 % of
+flight states, docs/deploy.md), which any reduced precision flips; one actor taught its choices
+on hard labels draws a boundary there instead, and flies as one network.
 """
 
 from __future__ import annotations
 
 import functools
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -90,6 +97,28 @@ def soft_targets(costs: np.ndarray, temperature_m: float) -> np.ndarray:
     gap = costs - costs[np.arange(len(costs)), best][:, None]
     weights = np.where(np.isfinite(gap), np.exp(-np.where(np.isfinite(gap), gap, 0.0) / temperature_m), 0.0)
     return (weights / weights.sum(axis=1, keepdims=True)).astype(np.float32)
+
+
+Labeller = Callable[[np.ndarray, dict], tuple[np.ndarray, np.ndarray]]
+"""(labels, target distributions) of a batch of states, given the envs' info for them."""
+
+
+def expert_labeller(temperature_m: float) -> Labeller:
+    """The privileged expert's action and soft targets, computed by the envs (``labels=True``)."""
+    def label(states: np.ndarray, info: dict) -> tuple[np.ndarray, np.ndarray]:
+        costs = np.asarray(info["expert_costs"], dtype=np.float64)
+        return np.asarray(info["expert_action"], dtype=np.int64), soft_targets(costs, temperature_m)
+    return label
+
+
+def teacher_labeller(teacher: nn.Module) -> Labeller:
+    """A trained policy's most probable action (``teacher.pi`` over the same state), one-hot."""
+    teacher.eval()
+
+    def label(states: np.ndarray, info: dict) -> tuple[np.ndarray, np.ndarray]:
+        actions = student_actions(teacher, states)
+        return actions, np.eye(teacher.n_actions, dtype=np.float32)[actions]
+    return label
 
 
 class Aggregate:
@@ -161,8 +190,8 @@ def fit(model: ActorCritic, opt: torch.optim.Optimizer, states: np.ndarray, labe
 class Rollouts:
     states: np.ndarray
     labels: np.ndarray
-    costs: np.ndarray
-    """The expert's per-action costs (``Expert.action_costs``) at each state."""
+    targets: np.ndarray
+    """The target distribution at each state (its label's one-hot, or the expert's soft one)."""
     student: np.ndarray
     """The student's own choice at each state (before this iteration's training)."""
     episodes: int
@@ -172,40 +201,42 @@ class Rollouts:
 
 
 def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, info: dict, beta: float,
-             episodes: int, rng: np.random.Generator, ep_return: np.ndarray) -> tuple[Rollouts, np.ndarray, dict]:
+             episodes: int, rng: np.random.Generator, ep_return: np.ndarray,
+             label: Labeller) -> tuple[Rollouts, np.ndarray, dict]:
     """Step every env under the mixture until ``episodes`` episodes have ended. Returns the
-    labelled states and the envs' current observations and info, which holds their labels
-    (episodes carry on into the next iteration, as a vector env does)."""
-    states, taught, costs, chosen = [], [], [], []
-    labels = np.asarray(info["expert_action"], dtype=np.int64)
+    labelled states and the envs' current observations and info (episodes carry on into the
+    next iteration, as a vector env does)."""
+    states, taught, targets, chosen = [], [], [], []
     done_count = successes = expert_steps = steps = 0
     returns: list[float] = []
     while done_count < episodes:
+        labels, target = label(obs, info)
         student = student_actions(model, obs)
         action, from_expert = mixture_actions(student, labels, beta, rng)
         states.append(obs.copy())
-        taught.append(labels.copy())
-        costs.append(np.asarray(info["expert_costs"], dtype=np.float64))
+        taught.append(labels)
+        targets.append(target)
         chosen.append(student)
         expert_steps += int(from_expert.sum())
         steps += len(action)
         obs, reward, terminated, truncated, info = envs.step(action)
         ep_return += reward
-        labels = np.asarray(info["expert_action"], dtype=np.int64)
         for i in np.flatnonzero(terminated | truncated):
             done_count += 1
             successes += info["final_info"]["outcome"][i] == "success"
             returns.append(float(ep_return[i]))
             ep_return[i] = 0.0
-    out = Rollouts(np.concatenate(states), np.concatenate(taught), np.concatenate(costs), np.concatenate(chosen),
+    out = Rollouts(np.concatenate(states), np.concatenate(taught), np.concatenate(targets), np.concatenate(chosen),
                    done_count, successes, expert_steps / max(steps, 1), float(np.mean(returns)) if returns else 0.0)
     return out, obs, info
 
 
 def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, manifest: dict | None = None,
-                 backend: Backend = LOCAL) -> Path:
+                 backend: Backend = LOCAL, teacher: nn.Module | None = None) -> Path:
     """Run DAgger into ``out`` (resuming a run there); returns the final student's path.
-    ``backend``: where the envs run (processes here, or Ray actors); never what they do."""
+    ``backend``: where the envs run (processes here, or Ray actors); never what they do.
+    ``teacher``: label with this policy's actions (distillation; its envs need no expert labels)
+    instead of the expert's."""
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt", manifest)
     envs = vector_env(env_fns, backend)
     torch.manual_seed(config.seed)  # after the envs: building them may draw on torch's generator
@@ -237,16 +268,17 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     # A resumed run starts its envs afresh (their seeds move on with the iteration).
     obs, info = envs.reset(seed=config.seed + 1000 * iteration)
     ep_return = np.zeros(len(env_fns))
+    label = expert_labeller(config.label_temperature_m) if teacher is None else teacher_labeller(teacher)
     while episodes_done < config.episodes:
         t0 = time.perf_counter()
         beta = config.beta(iteration)
         before = episodes_done
         batch = min(config.episodes_per_iteration, config.episodes - episodes_done)
-        got, obs, info = roll_out(envs, model, obs, info, beta, batch, rng, ep_return)
+        got, obs, info = roll_out(envs, model, obs, info, beta, batch, rng, ep_return, label)
         agreement = float((got.student == got.labels).mean())
         if config.normalize and data.n == 0:
             model.pi[0].fit(got.states)
-        data.add(got.states, got.labels, soft_targets(got.costs, config.label_temperature_m))
+        data.add(got.states, got.labels, got.targets)
         loss, accuracy = fit(model, opt, *data.arrays(), config.epochs, config.minibatch, generator)
         iteration += 1
         episodes_done += got.episodes

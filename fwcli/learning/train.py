@@ -25,6 +25,22 @@ def policy_stem(ref: str, option: str = "--init ") -> Path:
     raise UserError(f"{option}{ref}: neither a shipped policy nor a policy file (with its .json beside it)")
 
 
+def load_teacher(ref: str, stem: Path):
+    """A distillation teacher at ``stem``: its actor (one actor-critic or an ensemble), whether its
+    state has memory and geometry, and its record for the manifest."""
+    from fwcli.errors import UserError
+    from fwcli.methods.policy import load_policy
+
+    manifest = read_manifest(stem)
+    cfg = manifest["config"]
+    if "sb3" in cfg:
+        raise UserError(f"--teacher {ref}: only our actor-critic students (dagger, ipo, ppo, their ensembles) teach")
+    record = {"name": ref, "weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
+              **{k: manifest[k] for k in ("command", "seed", "git_revision") if k in manifest}}
+    return (load_policy(stem.name, stem).model, bool(cfg.get("memory", False)), bool(cfg.get("geometry", False)),
+            record)
+
+
 ENCODER_RUNTIMES = ("torch", "onnx")
 """Where a training env runs its frozen encoder (``fwcli train --encoder-runtime``)."""
 
@@ -39,10 +55,11 @@ def training_graph(encoder: Path, out: Path) -> Path:
     return path if path.is_file() else export_encoder(load_encoder(encoder).encoder, path)
 
 
-def training_encoder(encoder: str | None, init: Path | None) -> Path:
+def training_encoder(encoder: str | None, init: Path | None, option: str = "--init") -> Path:
     """The weights stem of the encoder a run trains on: ``encoder`` (a shipped name or a path;
     None: the shipped one), or with ``init`` the one that policy reads (another is refused: a
-    fine-tuned policy keeps its encoder)."""
+    fine-tuned policy keeps its encoder, a distilled one reads its teacher's); ``option`` names
+    ``init`` in the message."""
     from fwcli.errors import UserError
     from fwcli.perception.models import encoder_record, encoder_stem, policy_encoder
 
@@ -50,8 +67,8 @@ def training_encoder(encoder: str | None, init: Path | None) -> Path:
         return encoder_stem(encoder)
     own = policy_encoder(read_manifest(init)).stem
     if encoder is not None and encoder_record(encoder_stem(encoder)) != encoder_record(own):
-        raise UserError(f"--encoder {encoder}: the policy of --init {init.name} reads another encoder "
-                        f"({own.name}); a fine-tuned policy keeps its encoder")
+        raise UserError(f"--encoder {encoder}: the policy of {option} {init.name} reads another encoder "
+                        f"({own.name}); a fine-tuned policy keeps its encoder, a distilled one reads its teacher's")
     return own
 
 
@@ -62,7 +79,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
                  label_temperature_m: float | None = None, backend: Backend = LOCAL,
                  encoder: str | None = None, air=None, encoder_runtime: str = "torch",
-                 geometry: bool = False, altitudes: str = "uniform") -> Path:
+                 geometry: bool = False, altitudes: str = "uniform", teacher: str | None = None) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -77,7 +94,9 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     turbulence are drawn within it (a ``DrawnAir``; None: calm air); ``altitudes``: how its open
     and field worlds draw their height (``fwcli.world.stream.ALTITUDE_DRAWS``). ``encoder_runtime``: 'onnx'
     runs the frozen encoder in the envs on onnxruntime (exported once into ``out``); the policy is
-    the same torch policy either way."""
+    the same torch policy either way. ``teacher`` (dagger): a trained policy (name or weights stem)
+    whose actions are the labels in the expert's place; the state (memory, geometry, encoder) is
+    the teacher's."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
@@ -87,7 +106,9 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     from fwcli.world.stream import CALM
 
     init_stem = None if init is None else policy_stem(init)
-    enc = training_encoder(encoder, init_stem)
+    teacher_stem = None if teacher is None else policy_stem(teacher, option="--teacher ")
+    enc = (training_encoder(encoder, init_stem) if teacher_stem is None
+           else training_encoder(encoder, teacher_stem, option="--teacher"))
 
     reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
     if worlds not in WORLD_MODES:
@@ -111,14 +132,18 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if method == "dagger":
         from fwcli.learning.dagger import DaggerConfig, train_dagger
 
-        env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=True, encoder=enc,
-                            air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes)
+        teacher_net = None
+        if teacher_stem is not None:
+            teacher_net, memory, geometry, manifest["teacher"] = load_teacher(teacher, teacher_stem)
+            label_temperature_m = 0.0  # the teacher's choice, one-hot
+        env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
+                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes)
                    for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry,
                               episodes_per_world=episodes_per_world, seed=seed)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
-        return train_dagger(config, out, env_fns, on_update, manifest, backend)
+        return train_dagger(config, out, env_fns, on_update, manifest, backend, teacher_net)
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train
 
