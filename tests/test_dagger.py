@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 from gymnasium import spaces
+from torch import nn
 
 from fwcli.learning.dagger import Aggregate, DaggerConfig, fit, mixture_actions, soft_targets, train_dagger
 from fwcli.methods.ipo import ActorCritic, Standardize
@@ -165,3 +166,49 @@ def test_a_killed_run_resumes_from_its_last_iteration(tmp_path):
     assert [int(r["iteration"]) for r in rows] == [1, 2, 3]
     with np.load(tmp_path / "aggregate.npz") as saved:
         assert len(saved["labels"]) == int(rows[-1]["samples"]) > first
+
+
+class UnlabelledCorridor(Corridor):
+    """The corridor without the expert's labels, as a distillation run's envs are built."""
+
+    def reset(self, *, seed=None, options=None):
+        obs, _ = super().reset(seed=seed, options=options)
+        return obs, {}
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        return obs, reward, terminated, truncated, {"outcome": info["outcome"]}
+
+
+def scripted_teacher() -> ActorCritic:
+    """An actor whose most probable action is the corridor expert's: logit 0 is 10 s, logit 1 is
+    -10 s, the rest -100, over the state s = (goal - x) / LIMIT (never 0 before the goal)."""
+    teacher = ActorCritic(1, 8, 4)
+    layer = nn.Linear(1, 8)
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.weight[0, 0], layer.weight[1, 0] = 10.0, -10.0
+        layer.bias.fill_(-100.0)
+        layer.bias[:2] = 0.0
+    teacher.pi = nn.Sequential(layer)
+    return teacher
+
+
+def test_a_student_distils_a_teacher_from_its_choices_alone(tmp_path):
+    """With a teacher, the labels are its argmax, one-hot, and the envs' info carries no expert
+    (a lookup of it would fail); the student learns to fly as the teacher does."""
+    config = DaggerConfig(episodes=240, episodes_per_iteration=40, beta_decay=0.5, epochs=20, lr=3e-3,
+                          minibatch=64, hidden=32, label_temperature_m=1.0, seed=0)
+    teacher = scripted_teacher()
+    assert np.array_equal(torch.argmax(teacher.pi(torch.tensor([[0.5], [-0.5]])), -1).numpy(), [0, 1])
+    train_dagger(config, tmp_path, [UnlabelledCorridor, UnlabelledCorridor], teacher=teacher)
+    with (tmp_path / "log.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert float(rows[0]["expert_share"]) == 1.0 and float(rows[0]["success_rate"]) == 1.0
+    assert float(rows[-1]["success_rate"]) >= 0.95 and float(rows[-1]["agreement"]) >= 0.95
+    with np.load(tmp_path / "aggregate.npz") as saved:
+        states, labels, targets = saved["states"], saved["labels"], saved["targets"]
+    assert len(labels) == int(rows[-1]["samples"])
+    assert np.array_equal(labels, Corridor.expert(states))
+    # Hard labels whatever the config's temperature: the teacher's choice is the label itself.
+    assert np.array_equal(targets, np.eye(8, dtype=np.float32)[labels])

@@ -107,7 +107,14 @@ def test_bad_fine_tuning_options_are_one_line_errors(cli, tmp_path):
                        (("--method", "ipo", "--init", str(tmp_path / "nothing")), "neither a shipped policy"),
                        (("--method", "ipo", "--memory"), "--memory, --geometry and --label-temperature apply to"),
                        (("--method", "ppo", "--geometry"), "--memory, --geometry and --label-temperature apply to"),
-                       (("--method", "ppo", "--label-temperature", "2"), "apply to --method dagger only")):
+                       (("--method", "ppo", "--label-temperature", "2"), "apply to --method dagger only"),
+                       (("--method", "ipo", "--teacher", "dagger"), "--teacher applies to --method dagger only"),
+                       (("--method", "dagger", "--teacher", "dagger", "--label-temperature", "2"),
+                        "a --teacher's choice is the label itself"),
+                       (("--method", "dagger", "--teacher", "ipo", "--memory"), "reads a state without it"),
+                       (("--method", "dagger", "--teacher", str(tmp_path / "nothing")), "--teacher "),
+                       (("--method", "dagger", "--teacher", "dagger", "--encoder", str(other)),
+                        "--teacher dagger reads another encoder")):
         r = cli("train", *args, "--episodes", "1", "--out", str(tmp_path / "run"))
         assert r.code == 2, (args, r.err)
         assert says in r.err and len(r.err.strip().splitlines()) == 1, r.err
