@@ -24,6 +24,8 @@ def compare(
     address: AddressOption = None,
     depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy or mono.")] = "oracle",
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
+    worlds: Annotated[int, typer.Option(help="Also fly this many fresh worlds of each --world-kinds kind from the validation partition (never trained on; kept when the expert flies them), one episode each, every method paired world by world: worlds.md / .csv / .png. With --worlds, --scenes may be empty.", min=0, max=100)] = 0,
+    world_kinds: Annotated[str, typer.Option(help="The stream kinds --worlds draws (the hard tier's too: city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley,open,field",
     training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds).", file_okay=False)] = None,
 ) -> None:
     """Every method on every scene, the same episodes: the paper's Table II.
@@ -32,6 +34,7 @@ def compare(
     method against the others, smoothness and path-length metrics, and trajectory plots. The
     defaults fly the paper's six methods and the planner, 2100 episodes; finished runs are
     resumed, so adding a method or a seed flies only what is new."""
+    from fwcli.cli.common import parse_kinds, progress
     from fwcli.cluster import Backend
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
@@ -44,8 +47,13 @@ def compare(
     scene_list = [s.strip() for s in scenes.split(",") if s.strip()]
     method_list = [plugins.normalise(m.strip()) if plugins.is_reference(m) else m.strip()
                    for m in methods.split(",") if m.strip()]
-    if not scene_list or not method_list:
-        raise UserError("--scenes and --methods each need at least one name")
+    if (not scene_list and not worlds) or not method_list:
+        raise UserError("--methods needs at least one name, and --scenes too unless --worlds is given")
+    kinds = parse_kinds(world_kinds)
+    if worlds and backend != "local":
+        raise UserError("--worlds flies in local worker processes; drop --backend, or fly the worlds in a run of their own")
+    if training is not None and not scene_list:
+        raise UserError("--training flies every seed on the --scenes; give at least one")
     if len(set(method_list)) < len(method_list) or len(set(scene_list)) < len(scene_list):
         raise UserError("--scenes and --methods must not name the same one twice")
     check_output_dir(out, "--out")
@@ -53,13 +61,28 @@ def compare(
     with err_console.status("checking scenes, missions and methods"):
         c.check()  # everything is refused before anything flies
     on_interrupt(lambda: f"finished runs are kept under {out}; the same command carries on from them: {command()}")
-    runs = fly_methods(c, log=err_console.print)
-    seed_runs = None if training is None else fly_seeds(c, training, runs, log=err_console.print)
     shown = {m: plugins.short(m) if plugins.is_reference(m) else m for m in method_list}  # tables name plug-ins short
-    runs = {(shown[m], s): path for (m, s), path in runs.items()}
-    written = write_comparison(runs, list(shown.values()), scene_list, out, seed_runs)
-    if training is not None:
-        written += training_reports(training, out)
-    out_console.print((out / "table2.md").read_text())
+    written = []
+    if scene_list:
+        runs = fly_methods(c, log=err_console.print)
+        seed_runs = None if training is None else fly_seeds(c, training, runs, log=err_console.print)
+        runs = {(shown[m], s): path for (m, s), path in runs.items()}
+        written += write_comparison(runs, list(shown.values()), scene_list, out, seed_runs)
+        if training is not None:
+            written += training_reports(training, out)
+        out_console.print((out / "table2.md").read_text())
+    if worlds:
+        from fwcli.evaluate.worlds import fly_worlds
+        from fwcli.report.worlds import plot_worlds, worlds_table
+
+        out.mkdir(parents=True, exist_ok=True)
+        with progress() as bar:
+            task = bar.add_task(f"validation worlds ({len(method_list)} methods each)", total=worlds * len(kinds))
+            frame = fly_worlds(list(kinds), worlds, method_list, seed, out / "worlds.csv", workers, depth_source,
+                               on_world=lambda _rows: bar.advance(task))
+        frame = frame.assign(method=frame.method.map(shown))
+        (out / "worlds.md").write_text(worlds_table(frame, list(shown.values())))
+        written += [out / "worlds.md", out / "worlds.csv", plot_worlds(frame, list(shown.values()), out / "worlds.png")]
+        out_console.print((out / "worlds.md").read_text())
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
 

@@ -1,0 +1,110 @@
+"""Methods flown on fresh worlds of the validation partition, pooled by kind (``fwcli compare
+--worlds N``).
+
+The shipped scenes are one world of each kind: a method can fit them by chance or by design. The
+stream's generators draw endless worlds of every kind, and those of the validation partition are
+never trained on (``fwcli.learning.worlds``). A world is kept as the training stream keeps its
+own, when the expert flies its first episode (``check_flyable``); every method then flies its
+second (another start jitter), so methods are paired world by world, as episodes are on a scene.
+
+Rows are appended to ``worlds.csv`` as each world ends, so a stopped run carries on with the
+worlds and methods it lacks; the rows are the same for any number of workers.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+
+from fwcli.learning.worlds import VALIDATION_RANGE
+from fwcli.methods.base import Method
+from fwcli.world.stream import STREAM_KINDS
+
+WORLDS_PER_KIND = 100
+"""The validation seeds of kind k are ``VALIDATION_RANGE[k * 100 : k * 100 + 100]`` (as the
+encoder probe's worlds are): at most 100 worlds of a kind."""
+COLUMNS = ["kind", "world", "world_seed", "accepted", "reason", "method", "episode", "path", "outcome",
+           "flight_time_s", "path_length_m", "min_clearance_m"]
+"""Of ``worlds.csv``: each a function of the seeds (no timing)."""
+
+
+def world_seed(kind: str, n: int) -> int:
+    if not 0 <= n < WORLDS_PER_KIND:
+        raise ValueError(f"a kind has {WORLDS_PER_KIND} validation worlds, asked for number {n}")
+    return VALIDATION_RANGE[STREAM_KINDS.index(kind) * WORLDS_PER_KIND + n]
+
+
+_METHODS: dict[str, Method] = {}
+"""A worker's methods, built once (a policy's weights and encoder load once per process)."""
+
+
+def fly_world(kind: str, n: int, methods: tuple[str, ...], seed: int, depth_source: str = "oracle") -> list[dict]:
+    """One row per method: world ``n`` of ``kind``, kept or not, and each method's outcome on its
+    second episode (randomised by ``seed``) when kept."""
+    from fwcli.evaluate import conditions as cond
+    from fwcli.evaluate.episode import run_episode
+    from fwcli.learning.worlds import check_flyable
+    from fwcli.methods.registry import make_method
+    from fwcli.simulation import Simulation, episode_spec
+    from fwcli.world.stream import stream_world
+
+    world = stream_world(kind, world_seed(kind, n))
+    sim = Simulation(world.scene, world.mission, depth_source=depth_source, noise=cond.noise({}, depth_source))
+    verdict = check_flyable(world, sim)
+    base = {"kind": kind, "world": n, "world_seed": world_seed(kind, n), "accepted": verdict.accepted,
+            "reason": verdict.reason}
+    rows = []
+    spec = episode_spec(world.mission, 1, seed)
+    for name in methods:
+        if not verdict.accepted:
+            rows.append({**base, "method": name})
+            continue
+        if name not in _METHODS:
+            _METHODS[name] = make_method(name)
+        rec = run_episode(sim, _METHODS[name], spec, seed).row
+        rows.append({**base, "method": name, "episode": spec.index, "path": rec["path"], "outcome": rec["outcome"],
+                     **{k: rec[k] for k in COLUMNS[-3:]}})
+    return rows
+
+
+def _task(args: tuple[str, int, tuple[str, ...], int, str]) -> list[dict]:
+    return fly_world(*args)
+
+
+def fly_worlds(kinds: list[str], count: int, methods: list[str], seed: int, out_csv: Path, workers: int = 1,
+               depth_source: str = "oracle", on_world: Callable[[list[dict]], None] | None = None) -> pd.DataFrame:
+    """``count`` validation worlds of each of ``kinds``, every method in each; resumes from the
+    rows already in ``out_csv`` (a world flies only the methods it lacks there). Returns every
+    row asked for, in the order of kinds, worlds and methods."""
+    done = pd.read_csv(out_csv) if out_csv.is_file() else pd.DataFrame(columns=COLUMNS)
+    have = set(zip(done.kind, done.world, done.method, strict=True))
+    tasks = []
+    for kind in kinds:
+        for n in range(count):
+            missing = tuple(m for m in methods if (kind, n, m) not in have)
+            if missing:
+                tasks.append((kind, n, missing, seed, depth_source))
+
+    def record(rows: list[dict]) -> None:
+        frame = pd.DataFrame(rows).reindex(columns=COLUMNS)
+        frame.to_csv(out_csv, mode="a", header=not out_csv.is_file(), index=False)
+        if on_world:
+            on_world(rows)
+
+    if workers <= 1 or len(tasks) <= 1:
+        for t in tasks:
+            record(_task(t))
+    else:
+        with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            for rows in pool.map(_task, tasks, chunksize=1):
+                record(rows)
+    rows = pd.read_csv(out_csv)
+    rows = rows[rows.kind.isin(kinds) & (rows.world < count) & rows.method.isin(methods)]
+    order = {(k, n, m): i for i, (k, n, m) in enumerate((k, n, m) for k in kinds for n in range(count)
+                                                        for m in methods)}
+    key = [order[(k, n, m)] for k, n, m in zip(rows.kind, rows.world, rows.method, strict=True)]
+    return rows.assign(_order=key).sort_values("_order").drop(columns="_order").reset_index(drop=True)

@@ -1,0 +1,97 @@
+"""The validation worlds' table and plot (``fwcli compare --worlds``): each method's success per
+kind of world, pooled over the worlds kept, paired world by world."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from scipy.stats import binomtest  # noqa: E402
+
+from fwcli.evaluate.metrics import wilson_interval  # noqa: E402
+from fwcli.methods.registry import is_privileged  # noqa: E402
+from fwcli.report.tables import fmt_rate, markdown_table  # noqa: E402
+
+ALL = "all kinds"
+
+
+def _groups(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    kept = frame[frame.accepted.astype(bool)]
+    return [*((k, g) for k, g in kept.groupby("kind", sort=False)), (ALL, kept)]
+
+
+def success(g: pd.DataFrame, method: str) -> tuple[int, int]:
+    rows = g[g.method == method]
+    return int((rows.outcome == "success").sum()), len(rows)
+
+
+def paired(g: pd.DataFrame, a: str, b: str) -> tuple[int, int, float]:
+    """Worlds only ``a`` flew, worlds only ``b`` flew, and the exact McNemar p of the two."""
+    wins = g.assign(win=g.outcome == "success").pivot_table(index=["kind", "world"], columns="method",
+                                                             values="win", aggfunc="first")
+    only_a, only_b = int((wins[a] & ~wins[b]).sum()), int((~wins[a] & wins[b]).sum())
+    n = only_a + only_b
+    return only_a, only_b, 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
+
+
+def worlds_table(frame: pd.DataFrame, methods: list[str]) -> str:
+    """Markdown: worlds drawn and kept per kind, each method's success % (Wilson 95 %) over the
+    kept ones, and McNemar tests of the first method against each other one."""
+    md = ["# Validation worlds, by kind", "",
+          "Fresh worlds of the validation partition (never trained on), one episode each: kept when the expert "
+          "flies the world's first episode, as the training stream keeps its own; every method flies its second. "
+          "Success % with Wilson 95 % intervals over the kept worlds.", ""]
+    if any(is_privileged(m) for m in methods):
+        md += ["Rows marked privileged see the whole world, not a camera; the expert is also what keeps a world, "
+               "so its figure is an upper reference, not a competitor's.", ""]
+    kinds = _groups(frame)
+    drawn = frame.drop_duplicates(["kind", "world"])
+    md.append(markdown_table(
+        ["", *(k for k, _ in kinds)],
+        [["worlds drawn / kept", *(f"{len(drawn) if k == ALL else int((drawn.kind == k).sum())} / "
+                                   f"{len(g.drop_duplicates(['kind', 'world']))}" for k, g in kinds)],
+         *([m + (" (privileged)" if is_privileged(m) else ""),
+            *(fmt_rate(*success(g, m)) if success(g, m)[1] else "-" for _, g in kinds)] for m in methods)]))
+    first = methods[0]
+    if len(methods) > 1:
+        tests = []
+        for other in methods[1:]:
+            for k, g in kinds:
+                only_a, only_b, p = paired(g, first, other)
+                tests.append([f"{first} vs {other}", k, only_a, only_b, f"{p:.3g}"])
+        md += ["", "Paired exact McNemar tests (worlds where only one of the two succeeded):", "",
+               markdown_table(["comparison", "kind", f"only {first}", "only other", "p"], tests)]
+    return "\n".join(md) + "\n"
+
+
+def plot_worlds(frame: pd.DataFrame, methods: list[str], out_png: Path) -> Path:
+    """Grouped bars: success % per kind (and pooled) for each method, Wilson 95 % whiskers."""
+    kinds = _groups(frame)
+    width = 0.8 / len(methods)
+    fig, ax = plt.subplots(figsize=(2.0 + 0.45 * len(kinds) * len(methods), 4.6))
+    for i, m in enumerate(methods):
+        x = np.arange(len(kinds)) + (i - (len(methods) - 1) / 2) * width
+        rates, lows, highs = [], [], []
+        for _, g in kinds:
+            k, n = success(g, m)
+            lo, hi = wilson_interval(k, n) if n else (np.nan, np.nan)
+            rate = 100 * k / n if n else np.nan
+            rates.append(rate)
+            lows.append(rate - 100 * lo)
+            highs.append(100 * hi - rate)
+        ax.bar(x, rates, width, label=m + (" (privileged)" if is_privileged(m) else ""))
+        ax.errorbar(x, rates, yerr=[lows, highs], fmt="none", ecolor="black", capsize=2, lw=0.8)
+    ax.set_xticks(np.arange(len(kinds)), [k for k, _ in kinds])
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("success % (Wilson 95 %)")
+    ax.set_title("validation worlds, one episode each")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=min(len(methods), 4), frameon=False)
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=120)
+    plt.close(fig)
+    return out_png
