@@ -1,6 +1,7 @@
 """How near a tie a policy's choices are in flight, and what any lower precision does to them.
 
     python benchmarks/int8_ties.py --method dagger-ensemble --episodes 6
+    python benchmarks/int8_ties.py --method dagger --weights runs/train/RUN/selected.pt
 
 Flies the policy (torch) on training worlds (generator seed 1, the paper's three kinds,
 ``--episodes`` each) and records every decision's depth frame and state features. On those
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -67,10 +69,12 @@ def onnx_logits(path, depth: np.ndarray, features: np.ndarray) -> np.ndarray:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--method", default="dagger-ensemble")
+    ap.add_argument("--weights", default=None, help="a policy file of the method's instead of the shipped one")
     ap.add_argument("--episodes", type=int, default=6, help="episodes per world")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    recorder = Recorder(make_method(args.method, options={}))
+    options = {} if args.weights is None else {"weights": args.weights}
+    recorder = Recorder(make_method(args.method, options=options))
     t0, outcomes = time.perf_counter(), Counter()
     for kind in ("city", "line-cruising", "valley"):
         scene, mission = make_world(kind, 1)
@@ -81,7 +85,7 @@ def main() -> None:
     print(f"{args.method}: {len(depth)} recorded states from {sum(outcomes.values())} episodes "
           f"({dict(outcomes)}), {time.perf_counter() - t0:.0f} s\n")
 
-    encoder, actor, _, _, _ = ex.policy_parts(args.method)
+    encoder, actor, _, _, _ = ex.policy_parts(args.method, None if args.weights is None else Path(args.weights))
     with torch.no_grad():
         latent = torch.cat([encoder.eval()(torch.from_numpy(np.nan_to_num(depth[i:i + 32], nan=0.0)))
                             for i in range(0, len(depth), 32)])
@@ -90,7 +94,7 @@ def main() -> None:
         coarse = {dtype: actor.to(dtype)(state.to(dtype)).float().numpy()
                   for dtype in (torch.float16, torch.bfloat16)}
         actor.float()
-    folder = export_dir(args.method, None, int8=True)
+    folder = export_dir(args.method, args.weights, int8=True)
     int8 = onnx_logits(folder / "policy-int8.onnx", depth, features)
     rows = {"onnxruntime fp32": onnx_logits(folder / "policy.onnx", depth, features),
             "onnxruntime int8": int8,

@@ -72,12 +72,14 @@ def compare(
             written += training_reports(training, out)
         out_console.print((out / "table2.md").read_text())
     if worlds:
-        from fwcli.evaluate.worlds import fly_worlds
+        from fwcli.evaluate.worlds import fly_worlds, missing
         from fwcli.report.worlds import plot_worlds, worlds_table
 
         out.mkdir(parents=True, exist_ok=True)
+        todo = len(missing(list(kinds), worlds, method_list, out / "worlds.csv"))
         with progress() as bar:
-            task = bar.add_task(f"validation worlds ({len(method_list)} methods each)", total=worlds * len(kinds))
+            task = bar.add_task(f"validation worlds ({len(method_list)} methods each)", total=worlds * len(kinds),
+                                completed=worlds * len(kinds) - todo)
             frame = fly_worlds(list(kinds), worlds, method_list, seed, out / "worlds.csv", workers, depth_source,
                                on_world=lambda _rows: bar.advance(task))
         frame = frame.assign(method=frame.method.map(shown))

@@ -75,19 +75,20 @@ def _task(args: tuple[str, int, tuple[str, ...], int, str]) -> list[dict]:
     return fly_world(*args)
 
 
+def missing(kinds: list[str], count: int, methods: list[str], out_csv: Path) -> list[tuple[str, int, tuple[str, ...]]]:
+    """(kind, world, the methods it lacks) of every world of the run that ``out_csv`` lacks a row of."""
+    done = pd.read_csv(out_csv) if out_csv.is_file() else pd.DataFrame(columns=COLUMNS)
+    have = set(zip(done.kind, done.world, done.method, strict=True))
+    lacking = [(kind, n, tuple(m for m in methods if (kind, n, m) not in have)) for kind in kinds for n in range(count)]
+    return [t for t in lacking if t[2]]
+
+
 def fly_worlds(kinds: list[str], count: int, methods: list[str], seed: int, out_csv: Path, workers: int = 1,
                depth_source: str = "oracle", on_world: Callable[[list[dict]], None] | None = None) -> pd.DataFrame:
     """``count`` validation worlds of each of ``kinds``, every method in each; resumes from the
     rows already in ``out_csv`` (a world flies only the methods it lacks there). Returns every
     row asked for, in the order of kinds, worlds and methods."""
-    done = pd.read_csv(out_csv) if out_csv.is_file() else pd.DataFrame(columns=COLUMNS)
-    have = set(zip(done.kind, done.world, done.method, strict=True))
-    tasks = []
-    for kind in kinds:
-        for n in range(count):
-            missing = tuple(m for m in methods if (kind, n, m) not in have)
-            if missing:
-                tasks.append((kind, n, missing, seed, depth_source))
+    tasks = [(kind, n, lacking, seed, depth_source) for kind, n, lacking in missing(kinds, count, methods, out_csv)]
 
     def record(rows: list[dict]) -> None:
         frame = pd.DataFrame(rows).reindex(columns=COLUMNS)
