@@ -112,6 +112,7 @@ def test_bad_fine_tuning_options_are_one_line_errors(cli, tmp_path):
                        (("--method", "dagger", "--teacher", "dagger", "--label-temperature", "2"),
                         "a --teacher's choice is the label itself"),
                        (("--method", "dagger", "--teacher", "ipo", "--memory"), "reads a state without it"),
+                       (("--method", "dagger", "--teacher", "ddpg"), "only our actor-critic students"),
                        (("--method", "dagger", "--teacher", str(tmp_path / "nothing")), "--teacher "),
                        (("--method", "dagger", "--teacher", "dagger", "--encoder", str(other)),
                         "--teacher dagger reads another encoder")):

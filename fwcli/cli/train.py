@@ -81,6 +81,8 @@ def train(
         if label_temperature is not None:
             raise UserError("--label-temperature weighs the expert's costs; a --teacher's choice is the label itself")
         teacher_config = read_manifest(policy_stem(teacher, option="--teacher "))["config"]
+        if "sb3" in teacher_config:
+            raise UserError(f"--teacher {teacher}: only our actor-critic students (dagger, ipo, ppo, their ensembles) teach")
         for flag, wanted in (("memory", memory), ("geometry", geometry)):
             if wanted and not teacher_config.get(flag):
                 raise UserError(f"--{flag}: the --teacher {teacher} reads a state without it; the student reads its teacher's")

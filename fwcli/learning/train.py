@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from fwcli.cluster import LOCAL, Backend
 from fwcli.learning.worlds import TRAIN_SEEDS, WORLD_MODES, stream_kinds
 from fwcli.perception.weights import beside, read_manifest
 from fwcli.world.generators import SCENE_KINDS
+
+if TYPE_CHECKING:
+    from torch import nn
 
 
 def policy_stem(ref: str, option: str = "--init ") -> Path:
@@ -25,7 +29,7 @@ def policy_stem(ref: str, option: str = "--init ") -> Path:
     raise UserError(f"{option}{ref}: neither a shipped policy nor a policy file (with its .json beside it)")
 
 
-def load_teacher(ref: str, stem: Path):
+def load_teacher(ref: str, stem: Path) -> tuple[nn.Module, bool, bool, dict]:
     """A distillation teacher at ``stem``: its actor (one actor-critic or an ensemble), whether its
     state has memory and geometry, and its record for the manifest."""
     from fwcli.errors import UserError
