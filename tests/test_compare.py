@@ -235,3 +235,18 @@ def test_table2_marks_a_policy_trained_on_the_shipped_scenes(tmp_path):
     write_comparison({("ipo", "valley"): runs[("ipo", "valley")]}, ["ipo"], ["valley"], tmp_path)
     rows = [line for line in (tmp_path / "table2.md").read_text().splitlines() if line.startswith("| ipo")]
     assert rows[0] == "| ipo | 66.7 [20.8, 93.9] |"
+
+
+def test_a_run_in_a_directory_of_any_name_selects_as_its_own_method(tmp_path):
+    """``fwcli train --out`` may name the run anything: the manifest says what trained it."""
+    from fwcli.learning.select import run_method
+    from fwcli.perception.weights import save_weights
+
+    run = tmp_path / "distill-s3"
+    run.mkdir()
+    save_weights(torch.nn.Linear(1, 1), run / "policy", {"method": "dagger"})
+    assert run_method(run) == "dagger"
+    other = tmp_path / "ppo-ent0.01-s2"
+    other.mkdir()
+    save_weights(torch.nn.Linear(1, 1), other / "policy", {})  # no method recorded (ipo, ppo): the name's
+    assert run_method(other) == "ppo"

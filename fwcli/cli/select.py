@@ -27,14 +27,14 @@ def select(
 
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of
-    from fwcli.learning.select import KINDS, candidates, select_checkpoint
+    from fwcli.learning.select import KINDS, candidates, run_method, select_checkpoint
 
     if not run.is_dir():
         raise UserError(f"{run}: no such training run")
     if ship_as is not None and not re.fullmatch(r"[a-z0-9][a-z0-9.-]*", ship_as):
         raise UserError(f"--ship-as {ship_as!r}: a method name is lowercase letters, digits, '.' and '-'")
     tag = run.name.rpartition("-s")[0] or run.name
-    base = tag.split("-")[0]
+    base = run_method(run)
     n = len(candidates(run)) * len(KINDS) * episodes
     with progress() as bar:
         task = bar.add_task(f"validating {run.name}", total=n)
