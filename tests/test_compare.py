@@ -244,9 +244,9 @@ def test_a_run_in_a_directory_of_any_name_selects_as_its_own_method(tmp_path):
 
     run = tmp_path / "distill-s3"
     run.mkdir()
-    save_weights(torch.nn.Linear(1, 1), run / "policy", {"method": "dagger"})
+    save_weights(torch.nn.Linear(1, 1), run / "policy", {"config": {}, "method": "dagger"})
     assert run_method(run) == "dagger"
     other = tmp_path / "ppo-ent0.01-s2"
     other.mkdir()
-    save_weights(torch.nn.Linear(1, 1), other / "policy", {})  # no method recorded (ipo, ppo): the name's
+    save_weights(torch.nn.Linear(1, 1), other / "policy", {"config": {}})  # no method recorded (ipo, ppo): the name's
     assert run_method(other) == "ppo"
