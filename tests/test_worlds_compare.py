@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from fwcli.evaluate.metrics import wilson_interval
-from fwcli.evaluate.worlds import COLUMNS, fly_worlds, world_seed
+from fwcli.learning.validation_worlds import COLUMNS, fly_worlds, world_seed
 from fwcli.learning.worlds import VALIDATION_RANGE, partition
 from fwcli.report.worlds import paired, worlds_table
 

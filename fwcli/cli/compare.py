@@ -72,7 +72,7 @@ def compare(
             written += training_reports(training, out)
         out_console.print((out / "table2.md").read_text())
     if worlds:
-        from fwcli.evaluate.worlds import fly_worlds, missing
+        from fwcli.learning.validation_worlds import fly_worlds, missing
         from fwcli.report.worlds import plot_worlds, worlds_table
 
         out.mkdir(parents=True, exist_ok=True)
