@@ -28,6 +28,7 @@ def main() -> None:
     weights = None if args.weights is None else Path(args.weights)
     options = ex.policy_parts(args.method, weights)[4]
     encoder = lambda n: n.startswith("/encoder/")  # noqa: E731
+    stage3 = lambda n: "/encoder/stages/stages.3/" in n  # noqa: E731
     variants = {
         "everything": (lambda n: True, False),
         "everything but the star products (Mul)": (lambda n: not n.endswith("/Mul"), False),
@@ -37,8 +38,8 @@ def main() -> None:
             (lambda n: encoder(n) and "/encoder/stem" not in n and "/stages.0/" not in n, True),
         "stages 2 and 3 only (shipped)": (ex.in_int8_stages, False),
         "stages 2 and 3, per-channel weights": (ex.in_int8_stages, True),
-        "stage 3 only": (lambda n: "/encoder/stages/stages.3/" in n, False),
-        "stage 3 only, per-channel weights": (lambda n: "/encoder/stages/stages.3/" in n, True),
+        "stage 3 only": (stage3, False),
+        "stage 3 only, per-channel weights": (stage3, True),
     }
     frames = ex.check_frames(args.frames)
     source = export_dir(args.method, args.weights, int8=False)

@@ -80,7 +80,8 @@ def train(
             raise UserError("--teacher applies to --method dagger only")
         if label_temperature is not None:
             raise UserError("--label-temperature weighs the expert's costs; a --teacher's choice is the label itself")
-        teacher_config = read_manifest(policy_stem(teacher, option="--teacher "))["config"]
+        teacher_stem = policy_stem(teacher, option="--teacher ")
+        teacher_config = read_manifest(teacher_stem)["config"]
         if "sb3" in teacher_config:
             raise UserError(f"--teacher {teacher}: only our actor-critic students (dagger, ipo, ppo, their ensembles) teach")
         for flag, wanted in (("memory", memory), ("geometry", geometry)):
@@ -104,7 +105,7 @@ def train(
     if teacher is None:
         training_encoder(encoder, init_stem)  # an unknown or mismatched encoder: one line, before any work
     else:
-        training_encoder(encoder, policy_stem(teacher, option="--teacher "), option="--teacher")
+        training_encoder(encoder, teacher_stem, option="--teacher")
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
                   hard_labels=label_temperature == 0, geometry=geometry, distilled=teacher is not None)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)

@@ -52,17 +52,17 @@ def fly_world(kind: str, n: int, methods: tuple[str, ...], seed: int, depth_sour
     from fwcli.simulation import Simulation, episode_spec
     from fwcli.world.stream import stream_world
 
-    world = stream_world(kind, world_seed(kind, n))
+    seed_of_world = world_seed(kind, n)
+    world = stream_world(kind, seed_of_world)
     sim = Simulation(world.scene, world.mission, depth_source=depth_source, noise=cond.noise({}, depth_source))
     verdict = check_flyable(world, sim)
-    base = {"kind": kind, "world": n, "world_seed": world_seed(kind, n), "accepted": verdict.accepted,
+    base = {"kind": kind, "world": n, "world_seed": seed_of_world, "accepted": verdict.accepted,
             "reason": verdict.reason}
+    if not verdict.accepted:
+        return [{**base, "method": name} for name in methods]
     rows = []
     spec = episode_spec(world.mission, 1, seed)
     for name in methods:
-        if not verdict.accepted:
-            rows.append({**base, "method": name})
-            continue
         if name not in _METHODS:
             _METHODS[name] = make_method(name)
         rec = run_episode(sim, _METHODS[name], spec, seed).row
@@ -103,9 +103,6 @@ def fly_worlds(kinds: list[str], count: int, methods: list[str], seed: int, out_
         with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
             for rows in pool.map(_task, tasks, chunksize=1):
                 record(rows)
-    rows = pd.read_csv(out_csv)
-    rows = rows[rows.kind.isin(kinds) & (rows.world < count) & rows.method.isin(methods)]
-    order = {(k, n, m): i for i, (k, n, m) in enumerate((k, n, m) for k in kinds for n in range(count)
-                                                        for m in methods)}
-    key = [order[(k, n, m)] for k, n, m in zip(rows.kind, rows.world, rows.method, strict=True)]
-    return rows.assign(_order=key).sort_values("_order").drop(columns="_order").reset_index(drop=True)
+    asked = pd.DataFrame([(k, n, m) for k in kinds for n in range(count) for m in methods],
+                         columns=["kind", "world", "method"])
+    return asked.merge(pd.read_csv(out_csv), on=["kind", "world", "method"], how="left")[COLUMNS]  # asked's order
