@@ -70,3 +70,78 @@ def test_bad_worlds_options_are_one_line_errors(cli, tmp_path):
         assert r.code == 2, (args, r.err)
         assert says in r.err, r.err
     assert not (tmp_path / "c").exists()
+
+
+def test_the_spread_over_training_seeds_is_each_seeds_rate_and_their_mean():
+    rows = []
+    # 4 city worlds kept: 'R s0' flies 3 of them, 'R s1' 1; 'A' (a method) all 4.
+    for w in range(4):
+        rows += [("city", w, True, "A", "success"), ("city", w, True, "R s0", "success" if w < 3 else "collision"),
+                 ("city", w, True, "R s1", "success" if w == 0 else "timeout")]
+    text = worlds_table(frame(rows), ["A", "R s0", "R s1"],
+                        {"R s0": "/runs/R-s0/selected", "R s1": "/runs/R-s1/policy"})
+    # Seeds at 75 % and 25 %: mean 50, range 25-75, per kind and pooled.
+    assert "| recipe | seeds | city | all kinds |" in text
+    assert "| R | 2 | 50.0 (25-75) | 50.0 (25-75) |" in text
+    assert "- R s0: /runs/R-s0/selected" in text and "| A vs R s1 | city | 3 | 0 | 0.25 |" in text
+    # A method is not a seed: 'A' has no row in the spread table.
+    assert "| A | 1 |" not in text
+    # A method named as the recipe is one of its seeds (the shipped policy is a training run's).
+    rows += [("city", w, True, "R", "success" if w < 2 else "collision") for w in range(4)]
+    text = worlds_table(frame(rows), ["A", "R", "R s0", "R s1"])
+    assert "| R | 3 | 50.0 (25-75) | 50.0 (25-75) |" in text  # 50, 75, 25
+
+
+def training_folder(root, runs: dict[str, bool]) -> None:
+    """Training runs named as fwcli train names them, each a copy of the shipped IPO policy;
+    ``runs``: {run name: whether `fwcli select` chose a checkpoint}. One unfinished run besides."""
+    import shutil
+
+    from fwcli.models import POLICY_DIR
+
+    for name, selected in runs.items():
+        run = root / name
+        run.mkdir(parents=True)
+        (run / "log.csv").write_text("episodes,steps,successes,batch_episodes,success_rate,mean_return,wall_s\n"
+                                     "20,900,5,20,0.25,10.0,12.0\n40,1800,10,20,0.5,20.0,24.0\n")
+        for stem in ("policy", *(["selected"] if selected else [])):
+            shutil.copy(POLICY_DIR / "ipo.pt", run / f"{stem}.pt")
+            shutil.copy(POLICY_DIR / "ipo.json", run / f"{stem}.json")
+    (root / "ipo-late-s9").mkdir()
+    (root / "ipo-late-s9" / "log.csv").write_text("episodes\n")  # still training: no policy.json
+
+
+def test_training_runs_fly_as_tag_and_seed_with_the_checkpoint_chosen(tmp_path):
+    from fwcli.learning.validation_worlds import Flier, training_fliers
+
+    training_folder(tmp_path, {"ipo-stream-s1": True, "ipo-stream-s0": False, "ppo-stream-s0": False,
+                               "ipo-s0": False})
+    # ipo-s0 holds the shipped IPO's own weights: its rows are the method's, it does not fly twice.
+    fliers = training_fliers(tmp_path, ["ipo", "mpp"])
+    assert fliers == [Flier("ipo-stream s0", "ipo", str((tmp_path / "ipo-stream-s0" / "policy").resolve())),
+                      Flier("ipo-stream s1", "ipo", str((tmp_path / "ipo-stream-s1" / "selected").resolve()))]
+    # The shipped weights under a run's label fly what the method flies by name, world by world.
+    got = fly_worlds(["open"], 1, ["ipo", fliers[1]], 0, tmp_path / "w.csv")
+    assert list(got.method) == ["ipo", "ipo-stream s1"]
+    assert got.outcome.iloc[0] == got.outcome.iloc[1] and got.path_length_m.iloc[0] == got.path_length_m.iloc[1]
+
+
+def test_compare_flies_training_runs_on_the_worlds_and_reports_their_spread(cli, tmp_path):
+    training_folder(tmp_path / "train", {"ipo-stream-s0": False, "ipo-stream-s1": False})
+    out = tmp_path / "c"
+    r = cli("compare", "--scenes", "", "--methods", "ipo", "--worlds", "1", "--world-kinds", "open",
+            "--training", str(tmp_path / "train"), "--out", str(out))
+    assert r.code == 0, r.err
+    rows = pd.read_csv(out / "worlds.csv")
+    assert sorted(rows.method) == ["ipo", "ipo-stream s0", "ipo-stream s1"]
+    assert rows.outcome.nunique() == 1  # three copies of one policy, one world
+    k = int((rows.outcome == "success").iloc[0])
+    text = (out / "worlds.md").read_text()
+    assert f"| ipo-stream | 2 | {100.0 * k:.1f} ({100 * k}-{100 * k}) |" in text
+    assert (out / "worlds.png").is_file() and (out / "training.md").is_file()
+    empty = tmp_path / "none"
+    empty.mkdir()
+    r = cli("compare", "--scenes", "", "--methods", "mpp", "--worlds", "1", "--training", str(empty),
+            "--out", str(tmp_path / "d"))
+    assert r.code == 2 and "no finished run" in r.err and len(r.err.strip().splitlines()) == 1
+    assert not (tmp_path / "d").exists()

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from fwcli.cli.common import WORKERS_HELP, AddressOption, BackendOption, err_console, on_interrupt, out_console
 from fwcli.methods.registry import method_names, trainable_methods
+
+if TYPE_CHECKING:
+    from fwcli.learning.validation_worlds import Flier
 
 # The paper's Table II: its six learned methods, and the planner.
 DEFAULT_METHODS = ",".join([*trainable_methods(), "mpp"])
@@ -26,7 +29,7 @@ def compare(
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
     worlds: Annotated[int, typer.Option(help="Also fly this many fresh worlds of each --world-kinds kind from the validation partition (never trained on; kept when the expert flies them), one episode each, every method paired world by world: worlds.md / .csv / .png. With --worlds, --scenes may be empty.", min=0, max=100)] = 0,
     world_kinds: Annotated[str, typer.Option(help="The stream kinds --worlds draws (the hard tier's too: city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley,open,field",
-    training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds).", file_okay=False)] = None,
+    training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds); with --worlds, every finished run of a compared method also flies the worlds, as 'TAG sSEED', and each recipe's spread over seeds is reported.", file_okay=False)] = None,
 ) -> None:
     """Every method on every scene, the same episodes: the paper's Table II.
 
@@ -52,14 +55,15 @@ def compare(
     kinds = parse_kinds(world_kinds)
     if worlds and backend != "local":
         raise UserError("--worlds flies in local worker processes; drop --backend, or fly the worlds in a run of their own")
-    if training is not None and not scene_list:
-        raise UserError("--training flies every seed on the --scenes; give at least one")
+    if training is not None and not (scene_list or worlds):
+        raise UserError("--training flies every seed on the --scenes or --worlds; give one of them")
     if len(set(method_list)) < len(method_list) or len(set(scene_list)) < len(scene_list):
         raise UserError("--scenes and --methods must not name the same one twice")
     check_output_dir(out, "--out")
     c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source, Backend(backend, address))
     with err_console.status("checking scenes, missions and methods"):
         c.check()  # everything is refused before anything flies
+        seeds = world_seeds(training, method_list) if worlds and training is not None else []
     on_interrupt(lambda: f"finished runs are kept under {out}; the same command carries on from them: {command()}")
     shown = {m: plugins.short(m) if plugins.is_reference(m) else m for m in method_list}  # tables name plug-ins short
     written = []
@@ -68,23 +72,41 @@ def compare(
         seed_runs = None if training is None else fly_seeds(c, training, runs, log=err_console.print)
         runs = {(shown[m], s): path for (m, s), path in runs.items()}
         written += write_comparison(runs, list(shown.values()), scene_list, out, seed_runs)
-        if training is not None:
-            written += training_reports(training, out)
         out_console.print((out / "table2.md").read_text())
     if worlds:
-        from fwcli.learning.validation_worlds import fly_worlds, missing
+        from fwcli.learning.validation_worlds import Flier, fly_worlds, missing
         from fwcli.report.worlds import plot_worlds, worlds_table
 
+        fliers = [Flier(m, m) for m in method_list] + seeds
         out.mkdir(parents=True, exist_ok=True)
-        todo = len(missing(list(kinds), worlds, method_list, out / "worlds.csv"))
+        todo = len(missing(list(kinds), worlds, fliers, out / "worlds.csv"))
         with progress() as bar:
-            task = bar.add_task(f"validation worlds ({len(method_list)} methods each)", total=worlds * len(kinds),
+            task = bar.add_task(f"validation worlds ({len(fliers)} policies each)", total=worlds * len(kinds),
                                 completed=worlds * len(kinds) - todo)
-            frame = fly_worlds(list(kinds), worlds, method_list, seed, out / "worlds.csv", workers, depth_source,
+            frame = fly_worlds(list(kinds), worlds, fliers, seed, out / "worlds.csv", workers, depth_source,
                                on_world=lambda _rows: bar.advance(task))
-        frame = frame.assign(method=frame.method.map(shown))
-        (out / "worlds.md").write_text(worlds_table(frame, list(shown.values())))
-        written += [out / "worlds.md", out / "worlds.csv", plot_worlds(frame, list(shown.values()), out / "worlds.png")]
+        named = shown | {f.label: f.label for f in seeds}
+        frame = frame.assign(method=frame.method.map(named))
+        labels = [named[f.label] for f in fliers]
+        (out / "worlds.md").write_text(worlds_table(frame, labels, {f.label: f.weights for f in seeds}))
+        written += [out / "worlds.md", out / "worlds.csv", plot_worlds(frame, labels, out / "worlds.png")]
         out_console.print((out / "worlds.md").read_text())
+    if training is not None:
+        written += training_reports(training, out)
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
 
+
+def world_seeds(training: Path, methods: list[str]) -> list[Flier]:
+    """The training runs that fly the worlds beside the methods; each policy loads once here, so
+    a broken run is refused before anything flies."""
+    from fwcli.errors import UserError
+    from fwcli.learning.validation_worlds import training_fliers
+    from fwcli.methods.registry import make_method
+
+    seeds = training_fliers(training, methods)
+    if not seeds:
+        raise UserError(f"--training {training}: no finished run (TAG-sSEED with policy.json) of "
+                        f"{', '.join(methods)} to fly on the worlds")
+    for f in seeds:
+        make_method(f.method, options={"weights": f.weights})
+    return seeds

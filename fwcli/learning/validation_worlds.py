@@ -8,7 +8,9 @@ own, when the expert flies its first episode (``check_flyable``); every method t
 second (another start jitter), so methods are paired world by world, as episodes are on a scene.
 
 Rows are appended to ``worlds.csv`` as each world ends, so a stopped run carries on with the
-worlds and methods it lacks; the rows are the same for any number of workers.
+worlds and methods it lacks; the rows are the same for any number of workers. A row's ``method``
+is what flew it: a method's name (its shipped weights), or a training run's label, 'TAG sSEED'
+(``training_fliers``: every seed of a recipe, for the spread over training seeds).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
@@ -32,6 +35,37 @@ COLUMNS = ["kind", "world", "world_seed", "accepted", "reason", "method", "episo
 """Of ``worlds.csv``: each a function of the seeds (no timing)."""
 
 
+@dataclass(frozen=True)
+class Flier:
+    """What flies one ``method`` label of worlds.csv: a method, with the shipped weights or a file's."""
+
+    label: str
+    method: str
+    weights: str | None = None
+
+
+def training_fliers(training: Path, methods: list[str]) -> list[Flier]:
+    """Every finished run in ``training`` (TAG-sSEED) of one of ``methods`` (by its manifest), as
+    'RECIPE sSEED' flying the checkpoint ``fwcli select`` chose, else its final policy. RECIPE is
+    the name the run's tag ships as (``method_of``); a run whose weights are the shipped ones of
+    that name is left out, its rows being the method's own."""
+    from fwcli.learning.runs import finished_runs, method_of
+    from fwcli.learning.select import run_method
+    from fwcli.methods.registry import policy_manifest
+    from fwcli.perception.weights import read_manifest
+
+    fliers = []
+    for tag, seed, run_dir in finished_runs(training):
+        if run_method(run_dir) not in methods:
+            continue
+        stem = (run_dir / ("selected" if (run_dir / "selected.json").is_file() else "policy")).resolve()
+        shipped = policy_manifest(method_of(tag))
+        if shipped is not None and shipped["weights_sha256"] == read_manifest(stem)["weights_sha256"]:
+            continue
+        fliers.append(Flier(f"{method_of(tag)} s{seed}", run_method(run_dir), str(stem)))
+    return fliers
+
+
 def world_seed(kind: str, n: int) -> int:
     if not 0 <= n < WORLDS_PER_KIND:
         raise ValueError(f"a kind has {WORLDS_PER_KIND} validation worlds, asked for number {n}")
@@ -39,11 +73,11 @@ def world_seed(kind: str, n: int) -> int:
 
 
 _METHODS: dict[str, Method] = {}
-"""A worker's methods, built once (a policy's weights and encoder load once per process)."""
+"""A worker's methods by label, built once (a policy's weights and encoder load once per process)."""
 
 
-def fly_world(kind: str, n: int, methods: tuple[str, ...], seed: int, depth_source: str = "oracle") -> list[dict]:
-    """One row per method: world ``n`` of ``kind``, kept or not, and each method's outcome on its
+def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_source: str = "oracle") -> list[dict]:
+    """One row per flier: world ``n`` of ``kind``, kept or not, and each flier's outcome on its
     second episode (randomised by ``seed``) when kept."""
     from fwcli.evaluate import conditions as cond
     from fwcli.evaluate.episode import run_episode
@@ -59,35 +93,42 @@ def fly_world(kind: str, n: int, methods: tuple[str, ...], seed: int, depth_sour
     base = {"kind": kind, "world": n, "world_seed": seed_of_world, "accepted": verdict.accepted,
             "reason": verdict.reason}
     if not verdict.accepted:
-        return [{**base, "method": name} for name in methods]
+        return [{**base, "method": f.label} for f in fliers]
     rows = []
     spec = episode_spec(world.mission, 1, seed)
-    for name in methods:
-        if name not in _METHODS:
-            _METHODS[name] = make_method(name)
-        rec = run_episode(sim, _METHODS[name], spec, seed).row
-        rows.append({**base, "method": name, "episode": spec.index, "path": rec["path"], "outcome": rec["outcome"],
+    for f in fliers:
+        if f.label not in _METHODS:
+            _METHODS[f.label] = make_method(f.method, options=None if f.weights is None else {"weights": f.weights})
+        rec = run_episode(sim, _METHODS[f.label], spec, seed).row
+        rows.append({**base, "method": f.label, "episode": spec.index, "path": rec["path"], "outcome": rec["outcome"],
                      **{k: rec[k] for k in COLUMNS[-3:]}})
     return rows
 
 
-def _task(args: tuple[str, int, tuple[str, ...], int, str]) -> list[dict]:
+def _task(args: tuple[str, int, tuple[Flier, ...], int, str]) -> list[dict]:
     return fly_world(*args)
 
 
-def missing(kinds: list[str], count: int, methods: list[str], out_csv: Path) -> list[tuple[str, int, tuple[str, ...]]]:
-    """(kind, world, the methods it lacks) of every world of the run that ``out_csv`` lacks a row of."""
+def _fliers(methods: list[str | Flier]) -> list[Flier]:
+    return [m if isinstance(m, Flier) else Flier(m, m) for m in methods]
+
+
+def missing(kinds: list[str], count: int, methods: list[str | Flier],
+            out_csv: Path) -> list[tuple[str, int, tuple[Flier, ...]]]:
+    """(kind, world, the fliers it lacks) of every world of the run that ``out_csv`` lacks a row of;
+    a method's name stands for the method with its shipped weights."""
     done = pd.read_csv(out_csv) if out_csv.is_file() else pd.DataFrame(columns=COLUMNS)
     have = set(zip(done.kind, done.world, done.method, strict=True))
-    lacking = [(kind, n, tuple(m for m in methods if (kind, n, m) not in have)) for kind in kinds for n in range(count)]
+    lacking = [(kind, n, tuple(f for f in _fliers(methods) if (kind, n, f.label) not in have))
+               for kind in kinds for n in range(count)]
     return [t for t in lacking if t[2]]
 
 
-def fly_worlds(kinds: list[str], count: int, methods: list[str], seed: int, out_csv: Path, workers: int = 1,
+def fly_worlds(kinds: list[str], count: int, methods: list[str | Flier], seed: int, out_csv: Path, workers: int = 1,
                depth_source: str = "oracle", on_world: Callable[[list[dict]], None] | None = None) -> pd.DataFrame:
-    """``count`` validation worlds of each of ``kinds``, every method in each; resumes from the
-    rows already in ``out_csv`` (a world flies only the methods it lacks there). Returns every
-    row asked for, in the order of kinds, worlds and methods."""
+    """``count`` validation worlds of each of ``kinds``, every method (a name, or a ``Flier``) in
+    each; resumes from the rows already in ``out_csv`` (a world flies only the labels it lacks
+    there). Returns every row asked for, in the order of kinds, worlds and methods."""
     tasks = [(kind, n, lacking, seed, depth_source) for kind, n, lacking in missing(kinds, count, methods, out_csv)]
 
     def record(rows: list[dict]) -> None:
@@ -103,6 +144,6 @@ def fly_worlds(kinds: list[str], count: int, methods: list[str], seed: int, out_
         with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
             for rows in pool.map(_task, tasks, chunksize=1):
                 record(rows)
-    asked = pd.DataFrame([(k, n, m) for k in kinds for n in range(count) for m in methods],
+    asked = pd.DataFrame([(k, n, f.label) for k in kinds for n in range(count) for f in _fliers(methods)],
                          columns=["kind", "world", "method"])
     return asked.merge(pd.read_csv(out_csv), on=["kind", "world", "method"], how="left")[COLUMNS]  # asked's order

@@ -160,7 +160,7 @@ def training_reports(training: Path, out: Path) -> list[Path]:
     logs = {f"{tag}#{seed}": run_dir / "log.csv" for tag, seed, run_dir in found}
     if not logs:
         return []
-    title = "training on worlds of seeds 1-3 (mean, min-max over seeds)"
+    title = "training (mean, min-max over seeds)"
     written = write_training_table(found, out)
     written.append(plot_reward_curves(logs, out / "training_curves.png", title))
     ablation = {k: v for k, v in logs.items() if k.split("#")[0] == "ipo" or k.startswith(("ppo-ent", "ipo-ent"))}

@@ -1,5 +1,6 @@
 """The validation worlds' table and plot (``fwcli compare --worlds``): each method's success per
-kind of world, pooled over the worlds kept, paired world by world."""
+kind of world, pooled over the worlds kept, paired world by world; and with training runs, the
+spread of a recipe's success over its training seeds."""
 
 from __future__ import annotations
 
@@ -39,9 +40,28 @@ def paired(g: pd.DataFrame, a: str, b: str) -> tuple[int, int, float]:
     return only_a, only_b, 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
 
 
-def worlds_table(frame: pd.DataFrame, methods: list[str]) -> str:
+def seed_groups(labels: list[str]) -> dict[str, list[str]]:
+    """{recipe: its labels}, of the training runs' labels 'RECIPE sSEED' among ``labels``; a
+    method named as the recipe (its shipped policy, another seed of it) is among them, first."""
+    groups: dict[str, list[str]] = {}
+    for label in labels:
+        recipe, sep, seed = label.rpartition(" s")
+        if sep and seed.isdigit():
+            groups.setdefault(recipe, [recipe] if recipe in labels else []).append(label)
+    return groups
+
+
+def spread(g: pd.DataFrame, labels: list[str]) -> tuple[float, float, float]:
+    """Mean, min and max over seeds of the seeds' success % in ``g``."""
+    rates = [100 * k / n for k, n in (success(g, label) for label in labels) if n]
+    return (float(np.mean(rates)), min(rates), max(rates)) if rates else (np.nan, np.nan, np.nan)
+
+
+def worlds_table(frame: pd.DataFrame, methods: list[str], sources: dict[str, str] | None = None) -> str:
     """Markdown: worlds drawn and kept per kind, each method's success % (Wilson 95 %) over the
-    kept ones, and McNemar tests of the first method against each other one."""
+    kept ones, McNemar tests of the first method against each other one, and, for training runs
+    among them ('TAG sSEED'), each recipe's mean and range over its seeds (``sources``: the
+    weights each flew)."""
     md = ["# Validation worlds, by kind", "",
           "Fresh worlds of the validation partition (never trained on), one episode each: kept when the expert "
           "flies the world's first episode, as the training stream keeps its own; every method flies its second. "
@@ -66,31 +86,54 @@ def worlds_table(frame: pd.DataFrame, methods: list[str]) -> str:
                 tests.append([f"{first} vs {other}", k, only_a, only_b, f"{p:.3g}"])
         md += ["", "Paired exact McNemar tests (worlds where only one of the two succeeded):", "",
                markdown_table(["comparison", "kind", f"only {first}", "only other", "p"], tests)]
+    groups = seed_groups(methods)
+    if groups:
+        md += ["", "Over training seeds (each run's policy on the same worlds; a recipe named as a method counts "
+               "that method's own policy as one of them): mean success % (min-max).", "",
+               markdown_table(["recipe", "seeds", *(k for k, _ in kinds)],
+                              [[tag, len(labels), *(_fmt_spread(spread(g, labels)) for _, g in kinds)]
+                               for tag, labels in groups.items()])]
+    if sources:
+        md += ["", "Training runs flown (the checkpoint `fwcli select` chose, else the final policy):", "",
+               *(f"- {label}: {path}" for label, path in sources.items())]
     return "\n".join(md) + "\n"
 
 
+def _fmt_spread(s: tuple[float, float, float]) -> str:
+    return "-" if np.isnan(s[0]) else f"{s[0]:.1f} ({s[1]:.0f}-{s[2]:.0f})"
+
+
 def plot_worlds(frame: pd.DataFrame, methods: list[str], out_png: Path) -> Path:
-    """Grouped bars: success % per kind (and pooled) for each method, Wilson 95 % whiskers."""
+    """Grouped bars: success % per kind (and pooled) for each method, Wilson 95 % whiskers; a
+    recipe flown over training seeds is one hatched bar, its seeds' mean, whiskers min to max."""
     kinds = _groups(frame)
-    width = 0.8 / len(methods)
-    fig, ax = plt.subplots(figsize=(2.0 + 0.45 * len(kinds) * len(methods), 4.6))
-    for i, m in enumerate(methods):
-        x = np.arange(len(kinds)) + (i - (len(methods) - 1) / 2) * width
+    groups = seed_groups(methods)
+    seeded = {label for labels in groups.values() for label in labels}
+    bars: list[tuple[str, list[str] | None]] = [(m, None) for m in methods if m not in seeded]
+    bars += [(f"{tag} ({len(labels)} seeds)", labels) for tag, labels in groups.items()]
+    width = 0.8 / len(bars)
+    fig, ax = plt.subplots(figsize=(2.0 + 0.45 * len(kinds) * len(bars), 4.6))
+    for i, (m, labels) in enumerate(bars):
+        x = np.arange(len(kinds)) + (i - (len(bars) - 1) / 2) * width
         rates, lows, highs = [], [], []
         for _, g in kinds:
-            k, n = success(g, m)
-            lo, hi = wilson_interval(k, n) if n else (np.nan, np.nan)
-            rate = 100 * k / n if n else np.nan
+            if labels is None:
+                k, n = success(g, m)
+                rate = 100 * k / n if n else np.nan
+                lo, hi = (100 * b for b in wilson_interval(k, n)) if n else (np.nan, np.nan)
+            else:
+                rate, lo, hi = spread(g, labels)
             rates.append(rate)
-            lows.append(rate - 100 * lo)
-            highs.append(100 * hi - rate)
-        ax.bar(x, rates, width, label=m + (" (privileged)" if is_privileged(m) else ""))
+            lows.append(rate - lo)
+            highs.append(hi - rate)
+        ax.bar(x, rates, width, label=m + (" (privileged)" if is_privileged(m) else ""),
+               hatch=None if labels is None else "//")
         ax.errorbar(x, rates, yerr=[lows, highs], fmt="none", ecolor="black", capsize=2, lw=0.8)
     ax.set_xticks(np.arange(len(kinds)), [k for k, _ in kinds])
     ax.set_ylim(0, 105)
-    ax.set_ylabel("success % (Wilson 95 %)")
+    ax.set_ylabel("success % (Wilson 95 %; seeds: min-max)" if groups else "success % (Wilson 95 %)")
     ax.set_title("validation worlds, one episode each")
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=min(len(methods), 4), frameon=False)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=min(len(bars), 4), frameon=False)
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)
     plt.close(fig)
