@@ -112,7 +112,8 @@ def plot_worlds(frame: pd.DataFrame, methods: list[str], out_png: Path) -> Path:
     bars: list[tuple[str, list[str] | None]] = [(m, None) for m in methods if m not in seeded]
     bars += [(f"{tag} ({len(labels)} seeds)", labels) for tag, labels in groups.items()]
     width = 0.8 / len(bars)
-    fig, ax = plt.subplots(figsize=(2.0 + 0.45 * len(kinds) * len(bars), 4.6))
+    # Wider than 16 in, a page shows it in pieces; past ten bars, tab10's colours repeat.
+    fig, ax = plt.subplots(figsize=(min(2.0 + 0.45 * len(kinds) * len(bars), 16.0), 4.6))
     for i, (m, labels) in enumerate(bars):
         x = np.arange(len(kinds)) + (i - (len(bars) - 1) / 2) * width
         rates, lows, highs = [], [], []
@@ -127,13 +128,13 @@ def plot_worlds(frame: pd.DataFrame, methods: list[str], out_png: Path) -> Path:
             lows.append(rate - lo)
             highs.append(hi - rate)
         ax.bar(x, rates, width, label=m + (" (privileged)" if is_privileged(m) else ""),
-               hatch=None if labels is None else "//")
+               hatch=None if labels is None else "//", color=plt.cm.tab20(i) if len(bars) > 10 else None)
         ax.errorbar(x, rates, yerr=[lows, highs], fmt="none", ecolor="black", capsize=2, lw=0.8)
     ax.set_xticks(np.arange(len(kinds)), [k for k, _ in kinds])
     ax.set_ylim(0, 105)
     ax.set_ylabel("success % (Wilson 95 %; seeds: min-max)" if groups else "success % (Wilson 95 %)")
     ax.set_title("validation worlds, one episode each")
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=min(len(bars), 4), frameon=False)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=min(len(bars), 6), frameon=False)
     fig.tight_layout()
     fig.savefig(out_png, dpi=120)
     plt.close(fig)
