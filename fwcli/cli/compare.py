@@ -29,7 +29,7 @@ def compare(
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
     worlds: Annotated[int, typer.Option(help="Also fly this many fresh worlds of each --world-kinds kind from the validation partition (never trained on; kept when the expert flies them), one episode each, every method paired world by world: worlds.md / .csv / .png. With --worlds, --scenes may be empty.", min=0, max=100)] = 0,
     world_kinds: Annotated[str, typer.Option(help="The stream kinds --worlds draws (the hard tier's too: city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley,open,field",
-    training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds); with --worlds, every finished run of a compared method also flies the worlds, as 'TAG sSEED', and each recipe's spread over seeds is reported.", file_okay=False)] = None,
+    training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds); with --worlds, every finished run of a compared method also flies the worlds, labelled with the name its run ships as and its seed ('ipo s1'), and each recipe's spread over seeds is reported.", file_okay=False)] = None,
 ) -> None:
     """Every method on every scene, the same episodes: the paper's Table II.
 
@@ -63,7 +63,7 @@ def compare(
     c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source, Backend(backend, address))
     with err_console.status("checking scenes, missions and methods"):
         c.check()  # everything is refused before anything flies
-        seeds = world_seeds(training, method_list) if worlds and training is not None else []
+        seeds = seed_fliers(training, method_list) if worlds and training is not None else []
     on_interrupt(lambda: f"finished runs are kept under {out}; the same command carries on from them: {command()}")
     shown = {m: plugins.short(m) if plugins.is_reference(m) else m for m in method_list}  # tables name plug-ins short
     written = []
@@ -96,7 +96,7 @@ def compare(
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
 
 
-def world_seeds(training: Path, methods: list[str]) -> list[Flier]:
+def seed_fliers(training: Path, methods: list[str]) -> list[Flier]:
     """The training runs that fly the worlds beside the methods; each policy loads once here, so
     a broken run is refused before anything flies."""
     from fwcli.errors import UserError

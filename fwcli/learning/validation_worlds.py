@@ -9,7 +9,7 @@ second (another start jitter), so methods are paired world by world, as episodes
 
 Rows are appended to ``worlds.csv`` as each world ends, so a stopped run carries on with the
 worlds and methods it lacks; the rows are the same for any number of workers. A row's ``method``
-is what flew it: a method's name (its shipped weights), or a training run's label, 'TAG sSEED'
+is what flew it: a method's name (its shipped weights), or a training run's label, 'RECIPE sSEED'
 (``training_fliers``: every seed of a recipe, for the spread over training seeds).
 """
 
@@ -56,13 +56,14 @@ def training_fliers(training: Path, methods: list[str]) -> list[Flier]:
 
     fliers = []
     for tag, seed, run_dir in finished_runs(training):
-        if run_method(run_dir) not in methods:
+        method, recipe = run_method(run_dir), method_of(tag)
+        if method not in methods:
             continue
         stem = (run_dir / ("selected" if (run_dir / "selected.json").is_file() else "policy")).resolve()
-        shipped = policy_manifest(method_of(tag))
+        shipped = policy_manifest(recipe)
         if shipped is not None and shipped["weights_sha256"] == read_manifest(stem)["weights_sha256"]:
             continue
-        fliers.append(Flier(f"{method_of(tag)} s{seed}", run_method(run_dir), str(stem)))
+        fliers.append(Flier(f"{recipe} s{seed}", method, str(stem)))
     return fliers
 
 

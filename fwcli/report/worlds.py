@@ -60,7 +60,7 @@ def spread(g: pd.DataFrame, labels: list[str]) -> tuple[float, float, float]:
 def worlds_table(frame: pd.DataFrame, methods: list[str], sources: dict[str, str] | None = None) -> str:
     """Markdown: worlds drawn and kept per kind, each method's success % (Wilson 95 %) over the
     kept ones, McNemar tests of the first method against each other one, and, for training runs
-    among them ('TAG sSEED'), each recipe's mean and range over its seeds (``sources``: the
+    among them ('RECIPE sSEED'), each recipe's mean and range over its seeds (``sources``: the
     weights each flew)."""
     md = ["# Validation worlds, by kind", "",
           "Fresh worlds of the validation partition (never trained on), one episode each: kept when the expert "
