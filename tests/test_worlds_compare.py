@@ -145,3 +145,28 @@ def test_compare_flies_training_runs_on_the_worlds_and_reports_their_spread(cli,
             "--out", str(tmp_path / "d"))
     assert r.code == 2 and "no finished run" in r.err and len(r.err.strip().splitlines()) == 1
     assert not (tmp_path / "d").exists()
+
+
+def test_log_heights_fly_other_worlds_and_rows_keep_their_settings(tmp_path, cli):
+    from fwcli.world.stream import ALTITUDE_AGL_M, stream_world
+
+    seed = world_seed("open", 0)
+    uniform, log = stream_world("open", seed).params, stream_world("open", seed, "log").params
+    # One draw u either way: lo + (hi - lo) u against lo (hi / lo)^u, the same u.
+    lo, hi = ALTITUDE_AGL_M
+    u = (uniform["altitude_agl_m"] - lo) / (hi - lo)
+    assert log["altitude_agl_m"] == pytest.approx(lo * (hi / lo) ** u, abs=0.1)
+    assert {k: v for k, v in log.items() if k != "altitude_agl_m"} == {
+        k: v for k, v in uniform.items() if k != "altitude_agl_m"}
+    out = tmp_path / "worlds.csv"  # where fwcli compare --out tmp_path keeps them
+    rows = fly_worlds(["open"], 1, ["direct"], 0, out, altitudes="log")
+    assert rows.accepted.all() and (rows.outcome == "success").all()
+    # Rows flown with log heights are not resumed as uniform ones, nor with another seed.
+    with pytest.raises(ValueError, match="altitudes log"):
+        fly_worlds(["open"], 1, ["direct"], 0, out)
+    r = cli("compare", "--scenes", "", "--methods", "direct", "--worlds", "1", "--world-kinds", "open",
+            "--seed", "3", "--world-altitudes", "log", "--out", str(tmp_path))
+    assert r.code == 2 and "seed 0 (asked: 3)" in r.err and len(r.err.strip().splitlines()) == 1
+    r = cli("compare", "--scenes", "", "--methods", "direct", "--worlds", "1", "--world-altitudes", "high",
+            "--out", str(tmp_path / "x"))
+    assert r.code == 2 and "--world-altitudes must be one of" in r.err

@@ -29,6 +29,7 @@ def compare(
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
     worlds: Annotated[int, typer.Option(help="Also fly this many fresh worlds of each --world-kinds kind from the validation partition (never trained on; kept when the expert flies them), one episode each, every method paired world by world: worlds.md / .csv / .png. With --worlds, --scenes may be empty.", min=0, max=100)] = 0,
     world_kinds: Annotated[str, typer.Option(help="The stream kinds --worlds draws (the hard tier's too: city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley,open,field",
+    world_altitudes: Annotated[str, typer.Option(help="How --worlds' open and field worlds draw their height above the ground, 20-120 m: uniform (as the training stream), or log (log-uniform: low flight as often as high; other worlds than the uniform ones, so give them an --out of their own).")] = "uniform",
     training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds); with --worlds, every finished run of a compared method also flies the worlds, labelled with the name its run ships as and its seed ('ipo s1'), and each recipe's spread over seeds is reported.", file_okay=False)] = None,
 ) -> None:
     """Every method on every scene, the same episodes: the paper's Table II.
@@ -46,6 +47,7 @@ def compare(
     from fwcli.methods import plugins
     from fwcli.provenance import command
     from fwcli.report.compare import training_reports, write_comparison
+    from fwcli.world.stream import ALTITUDE_DRAWS
 
     scene_list = [s.strip() for s in scenes.split(",") if s.strip()]
     method_list = [plugins.normalise(m.strip()) if plugins.is_reference(m) else m.strip()
@@ -53,6 +55,8 @@ def compare(
     if (not scene_list and not worlds) or not method_list:
         raise UserError("--methods needs at least one name, and --scenes too unless --worlds is given")
     kinds = parse_kinds(world_kinds)
+    if world_altitudes not in ALTITUDE_DRAWS:
+        raise UserError(f"--world-altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{world_altitudes}'")
     if worlds and backend != "local":
         raise UserError("--worlds flies in local worker processes; drop --backend, or fly the worlds in a run of their own")
     if training is not None and not (scene_list or worlds):
@@ -60,6 +64,13 @@ def compare(
     if len(set(method_list)) < len(method_list) or len(set(scene_list)) < len(scene_list):
         raise UserError("--scenes and --methods must not name the same one twice")
     check_output_dir(out, "--out")
+    if worlds:
+        from fwcli.learning.validation_worlds import settings_conflict
+
+        conflict = settings_conflict(out / "worlds.csv", {"seed": seed, "depth_source": depth_source,
+                                                          "altitudes": world_altitudes})
+        if conflict:
+            raise UserError(f"{out / 'worlds.csv'} was flown with {conflict}: give another --out, or the same settings")
     c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source, Backend(backend, address))
     with err_console.status("checking scenes, missions and methods"):
         c.check()  # everything is refused before anything flies
@@ -84,12 +95,14 @@ def compare(
             task = bar.add_task(f"validation worlds ({len(fliers)} policies each)", total=worlds * len(kinds),
                                 completed=worlds * len(kinds) - todo)
             frame = fly_worlds(list(kinds), worlds, fliers, seed, out / "worlds.csv", workers, depth_source,
-                               on_world=lambda _rows: bar.advance(task))
+                               on_world=lambda _rows: bar.advance(task), altitudes=world_altitudes)
         named = shown | {f.label: f.label for f in seeds}
         frame = frame.assign(method=frame.method.map(named))
         labels = [named[f.label] for f in fliers]
-        (out / "worlds.md").write_text(worlds_table(frame, labels, {f.label: f.weights for f in seeds}))
-        written += [out / "worlds.md", out / "worlds.csv", plot_worlds(frame, labels, out / "worlds.png")]
+        (out / "worlds.md").write_text(worlds_table(frame, labels, {f.label: f.weights for f in seeds},
+                                                    world_altitudes))
+        written += [out / "worlds.md", out / "worlds.csv", out / "worlds.json",
+                    plot_worlds(frame, labels, out / "worlds.png")]
         out_console.print((out / "worlds.md").read_text())
     if training is not None:
         written += training_reports(training, out)

@@ -8,7 +8,9 @@ own, when the expert flies its first episode (``check_flyable``); every method t
 second (another start jitter), so methods are paired world by world, as episodes are on a scene.
 
 Rows are appended to ``worlds.csv`` as each world ends, so a stopped run carries on with the
-worlds and methods it lacks; the rows are the same for any number of workers. A row's ``method``
+worlds and methods it lacks; the rows are the same for any number of workers. What the rows
+depend on besides (the episodes' seed, the depth source, how open and field worlds draw their
+height) is kept beside them in ``worlds.json``, and a run asked with other settings is refused. A row's ``method``
 is what flew it: a method's name (its shipped weights), or a training run's label, 'RECIPE sSEED'
 (``training_fliers``: every seed of a recipe, for the spread over training seeds).
 """
@@ -16,6 +18,7 @@ is what flew it: a method's name (its shipped weights), or a training run's labe
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 import multiprocessing as mp
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -77,9 +80,26 @@ _METHODS: dict[str, Method] = {}
 """A worker's methods by label, built once (a policy's weights and encoder load once per process)."""
 
 
-def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_source: str = "oracle") -> list[dict]:
-    """One row per flier: world ``n`` of ``kind``, kept or not, and each flier's outcome on its
-    second episode (randomised by ``seed``) when kept."""
+def settings_file(out_csv: Path) -> Path:
+    return out_csv.with_suffix(".json")
+
+
+def settings_conflict(out_csv: Path, settings: dict) -> str | None:
+    """What in ``settings`` differs from those the rows in ``out_csv`` were flown with, or None
+    (also when there are no rows, or none recorded: a run from before the file)."""
+    path = settings_file(out_csv)
+    if not (out_csv.is_file() and path.is_file()):
+        return None
+    had = json.loads(path.read_text())
+    differ = [f"{k} {had[k]} (asked: {v})" for k, v in settings.items() if k in had and had[k] != v]
+    return ", ".join(differ) or None
+
+
+def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_source: str = "oracle",
+              altitudes: str = "uniform") -> list[dict]:
+    """One row per flier: world ``n`` of ``kind`` (its height drawn by ``altitudes``, for the open
+    and field kinds), kept or not, and each flier's outcome on its second episode (randomised by
+    ``seed``) when kept."""
     from fwcli.evaluate import conditions as cond
     from fwcli.evaluate.episode import run_episode
     from fwcli.learning.worlds import check_flyable
@@ -88,7 +108,7 @@ def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_sou
     from fwcli.world.stream import stream_world
 
     seed_of_world = world_seed(kind, n)
-    world = stream_world(kind, seed_of_world)
+    world = stream_world(kind, seed_of_world, altitudes)
     sim = Simulation(world.scene, world.mission, depth_source=depth_source, noise=cond.noise({}, depth_source))
     verdict = check_flyable(world, sim)
     base = {"kind": kind, "world": n, "world_seed": seed_of_world, "accepted": verdict.accepted,
@@ -106,7 +126,7 @@ def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_sou
     return rows
 
 
-def _task(args: tuple[str, int, tuple[Flier, ...], int, str]) -> list[dict]:
+def _task(args: tuple[str, int, tuple[Flier, ...], int, str, str]) -> list[dict]:
     return fly_world(*args)
 
 
@@ -126,11 +146,19 @@ def missing(kinds: list[str], count: int, methods: list[str | Flier],
 
 
 def fly_worlds(kinds: list[str], count: int, methods: list[str | Flier], seed: int, out_csv: Path, workers: int = 1,
-               depth_source: str = "oracle", on_world: Callable[[list[dict]], None] | None = None) -> pd.DataFrame:
+               depth_source: str = "oracle", on_world: Callable[[list[dict]], None] | None = None,
+               altitudes: str = "uniform") -> pd.DataFrame:
     """``count`` validation worlds of each of ``kinds``, every method (a name, or a ``Flier``) in
     each; resumes from the rows already in ``out_csv`` (a world flies only the labels it lacks
-    there). Returns every row asked for, in the order of kinds, worlds and methods."""
-    tasks = [(kind, n, lacking, seed, depth_source) for kind, n, lacking in missing(kinds, count, methods, out_csv)]
+    there; rows flown with other settings are refused). Returns every row asked for, in the order
+    of kinds, worlds and methods."""
+    settings = {"seed": seed, "depth_source": depth_source, "altitudes": altitudes}
+    conflict = settings_conflict(out_csv, settings)
+    if conflict:
+        raise ValueError(f"{out_csv} was flown with {conflict}")
+    settings_file(out_csv).write_text(json.dumps(settings, indent=2) + "\n")
+    tasks = [(kind, n, lacking, seed, depth_source, altitudes)
+             for kind, n, lacking in missing(kinds, count, methods, out_csv)]
 
     def record(rows: list[dict]) -> None:
         frame = pd.DataFrame(rows).reindex(columns=COLUMNS)

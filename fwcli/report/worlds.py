@@ -57,15 +57,20 @@ def spread(g: pd.DataFrame, labels: list[str]) -> tuple[float, float, float]:
     return (float(np.mean(rates)), min(rates), max(rates)) if rates else (np.nan, np.nan, np.nan)
 
 
-def worlds_table(frame: pd.DataFrame, methods: list[str], sources: dict[str, str] | None = None) -> str:
+def worlds_table(frame: pd.DataFrame, methods: list[str], sources: dict[str, str] | None = None,
+                 altitudes: str = "uniform") -> str:
     """Markdown: worlds drawn and kept per kind, each method's success % (Wilson 95 %) over the
     kept ones, McNemar tests of the first method against each other one, and, for training runs
     among them ('RECIPE sSEED'), each recipe's mean and range over its seeds (``sources``: the
-    weights each flew)."""
+    weights each flew; ``altitudes``: how the open and field worlds drew their height)."""
     md = ["# Validation worlds, by kind", "",
           "Fresh worlds of the validation partition (never trained on), one episode each: kept when the expert "
           "flies the world's first episode, as the training stream keeps its own; every method flies its second. "
           "Success % with Wilson 95 % intervals over the kept worlds.", ""]
+    if altitudes != "uniform":
+        md += [f"Open and field worlds drew their height above the ground {altitudes}-uniformly in 20-120 m "
+               "(`--world-altitudes`), not uniformly as the training stream does: other worlds than the default "
+               "run's.", ""]
     if any(is_privileged(m) for m in methods):
         md += ["Rows marked privileged see the whole world, not a camera; the expert is also what keeps a world, "
                "so its figure is an upper reference, not a competitor's.", ""]
