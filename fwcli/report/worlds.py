@@ -117,7 +117,8 @@ def plot_worlds(frame: pd.DataFrame, methods: list[str], out_png: Path) -> Path:
     bars: list[tuple[str, list[str] | None]] = [(m, None) for m in methods if m not in seeded]
     bars += [(f"{tag} ({len(labels)} seeds)", labels) for tag, labels in groups.items()]
     width = 0.8 / len(bars)
-    # Wider than 16 in, a page shows it in pieces; past ten bars, tab10's colours repeat.
+    # Wider than 16 in, a page shows it in pieces. tab20's dark shades first (tab10's colours),
+    # then its light ones: past ten bars no two bars share a colour.
     fig, ax = plt.subplots(figsize=(min(2.0 + 0.45 * len(kinds) * len(bars), 16.0), 4.6))
     for i, (m, labels) in enumerate(bars):
         x = np.arange(len(kinds)) + (i - (len(bars) - 1) / 2) * width
@@ -133,7 +134,7 @@ def plot_worlds(frame: pd.DataFrame, methods: list[str], out_png: Path) -> Path:
             lows.append(rate - lo)
             highs.append(hi - rate)
         ax.bar(x, rates, width, label=m + (" (privileged)" if is_privileged(m) else ""),
-               hatch=None if labels is None else "//", color=plt.cm.tab20(i) if len(bars) > 10 else None)
+               hatch=None if labels is None else "//", color=plt.cm.tab20(2 * i % 20 + 2 * i // 20))
         ax.errorbar(x, rates, yerr=[lows, highs], fmt="none", ecolor="black", capsize=2, lw=0.8)
     ax.set_xticks(np.arange(len(kinds)), [k for k, _ in kinds])
     ax.set_ylim(0, 105)
