@@ -65,10 +65,9 @@ def compare(
         raise UserError("--scenes and --methods must not name the same one twice")
     check_output_dir(out, "--out")
     if worlds:
-        from fwcli.learning.validation_worlds import settings_conflict
+        from fwcli.learning.validation_worlds import run_settings, settings_conflict
 
-        conflict = settings_conflict(out / "worlds.csv", {"seed": seed, "depth_source": depth_source,
-                                                          "altitudes": world_altitudes})
+        conflict = settings_conflict(out / "worlds.csv", run_settings(seed, depth_source, world_altitudes))
         if conflict:
             raise UserError(f"{out / 'worlds.csv'} was flown with {conflict}: give another --out, or the same settings")
     c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source, Backend(backend, address))

@@ -80,6 +80,11 @@ _METHODS: dict[str, Method] = {}
 """A worker's methods by label, built once (a policy's weights and encoder load once per process)."""
 
 
+def run_settings(seed: int, depth_source: str, altitudes: str) -> dict:
+    """What a run's rows depend on besides the worlds and methods (kept in ``worlds.json``)."""
+    return {"seed": seed, "depth_source": depth_source, "altitudes": altitudes}
+
+
 def settings_file(out_csv: Path) -> Path:
     return out_csv.with_suffix(".json")
 
@@ -152,7 +157,7 @@ def fly_worlds(kinds: list[str], count: int, methods: list[str | Flier], seed: i
     each; resumes from the rows already in ``out_csv`` (a world flies only the labels it lacks
     there; rows flown with other settings are refused). Returns every row asked for, in the order
     of kinds, worlds and methods."""
-    settings = {"seed": seed, "depth_source": depth_source, "altitudes": altitudes}
+    settings = run_settings(seed, depth_source, altitudes)
     conflict = settings_conflict(out_csv, settings)
     if conflict:
         raise ValueError(f"{out_csv} was flown with {conflict}")
