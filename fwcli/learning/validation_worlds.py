@@ -10,9 +10,9 @@ second (another start jitter), so methods are paired world by world, as episodes
 Rows are appended to ``worlds.csv`` as each world ends, so a stopped run carries on with the
 worlds and methods it lacks; the rows are the same for any number of workers. What the rows
 depend on besides (the episodes' seed, the depth source, how open and field worlds draw their
-height) is kept beside them in ``worlds.json``, and a run asked with other settings is refused. A row's ``method``
-is what flew it: a method's name (its shipped weights), or a training run's label, 'RECIPE sSEED'
-(``training_fliers``: every seed of a recipe, for the spread over training seeds).
+height) is kept beside them in ``worlds.json``, and a run asked with other settings is refused.
+A row's ``method`` is what flew it: a method's name (its shipped weights), or a training run's
+label, 'RECIPE sSEED' (``training_fliers``: every seed of a recipe, for the spread over seeds).
 """
 
 from __future__ import annotations
