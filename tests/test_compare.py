@@ -33,9 +33,11 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     from fwcli.perception.weights import read_manifest
 
     # Training runs: seed 0 holds the shipped IPO weights, "seed 1" the shipped PPO's (other
-    # weights, so it must be flown; it must then fly exactly as PPO does).
+    # weights, so it must be flown; it must then fly exactly as PPO does); a run of another IPO
+    # recipe (its tag not a compared name) holds IPO's weights and is flown as that recipe.
     training = tmp_path / "train"
-    for run, ret, weights in (("ipo-s0", 10.0, "ipo"), ("ipo-s1", 20.0, "ppo"), ("ppo-ent0.001-s0", 5.0, None)):
+    for run, ret, weights in (("ipo-s0", 10.0, "ipo"), ("ipo-s1", 20.0, "ppo"), ("ppo-ent0.001-s0", 5.0, None),
+                              ("ipo-stream-s2", 10.0, "ipo")):
         (training / run).mkdir(parents=True)
         pd.DataFrame({"episodes": [300, 600, 900], "successes": [30, 60, 10], "batch_episodes": [300, 300, 300],
                       "success_rate": [0.1, 0.2, 1 / 30], "mean_return": [ret, ret + 1, ret]}).to_csv(
@@ -51,10 +53,12 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     table = pd.read_csv(out / "table2.csv")
     assert set(table.method) == {"ipo", "direct", "ppo"} and set(table.episodes) == {2}
     seeds = pd.read_csv(out / "seeds.csv")
-    assert seeds[["method", "seed"]].values.tolist() == [["ipo", 0], ["ipo", 1]]
+    assert seeds[["method", "seed"]].values.tolist() == [["ipo", 0], ["ipo", 1], ["ipo-stream", 2]]
     assert not (out / "seeds" / "valley-ipo-s0").exists()  # the shipped weights reuse the main run
-    flown = deterministic(out / "seeds" / "valley-ipo-s1" / "episodes.csv")
-    assert flown.equals(deterministic(out / "valley-ppo" / "episodes.csv"))
+    for seed_run, method in (("valley-ipo-s1", "ppo"), ("valley-ipo-stream-s2", "ipo")):
+        flown = deterministic(out / "seeds" / seed_run / "episodes.csv")
+        assert flown.equals(deterministic(out / f"valley-{method}" / "episodes.csv")), seed_run
+    assert "| ipo-stream | valley | 1 |" in (out / "table2.md").read_text()
     # Both methods flew the same episodes: the same starts, episode by episode.
     columns = ["episode", "start_x_m", "start_y_m"]
     starts = [pd.read_csv(out / f"valley-{m}" / "episodes.csv")[columns] for m in ("ipo", "direct")]
@@ -64,13 +68,13 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     # The training table restates each finished run's manifest (the run without one, still
     # training, is left out).
     cost = pd.read_csv(out / "training.csv").set_index("run")
-    assert cost.index.tolist() == ["ipo-s0", "ipo-s1"]
+    assert cost.index.tolist() == ["ipo-s0", "ipo-s1", "ipo-stream-s2"]
     for run, weights, flies in (("ipo-s0", "ipo", "final (no selection)"), ("ipo-s1", "ppo", "ep500")):
         m = read_manifest(POLICY_DIR / weights)
         assert cost.loc[run, "env_steps"] == m["steps"] and cost.loc[run, "flies"] == flies
         assert cost.loc[run, "s_per_1000_episodes"] == round(m["wall_s"] / m["episodes"] * 1000)
     # Late success: the rows within the last 500 episodes (600 and 900): 70 of 600.
-    assert cost["late_success_pct"].tolist() == [round(100 * 70 / 600, 1)] * 2
+    assert cost["late_success_pct"].tolist() == [round(100 * 70 / 600, 1)] * 3
     assert "| ipo-s1 |" in (out / "training.md").read_text()
     for png in ("ipo_vs_direct.png", "ipo_vs_ppo.png", "training_curves.png", "training_ipo_vs_ppo.png"):
         assert (out / png).stat().st_size > 10_000, png

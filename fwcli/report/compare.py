@@ -111,9 +111,11 @@ def write_training_table(runs: list[tuple[str, int, Path]], out: Path) -> list[P
 
 
 def seed_table(seed_runs: dict, methods: list[str], scenes: list[str]) -> pd.DataFrame:
-    """One row per (method, scene, training seed): episodes, successes, success %."""
+    """One row per (recipe, scene, training seed): episodes, successes, success %; the compared
+    methods first, then recipes of theirs that were not compared by name ('ipo-stream')."""
+    recipes = [*methods, *dict.fromkeys(r for r, _ in seed_runs if r not in methods)]
     rows = []
-    for m in methods:
+    for m in recipes:
         for s in scenes:
             for seed, run_dir in sorted(seed_runs.get((m, s), [])):
                 df = read_run(run_dir)[1]
