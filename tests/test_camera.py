@@ -94,3 +94,21 @@ def test_heading_turns_the_camera():
     assert np.all(cam.render((0, 0, 0), heading_rad=0.0) == 200.0)
     facing = cam.render((0, 0, 0), heading_rad=math.pi / 2)
     assert facing[24, 32] == pytest.approx(75.0, abs=1e-3)
+
+
+def test_depth_is_embrees_hit_distance_to_the_bit():
+    from fwcli.world.scene import load_scene
+
+    scene = load_scene("city")
+    cam = DepthCamera(scene.mesh)
+    rng = np.random.default_rng(0)
+    lo, hi = scene.bounds_min, scene.bounds_max
+    for _ in range(5):
+        pose = (rng.uniform(lo[0], hi[0]), rng.uniform(lo[1], hi[1]), lo[2] + rng.uniform(20.0, 80.0))
+        attitude = (rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2), rng.uniform(-math.pi, math.pi))
+        rays = cam.rays(*attitude)
+        origins = np.tile(np.asarray(pose, dtype=np.float32), (len(rays), 1))
+        # The full hit records' tfar (what render read before it asked Embree for distances only).
+        hits = cam._scene.run(origins, rays, dists=np.full(len(rays), 200.0, np.float32), output=1)
+        depth = cam.render(pose, *attitude)
+        assert (depth.ravel() == hits["tfar"]).all() and (hits["primID"] >= 0).any()

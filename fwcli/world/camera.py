@@ -93,8 +93,7 @@ class DepthCamera:
         depth : (H, W) float32, metres, z-depth along the body x axis, in (0, max_range_m]
         """
         self._origins[:] = position
-        hits = self._scene.run(
-            self._origins, self.rays(roll_rad, pitch_rad, heading_rad),
-            dists=self._tfar.copy(), output=1,
-        )
-        return hits["tfar"].reshape(self.config.height_px, self.config.width_px)
+        # DISTANCE: Embree's tfar alone, without the hit records (faces, normals) nobody reads here.
+        depth = self._scene.run(self._origins, self.rays(roll_rad, pitch_rad, heading_rad),
+                                dists=self._tfar.copy(), query="DISTANCE")
+        return depth.reshape(self.config.height_px, self.config.width_px)
