@@ -1,9 +1,10 @@
 """Which part of the encoder int8 can take: each variant's agreement with torch, in one run.
 
-    python benchmarks/int8_search.py [--method dagger] [--weights POLICY.pt] [--frames 100]
+    python benchmarks/int8_search.py [--method dagger] [--weights POLICY.pt] [--frames 100] [--calibration 150]
 
-Quantises the exported fp32 graph (``fwcli.deploy.export.quantize``, the same calibration
-frames of the validation worlds) with different sets of nodes left in fp32, and compares each
+Quantises the exported fp32 graph (``fwcli.deploy.export.quantize``, calibrated on
+``--calibration`` frames of the validation worlds, the export's 150 by default) with different
+sets of nodes left in fp32, and compares each
 with torch on ``--frames`` frames of training worlds x 10 random state features
 (``fwcli.deploy.export.parity``). Prints the largest logit difference and the share of actions
 equal to torch's for every variant.
@@ -22,6 +23,7 @@ def main() -> None:
     parser.add_argument("--method", default="dagger")
     parser.add_argument("--weights", default=None, help="a policy file of the method's instead of the shipped one")
     parser.add_argument("--frames", type=int, default=100)
+    parser.add_argument("--calibration", type=int, default=None, help="calibration frames (default: the export's)")
     args = parser.parse_args()
     from fwcli.deploy import export as ex
     from fwcli.deploy.runtime import export_dir
@@ -49,7 +51,8 @@ def main() -> None:
         folder = Path(tmp)
         shutil.copy(source / "policy.onnx", folder / "policy.onnx")
         for label, (quantized, per_channel) in variants.items():
-            ex.quantize(folder / "policy.onnx", folder / "policy-int8.onnx", options, quantized, per_channel)
+            ex.quantize(folder / "policy.onnx", folder / "policy-int8.onnx", options, quantized, per_channel,
+                        args.calibration or ex.CALIBRATION_FRAMES)
             r = ex.parity(args.method, folder, frames, weights=weights)
             print(f"| {label} | {r['int8_max_abs_logit_diff']:.2f} | {100 * r['int8_action_agreement']:.1f} % |",
                   flush=True)

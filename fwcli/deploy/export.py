@@ -165,11 +165,12 @@ def in_int8_stages(node: str) -> bool:
 
 
 def quantize(fp32: Path, int8: Path, options: dict, quantized: Callable[[str], bool] = in_int8_stages,
-             per_channel: bool = False) -> None:
-    """Static int8 quantisation of the graph's nodes that ``quantized`` names (by node name)."""
+             per_channel: bool = False, n_frames: int = CALIBRATION_FRAMES) -> None:
+    """Static int8 quantisation of the graph's nodes that ``quantized`` names (by node name),
+    calibrated on ``n_frames`` frames of the validation worlds."""
     from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
 
-    frames = calibration_frames(CALIBRATION_FRAMES)
+    frames = calibration_frames(n_frames)
     features = random_features(len(frames), options, np.random.default_rng(0))
 
     class Reader(CalibrationDataReader):
