@@ -115,7 +115,7 @@ def plot_worlds(frame: pd.DataFrame, methods: list[str], out_png: Path) -> Path:
     groups = seed_groups(methods)
     seeded = {label for labels in groups.values() for label in labels}
     bars: list[tuple[str, list[str] | None]] = [(m, None) for m in methods if m not in seeded]
-    bars += [(f"{tag} ({len(labels)} seeds)", labels) for tag, labels in groups.items()]
+    bars += [(f"{tag} ({len(labels)} seed{'s' if len(labels) > 1 else ''})", labels) for tag, labels in groups.items()]
     width = 0.8 / len(bars)
     # Wider than 16 in, a page shows it in pieces. tab20's dark shades first (tab10's colours),
     # then its light ones: past ten bars no two bars share a colour.
