@@ -64,8 +64,13 @@ STALL = textwrap.dedent('''
             self.decisions += 1
             if self.index == self.die_on:
                 os._exit(3)  # this episode kills every worker that flies it
-            if self.decisions == 2 and self.marker.name and not self.marker.exists():
-                self.marker.write_text(str(os.getpid()))
+            if self.decisions == 2 and self.marker.name:
+                try:  # one worker claims the stall: two in lockstep would both stall otherwise
+                    fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+                except FileExistsError:
+                    return super().act(obs)
+                os.write(fd, str(os.getpid()).encode())
+                os.close(fd)
                 time.sleep(600)
             return super().act(obs)
 ''')
