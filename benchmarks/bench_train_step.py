@@ -1,7 +1,8 @@
 """Where a training step's time goes: one env process on the training worlds, random actions.
 
 An env step is one decision: one second of flight (JSBSim at 120 Hz, the autopilot, a collision
-check per physics step), then a depth frame and the encoder. Prints each part's share of the
+check per physics step), then a depth frame and the encoder; the trajectory's clearance, which
+only an evaluation asks for, is timed apart. Prints each part's share of the
 step (they should add up to nearly all of it) and env steps per second on one core; the
 trainers' own wall time per 1000 episodes is in each run's log.csv (wall_s).
 
@@ -101,6 +102,13 @@ def main() -> None:
     rest = wall - totals["reset"] - sum(parts.values())
     share = rest / (wall - totals["reset"])
     print(f"  {'rest (reward, env bookkeeping)':<40} {rest / steps * 1e3:7.2f} ms  {share:6.1%}")
+    # An evaluation also asks for the trajectory, whose clearance column (a distance query per
+    # guidance period) a training env never pays: measured on the episodes in flight now.
+    t0, rows = time.perf_counter(), sum(len(sim.trajectory()) for sim in sims if sim.spec is not None)
+    per_row = (time.perf_counter() - t0) / max(rows, 1)
+    per_second = sims[0].rates.guidance_hz
+    print(f"  not in a training step: an evaluation's trajectory clearance, {per_row * per_second * 1e3:.2f} ms "
+          f"a step ({per_second} distance queries, {rows} rows timed)")
 
 
 def _timed_sims(make_sim, totals: dict):

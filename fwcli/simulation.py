@@ -181,9 +181,13 @@ class Simulation:
     def _record(self, s: FlightState, rotation: np.ndarray | None = None) -> None:
         if rotation is None:
             rotation = body_to_scene(s.roll_rad, s.pitch_rad, s.heading_rad)
-        clearance = self.collision.clearance(s.position, rotation)
+        # The clearance (an FCL distance query, eight collision checks' worth) is measured only
+        # when the trajectory is asked for: a training env never asks.
         self._rows.append([s.t_s, s.x_m, s.y_m, s.z_m, s.airspeed_mps, math.degrees(s.roll_rad),
-                           math.degrees(s.course_rad), clearance])
+                           math.degrees(s.course_rad), (s.position, rotation)])
 
     def trajectory(self) -> pd.DataFrame:
+        for row in self._rows:
+            if isinstance(row[-1], tuple):
+                row[-1] = self.collision.clearance(*row[-1])
         return pd.DataFrame(self._rows, columns=TRAJECTORY_COLUMNS)

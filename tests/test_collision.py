@@ -72,3 +72,33 @@ def test_clearance_is_distance_to_nearest_surface_when_rotated():
     d = world.clearance((10.0, 0.0, 0.0), body_to_scene(0, 0, math.pi / 2))
     assert d == pytest.approx(10.0 - 1.0 - BodyBox().span_m / 2, abs=1e-6)
     assert np.isfinite(d)
+
+
+def test_a_trajectorys_clearance_is_the_closed_form_and_measured_only_when_asked_for(tmp_path, monkeypatch):
+    from fwcli.mdp import Bank, EpisodeSpec
+    from fwcli.simulation import Simulation
+    from fwcli.world.mission import load_mission
+    from tests.worlds import write_world
+
+    scene_toml, mission_toml = write_world(tmp_path, boxes=[])  # the ground alone, its top at z = 0
+    mission, scene = load_mission(mission_toml)
+    queries = []
+    measure = CollisionWorld.clearance
+    monkeypatch.setattr(CollisionWorld, "clearance", lambda self, *a: queries.append(a) or measure(self, *a))
+    sim = Simulation(scene, mission)
+    sim.reset(EpisodeSpec(index=0, path="a", start_xy=(40.0, 0.0), heading_rad=0.3, target_xy=(760.0, 0.0)))
+    expected, rolls = {}, []
+    for bank_deg in (0.0, 30.0, 30.0, -30.0):
+        assert sim.advance(1.0, Bank(math.radians(bank_deg))) is None
+        s = sim.state
+        r = body_to_scene(s.roll_rad, s.pitch_rad, s.heading_rad)
+        # The box's lowest corner lies sum(half extent * |R[2, i]|) below its centre.
+        half = np.array([BodyBox().length_m, BodyBox().span_m, BodyBox().height_m]) / 2
+        expected[s.t_s] = s.z_m - float(half @ np.abs(r[2]))
+        rolls.append(abs(math.degrees(s.roll_rad)))
+    assert queries == []  # a training env, which never asks for the trajectory, pays no distance query
+    traj = sim.trajectory()
+    assert len(queries) == len(traj)
+    at = traj.set_index("t_s").clearance_m
+    np.testing.assert_allclose([at[t] for t in expected], list(expected.values()), atol=1e-6)
+    assert max(rolls) > 10.0  # a wing tip, not the belly, is then the lowest point
