@@ -112,3 +112,38 @@ def test_an_ensemble_exports_and_matches_torch(tmp_path, members, cli):
     ex.export("dagger", tmp_path / "export", weights=tmp_path / "ens")
     result = ex.parity("dagger", tmp_path / "export", valley_frames(20), per_frame=10, weights=tmp_path / "ens")
     assert result["fp32_max_abs_logit_diff"] < 1e-4 and result["fp32_action_agreement"] >= 0.999
+
+
+def test_a_split_ensemble_gives_back_its_members_as_seeds_of_their_runs(cli, tmp_path, members):
+    from fwcli.learning.runs import finished_runs
+    from fwcli.learning.select import run_method
+
+    assert cli("ensemble", *members, "--out", str(tmp_path / "ens")).code == 0
+    r = cli("ensemble", str(tmp_path / "ens.pt"), "--split", "--out", str(tmp_path / "runs"))
+    assert r.code == 0, r.err
+    # The shipped member keeps its run's name (its command's --out); the copy, trained by the same
+    # command but another seed, cannot take it.
+    runs = finished_runs(tmp_path / "runs")
+    assert [(tag, seed) for tag, seed, _ in runs] == [("dagger-hard", 0), ("member-1", 7)]
+    assert all(run_method(d) == "dagger" for _, _, d in runs)
+    states = torch.randn(64, json.loads((POLICY_DIR / "dagger-hard.json").read_text())["config"]["state_dim"])
+    for (_, _, run_dir), original in zip(runs, ["dagger-hard", str(tmp_path / "other.pt")], strict=True):
+        split, alone = load_policy("dagger", run_dir / "policy"), load_policy("dagger", _stem(original))
+        torch.testing.assert_close(split.model.pi(states), alone.model.pi(states), rtol=0, atol=0)
+    # Flown, the shipped member split out is the shipped policy, episode for episode.
+    for name, weights in (("dagger-hard", []), ("dagger", ["--weights", str(runs[0][2] / "policy.pt")])):
+        assert cli("evaluate", "--scene", "valley", "--method", name, *weights, "--episodes", "2",
+                   "--out", str(tmp_path / f"fly-{name}")).code == 0
+    a, b = (pd.read_csv(tmp_path / f"fly-{n}" / "episodes.csv") for n in ("dagger-hard", "dagger"))
+    kept = [c for c in a.columns if not c.startswith("time_") and c != "method"]
+    pd.testing.assert_frame_equal(a[kept], b[kept])
+    # Splitting again into the same folder would write over the runs: refused, in one line.
+    again = cli("ensemble", str(tmp_path / "ens.pt"), "--split", "--out", str(tmp_path / "runs"))
+    assert again.code == 2 and "exists" in again.err
+    assert cli("ensemble", "dagger-hard", "--split", "--out", str(tmp_path / "one")).code == 2  # not an ensemble
+
+
+def _stem(ref: str):
+    from pathlib import Path
+
+    return POLICY_DIR / ref if not ref.endswith(".pt") else Path(ref).with_suffix("")

@@ -11,8 +11,9 @@ from fwcli.cli.common import out_console
 
 
 def ensemble(
-    members: Annotated[list[str], typer.Argument(help="The policies: shipped names or policy files (e.g. runs/train/RUN/selected.pt), two or more, one encoder and one state; an ensemble joins with its members, each weighing as one.")],
-    out: Annotated[Path, typer.Option(help="Where it is written: OUT.pt and OUT.json.")] = Path("runs/ensemble/policy"),
+    members: Annotated[list[str], typer.Argument(help="The policies: shipped names or policy files (e.g. runs/train/RUN/selected.pt), two or more, one encoder and one state; an ensemble joins with its members, each weighing as one. With --split: the one ensemble to split.")],
+    out: Annotated[Path, typer.Option(help="Where it is written: OUT.pt and OUT.json (with --split, a folder: OUT/TAG-sSEED/policy.pt per member).")] = Path("runs/ensemble/policy"),
+    split: Annotated[bool, typer.Option(help="The reverse: write each member of one ensemble as a policy of its own, in a folder named after the run that trained it, so that fwcli compare --training OUT flies each member as a seed of its recipe.")] = False,
     ship: Annotated[bool, typer.Option(help="Ship it (fwcli/models/policies/NAME) with its manifest and the members' training curves.")] = False,
     ship_as: Annotated[str | None, typer.Option(help="The name to ship it as (default: the members' method, then '-ensemble').")] = None,
 ) -> None:
@@ -27,6 +28,17 @@ def ensemble(
     from fwcli.learning.ensemble import build_ensemble, member_logs
     from fwcli.perception.weights import read_manifest
 
+    if split:
+        from fwcli.config import check_output_dir
+        from fwcli.learning.ensemble import split_ensemble
+
+        if len(members) != 1 or ship or ship_as is not None:
+            raise UserError("--split takes one ensemble and writes run folders; it ships nothing")
+        check_output_dir(out, "--out")
+        folders = split_ensemble(members[0], out)
+        out_console.print(f"wrote {len(folders)} members of {members[0]}: {', '.join(str(f) for f in folders)}; "
+                          f"fly them as seeds with fwcli compare --training {out}")
+        return
     if ship_as is not None and not re.fullmatch(r"[a-z0-9][a-z0-9.-]*", ship_as):
         raise UserError(f"--ship-as {ship_as!r}: a method name is lowercase letters, digits, '.' and '-'")
     stem = out.with_name(out.stem) if out.suffix in (".pt", ".json") else out

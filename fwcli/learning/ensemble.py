@@ -9,6 +9,7 @@ once and only the 0.14 M-parameter actors are repeated.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from fwcli.errors import UserError
@@ -55,6 +56,49 @@ def build_ensemble(refs: list[str], out: Path) -> Path:
     }
     pt, _ = save_weights(Ensemble([model for model, _ in members]), out, manifest)
     return pt
+
+
+def split_ensemble(ref: str, out: Path) -> list[Path]:
+    """Each member of the ensemble ``ref`` as a policy of its own, in a folder named after the run
+    that trained it (``out/TAG-sSEED/policy.pt`` + ``.json``), so that ``fwcli compare --training
+    out`` flies every member as a seed of its recipe. Returns the folders. An ensemble keeps only
+    its members' actors, so a member's critic is untrained (nothing flies a critic)."""
+    from fwcli.provenance import provenance
+
+    stem = policy_stem(ref, option="")
+    manifest = read_manifest(stem)
+    if not manifest["config"].get("ensemble"):
+        raise UserError(f"{ref}: not an ensemble, so it has no members to split")
+    inherited = {k: manifest[k] for k in ("method", "worlds", "kinds", "air", "seen_scenes", "encoder", "reward")
+                 if k in manifest}
+    members = _members(stem, manifest)
+    folders: list[Path] = []
+    for k, (_, member) in enumerate(members):
+        folders.append(out / _run_name(member, k, {f.name for f in folders}))
+    for folder in folders:  # a run of that name may be a real one: nothing is written over
+        if folder.exists():
+            raise UserError(f"{folder} exists; split into another --out")
+    for k, ((model, member), folder) in enumerate(zip(members, folders, strict=True)):
+        if model.normalize:  # the critic reads the state through the actor's Standardize, as trained
+            model.v[0] = model.pi[0]
+        save_weights(model, folder / "policy", {
+            **provenance(), **inherited,
+            "config": {key: manifest["config"].get(key) for key in SAME},
+            **{key: member[key] for key in ("seed", "episodes", "steps") if key in member},
+            "trained_as": member,
+            "member_of": {"policy": ref, "weights_sha256": manifest["weights_sha256"], "member": k},
+        })
+    return folders
+
+
+def _run_name(member: dict, k: int, taken: set[str]) -> str:
+    """TAG-sSEED of the run a member came from (its weights' folder, or its command's --out);
+    a member of no such run, or a second one from the same run, gets 'member-K' in its tag."""
+    found = re.search(r"--out\s+(\S+)", member.get("command") or "")
+    for candidate in (Path(member.get("weights", "")).parent.name, Path(found.group(1)).name if found else ""):
+        if re.fullmatch(r".+-s\d+", candidate) and candidate not in taken:
+            return candidate
+    return f"member-{k}-s{member.get('seed', k)}"
 
 
 def _members(stem: Path, manifest: dict) -> list[tuple[ActorCritic, dict]]:

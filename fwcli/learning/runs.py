@@ -41,12 +41,13 @@ def method_of(tag: str) -> str:
 
 
 def training_runs(folder: Path) -> list[tuple[str, int, Path]]:
-    """(tag, seed, run directory) of every run in ``folder`` with a log, sorted."""
+    """(tag, seed, run directory) of every run in ``folder`` with a log or a policy, sorted (a
+    member split from an ensemble, ``fwcli ensemble --split``, has its policy but not its log)."""
     runs = []
-    for log in sorted(folder.glob("*-s*/log.csv")):
-        tag, _, seed = log.parent.name.rpartition("-s")
-        if seed.isdigit():
-            runs.append((tag, int(seed), log.parent))
+    for run_dir in sorted(folder.glob("*-s*")):
+        tag, _, seed = run_dir.name.rpartition("-s")
+        if seed.isdigit() and ((run_dir / "log.csv").is_file() or (run_dir / "policy.json").is_file()):
+            runs.append((tag, int(seed), run_dir))
     return runs
 
 

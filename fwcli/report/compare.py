@@ -157,8 +157,9 @@ def training_reports(training: Path, out: Path) -> list[Path]:
     from fwcli.learning.runs import finished_runs
     from fwcli.report.training_plot import plot_reward_curves
 
-    # Finished runs only: a run still training would pull its method's mean curve short.
-    found = finished_runs(training)
+    # Finished runs only: a run still training would pull its method's mean curve short. A member
+    # split from an ensemble has no log here: it flies, but has no cost or curve to show.
+    found = [r for r in finished_runs(training) if (r[2] / "log.csv").is_file()]
     logs = {f"{tag}#{seed}": run_dir / "log.csv" for tag, seed, run_dir in found}
     if not logs:
         return []
