@@ -80,6 +80,8 @@ class Simulation:
         self.aircraft: X8 | None = None
         self.spec: EpisodeSpec | None = None
         self._rows: list[list[float]] = []
+        self._poses: list[tuple] = []
+        """(position, rotation) of each row, for its clearance, measured only if asked for."""
         self._state: FlightState | None = None
         self._command: Command | None = None
 
@@ -95,7 +97,7 @@ class Simulation:
         turbulence_seed = int(np.random.default_rng([spec.seed, spec.index, 0x717]).integers(2**31))
         self.aircraft = X8(x, y, altitude, spec.heading_rad, self.mission.airspeed_mps,
                            self.scene.geo, self.rates, self.gains, self.mission.wind, turbulence_seed)
-        self._rows = []
+        self._rows, self._poses = [], []
         self._command = None
         self._state = self.aircraft.state()
         self._record(self._state)
@@ -181,13 +183,13 @@ class Simulation:
     def _record(self, s: FlightState, rotation: np.ndarray | None = None) -> None:
         if rotation is None:
             rotation = body_to_scene(s.roll_rad, s.pitch_rad, s.heading_rad)
-        # The clearance (an FCL distance query, eight collision checks' worth) is measured only
-        # when the trajectory is asked for: a training env never asks.
         self._rows.append([s.t_s, s.x_m, s.y_m, s.z_m, s.airspeed_mps, math.degrees(s.roll_rad),
-                           math.degrees(s.course_rad), (s.position, rotation)])
+                           math.degrees(s.course_rad)])
+        self._poses.append((s.position, rotation))
 
     def trajectory(self) -> pd.DataFrame:
-        for row in self._rows:
-            if isinstance(row[-1], tuple):
-                row[-1] = self.collision.clearance(*row[-1])
-        return pd.DataFrame(self._rows, columns=TRAJECTORY_COLUMNS)
+        # The clearance (an FCL distance query, eight collision checks' worth) is measured here,
+        # not per guidance period in flight: a training env never asks for its trajectory.
+        clearance = [self.collision.clearance(position, rotation) for position, rotation in self._poses]
+        return pd.DataFrame([[*row, c] for row, c in zip(self._rows, clearance, strict=True)],
+                            columns=TRAJECTORY_COLUMNS)

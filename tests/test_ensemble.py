@@ -117,6 +117,7 @@ def test_an_ensemble_exports_and_matches_torch(tmp_path, members, cli):
 def test_a_split_ensemble_gives_back_its_members_as_seeds_of_their_runs(cli, tmp_path, members):
     from fwcli.learning.runs import finished_runs
     from fwcli.learning.select import run_method
+    from fwcli.learning.train import policy_stem
 
     assert cli("ensemble", *members, "--out", str(tmp_path / "ens")).code == 0
     r = cli("ensemble", str(tmp_path / "ens.pt"), "--split", "--out", str(tmp_path / "runs"))
@@ -128,7 +129,7 @@ def test_a_split_ensemble_gives_back_its_members_as_seeds_of_their_runs(cli, tmp
     assert all(run_method(d) == "dagger" for _, _, d in runs)
     states = torch.randn(64, json.loads((POLICY_DIR / "dagger-hard.json").read_text())["config"]["state_dim"])
     for (_, _, run_dir), original in zip(runs, ["dagger-hard", str(tmp_path / "other.pt")], strict=True):
-        split, alone = load_policy("dagger", run_dir / "policy"), load_policy("dagger", _stem(original))
+        split, alone = load_policy("dagger", run_dir / "policy"), load_policy("dagger", policy_stem(original))
         torch.testing.assert_close(split.model.pi(states), alone.model.pi(states), rtol=0, atol=0)
     # Flown, the shipped member split out is the shipped policy, episode for episode.
     for name, weights in (("dagger-hard", []), ("dagger", ["--weights", str(runs[0][2] / "policy.pt")])):
@@ -141,9 +142,3 @@ def test_a_split_ensemble_gives_back_its_members_as_seeds_of_their_runs(cli, tmp
     again = cli("ensemble", str(tmp_path / "ens.pt"), "--split", "--out", str(tmp_path / "runs"))
     assert again.code == 2 and "exists" in again.err
     assert cli("ensemble", "dagger-hard", "--split", "--out", str(tmp_path / "one")).code == 2  # not an ensemble
-
-
-def _stem(ref: str):
-    from pathlib import Path
-
-    return POLICY_DIR / ref if not ref.endswith(".pt") else Path(ref).with_suffix("")

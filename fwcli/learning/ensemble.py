@@ -79,8 +79,6 @@ def split_ensemble(ref: str, out: Path) -> list[Path]:
         if folder.exists():
             raise UserError(f"{folder} exists; split into another --out")
     for k, ((model, member), folder) in enumerate(zip(members, folders, strict=True)):
-        if model.normalize:  # the critic reads the state through the actor's Standardize, as trained
-            model.v[0] = model.pi[0]
         save_weights(model, folder / "policy", {
             **provenance(), **inherited,
             "config": {key: manifest["config"].get(key) for key in SAME},
@@ -119,6 +117,8 @@ def _members(stem: Path, manifest: dict) -> list[tuple[ActorCritic, dict]]:
     models = [network() for _ in ensemble.pi.members]
     for model, actor in zip(models, ensemble.pi.members, strict=True):
         model.pi = actor
+        if model.normalize:  # the critic reads the state through the actor's Standardize, as trained
+            model.v[0] = actor[0]
     return list(zip(models, manifest["members"], strict=True))
 
 
