@@ -31,7 +31,7 @@ from fwcli.mdp import (
     state_bounds,
     target_features,
 )
-from fwcli.simulation import Simulation, episode_spec
+from fwcli.simulation import Simulation, episode_spec, near_start_spec
 from fwcli.world.camera import CameraConfig
 from fwcli.world.mission import Mission, load_mission
 from fwcli.world.scene import Scene, load_scene
@@ -248,18 +248,21 @@ class StreamEnv(FixedWingAvoidEnv):
     """The same MDP over a stream of fresh worlds (``fwcli.learning.worlds.WorldStream``): a new,
     expert-checked world every ``episodes_per_world`` episodes, so a run of N episodes meets
     about N / K worlds it has never seen, each in air drawn within ``air``, its height drawn by
-    ``altitudes`` (``WorldStream``'s). ``info`` names the world an episode flies."""
+    ``altitudes`` (``WorldStream``'s). A share ``near_starts`` of its episodes start late on their
+    path (``fwcli.simulation.near_start_spec``). ``info`` names the world an episode flies."""
 
     def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4,
                  kinds: tuple[str, ...] | None = None, reward: RewardConfig = RewardConfig(),
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
                  memory: bool = False, labels: bool = False, air=None, geometry: bool = False,
-                 altitudes: str = "uniform"):
+                 altitudes: str = "uniform", near_starts: float = 0.0):
         from fwcli.learning.worlds import WorldStream
         from fwcli.world.stream import BASE_KINDS, CALM
 
         if episodes_per_world < 1:
             raise ValueError("episodes_per_world must be >= 1")
+        if not 0.0 <= near_starts <= 1.0:
+            raise ValueError(f"near_starts is a share of episodes, in [0, 1], got {near_starts}")
         self.worlds = WorldStream(run_seed, stream, kinds or BASE_KINDS,
                                   make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source),
                                   air=air or CALM, altitudes=altitudes)
@@ -269,6 +272,7 @@ class StreamEnv(FixedWingAvoidEnv):
         self.sim = sim  # the stream's, already set up (the one super() built is dropped)
         self.worlds.expert = self._expert  # checks the next worlds with the labeller's cached maps
         self.episodes_per_world = episodes_per_world
+        self.near_starts = near_starts
         self._on_world = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -280,5 +284,9 @@ class StreamEnv(FixedWingAvoidEnv):
         self._on_world += 1
         options = dict(options or {})
         options.setdefault("episode", int(self.np_random.integers(2**31)))
+        # Drawn only when asked for, so a stream without near starts flies the episodes it flew before.
+        if self.near_starts > 0 and "spec" not in options and self.np_random.random() < self.near_starts:
+            spec = episode_spec(self.mission, options["episode"], self.mission.seed)
+            options["spec"] = near_start_spec(self.mission, spec, self.np_random)
         obs, info = super().reset(seed=None, options=options)
         return obs, {**info, "world": self.world.scene.name, "kind": self.world.kind}

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import zlib
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -16,9 +17,10 @@ import pandas as pd
 from fwcli.errors import SimError
 from fwcli.flight import X8, AutopilotGains, FlightState, Rates
 from fwcli.flight.guidance import course_to
-from fwcli.mdp import Bank, Command, EpisodeSpec, Observation, Waypoint
+from fwcli.mdp import TURN_RADIUS_M, Bank, Command, EpisodeSpec, Observation, Waypoint
 from fwcli.perception.noise import NoisyDepth
 from fwcli.perception.sources import make_depth_source
+from fwcli.world import geometry as geo
 from fwcli.world.camera import CameraConfig, DepthCamera
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
@@ -51,6 +53,28 @@ def episode_spec(mission: Mission, index: int, seed: int) -> EpisodeSpec:
         target_xy=path.target_xy,
         seed=seed,
     )
+
+
+NEAR_START_ARC_R = (0.5, 3.0)
+"""A near start stands this many turn radii of arc (``fwcli.mdp.TURN_RADIUS_M``) before the target."""
+NEAR_START_HEADING_DEG = 60.0
+"""and heads up to this far off the path's direction there."""
+
+
+def near_start_spec(mission: Mission, spec: EpisodeSpec, rng: np.random.Generator) -> EpisodeSpec:
+    """``spec`` started late: on its expected path (which the expert flew clear), 0.5-3 R of arc
+    before the target, heading up to 60 deg off the path. The last seconds of an approach, with the
+    target often inside a turn circle (the way in is to fly on first), are a few of a long
+    episode's decisions; a student that misses the goal disc by a little then orbits it
+    (docs/dagger.md). Drawn from ``rng`` only."""
+    path = mission.path(spec.path).expected_array
+    s = geo.arc_length(path)
+    at = max(s[-1] - TURN_RADIUS_M * rng.uniform(*NEAR_START_ARC_R), 0.0)
+    x, y = float(np.interp(at, s, path[:, 0])), float(np.interp(at, s, path[:, 1]))
+    k = min(int(np.searchsorted(s, at, side="right")), len(s) - 1)
+    dx, dy = path[k] - path[k - 1]
+    heading = math.atan2(dy, dx) + math.radians(NEAR_START_HEADING_DEG) * rng.uniform(-1.0, 1.0)
+    return replace(spec, start_xy=(x, y), heading_rad=heading)
 
 
 class Simulation:

@@ -301,3 +301,47 @@ def test_a_snapshot_keeps_its_runs_encoder_and_worlds(tmp_path):
     saved = json.loads((tmp_path / "snapshots" / "policy-ep500.json").read_text())
     assert saved["encoder"] == manifest["encoder"] and saved["worlds"] == "shipped" and saved["seed"] == 3
     assert "reward" not in saved and saved["episodes"] == 512 and saved["config"] == {"state_dim": 2}
+
+
+def test_a_near_start_stands_on_the_path_within_its_arc_of_the_target():
+    from fwcli.mdp import TURN_RADIUS_M as R
+    from fwcli.mdp import EpisodeSpec
+    from fwcli.simulation import NEAR_START_ARC_R, NEAR_START_HEADING_DEG, near_start_spec
+    from fwcli.world.mission import Mission, MissionPath
+
+    # An L: 1000 m east, then 500 m north to the target. Every near start falls on the second leg
+    # (heading north, 90 deg), 500 - y metres of arc before the target.
+    path = MissionPath("l", (0.0, 0.0), 0.0, (1000.0, 500.0), ((0.0, 0.0), (1000.0, 0.0), (1000.0, 500.0)))
+    mission = Mission("m", "s", 40.0, 30.0, 30.0, 1, 0, (path,))
+    spec = EpisodeSpec(7, "l", (0.0, 0.0), 0.0, (1000.0, 500.0), seed=3)
+    rng = np.random.default_rng(0)
+    arcs, offsets = [], []
+    for _ in range(300):
+        s = near_start_spec(mission, spec, rng)
+        assert s.start_xy[0] == pytest.approx(1000.0) and (s.index, s.path, s.target_xy) == (7, "l", spec.target_xy)
+        arcs.append((500.0 - s.start_xy[1]) / R)
+        offsets.append(math.degrees(s.heading_rad) - 90.0)
+    lo, hi = NEAR_START_ARC_R
+    assert lo <= min(arcs) < lo + 0.1 and hi - 0.1 < max(arcs) <= hi
+    assert max(abs(o) for o in offsets) <= NEAR_START_HEADING_DEG and max(offsets) > 50 and min(offsets) < -50
+    # A function of the generator alone; on a path shorter than the arc, the path's start.
+    a, b = (near_start_spec(mission, spec, np.random.default_rng(5)) for _ in range(2))
+    assert a == b
+    short = MissionPath("l", (0.0, 0.0), 0.0, (40.0, 0.0), ((0.0, 0.0), (40.0, 0.0)))
+    s = near_start_spec(Mission("m", "s", 40.0, 30.0, 30.0, 1, 0, (short,)), spec, rng)
+    assert s.start_xy == (0.0, 0.0) and abs(math.degrees(s.heading_rad)) <= NEAR_START_HEADING_DEG
+
+
+def test_the_stream_env_starts_the_asked_share_near_the_target():
+    from fwcli.env import StreamEnv
+    from fwcli.mdp import TURN_RADIUS_M as R
+
+    with pytest.raises(ValueError, match="share"):
+        StreamEnv(run_seed=3, kinds=("open",), near_starts=1.5)
+    env = StreamEnv(run_seed=3, stream=0, episodes_per_world=2, kinds=("open",), near_starts=1.0)
+    for i in range(2):
+        obs, info = env.reset(seed=i if i == 0 else None)
+        spec = info["spec"]
+        # Every start is within 3 R of arc, so within 3 R in a straight line, of the target.
+        assert math.dist(spec.start_xy, spec.target_xy) <= 3 * R + 1e-6
+        assert env.observation_space.contains(obs)

@@ -83,7 +83,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
                  label_temperature_m: float | None = None, backend: Backend = LOCAL,
                  encoder: str | None = None, air=None, encoder_runtime: str = "torch",
-                 geometry: bool = False, altitudes: str = "uniform", teacher: str | None = None) -> Path:
+                 geometry: bool = False, altitudes: str = "uniform", teacher: str | None = None,
+                 near_starts: float = 0.0) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -96,7 +97,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     reads (a shipped one's name or a weights path; None: the shipped 'encoder', or with ``init`` the
     one that policy reads), named in the manifest. ``air``: on a stream, each world's wind and
     turbulence are drawn within it (a ``DrawnAir``; None: calm air); ``altitudes``: how its open
-    and field worlds draw their height (``fwcli.world.stream.ALTITUDE_DRAWS``). ``encoder_runtime``: 'onnx'
+    and field worlds draw their height (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the
+    share of its episodes that start late on their path, near the target. ``encoder_runtime``: 'onnx'
     runs the frozen encoder in the envs on onnxruntime (exported once into ``out``); the policy is
     the same torch policy either way. ``teacher`` (dagger): a trained policy (name or weights stem)
     whose actions are the labels in the expert's place; the state (memory, geometry, encoder) is
@@ -118,8 +120,9 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if worlds not in WORLD_MODES:
         raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
     air = air or CALM
-    if (not air.calm or altitudes != "uniform") and worlds in ("fixed", "shipped"):
-        raise ValueError("drawn air and heights are for stream worlds: the fixed and shipped worlds stay as built")
+    if (not air.calm or altitudes != "uniform" or near_starts > 0) and worlds in ("fixed", "shipped"):
+        raise ValueError("drawn air, heights and near starts are for stream worlds: the fixed and shipped worlds "
+                         "stay as built")
     if worlds == "fixed":
         where = {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)}
     elif worlds == "shipped":
@@ -127,7 +130,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     else:
         where = {"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
                  "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence},
-                 "altitudes": altitudes}
+                 "altitudes": altitudes, **({"near_starts": near_starts} if near_starts > 0 else {})}
     if encoder_runtime not in ENCODER_RUNTIMES:
         raise ValueError(f"encoder_runtime must be one of {ENCODER_RUNTIMES}, got '{encoder_runtime}'")
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
@@ -141,7 +144,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
             teacher_net, memory, geometry, manifest["teacher"] = load_teacher(teacher, teacher_stem)
             label_temperature_m = 0.0  # the teacher's choice, one-hot
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
-                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes)
+                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
+                            near_starts=near_starts)
                    for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry,
                               episodes_per_world=episodes_per_world, seed=seed)
@@ -158,7 +162,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         config = replace(config, imitation=imitation, imitation_weight=imitation_weight if imitation != "none" else 0.0,
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
-                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes)
+                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
+                            near_starts=near_starts)
                    for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
                      backend=backend)
@@ -168,7 +173,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         raise ValueError("--memory, --geometry and --label-temperature are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
     env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph,
-                        altitudes=altitudes) for i in range(n_envs)]
+                        altitudes=altitudes, near_starts=near_starts) for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 
     return train_baseline(method, env_fns, episodes, seed, out, on_update=on_update, manifest=manifest)
