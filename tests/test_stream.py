@@ -332,7 +332,7 @@ def test_a_near_start_stands_on_the_path_within_its_arc_of_the_target():
     assert s.start_xy == (0.0, 0.0) and abs(math.degrees(s.heading_rad)) <= NEAR_START_HEADING_DEG
 
 
-def test_the_stream_env_starts_the_asked_share_near_the_target():
+def test_the_stream_env_starts_near_the_target_when_asked():
     from fwcli.env import StreamEnv
     from fwcli.mdp import TURN_RADIUS_M as R
 
