@@ -180,7 +180,7 @@ class Simulation:
                 for _ in range(self.rates.steps_per_guidance):
                     aircraft.step()
                     x, y, z = aircraft.position()
-                    if self.collision.collides((x, y, z), rotation):
+                    if self.collision.collides_along((x, y, z), rotation):
                         self._finish()
                         return "collision"
                     if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and lo[2] <= z <= hi[2]):

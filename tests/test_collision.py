@@ -14,11 +14,15 @@ from fwcli.world.collision import BodyBox, CollisionWorld
 from fwcli.world.frames import body_to_scene
 
 
-@pytest.fixture(scope="module")
-def wall_world():
+def wall() -> CollisionWorld:
     slab = trimesh.creation.box(extents=(10.0, 100.0, 100.0))
     slab.apply_translation((55.0, 0.0, 0.0))  # near face at x = 50
     return CollisionWorld(slab)
+
+
+@pytest.fixture(scope="module")
+def wall_world():
+    return wall()
 
 
 def test_touching_and_separated(wall_world):
@@ -65,6 +69,38 @@ def test_flying_past_the_cable_is_clear():
     assert top - CABLE_RADIUS_M - 1e-6 <= d <= top - CABLE_RADIUS_M * math.cos(math.pi / 6) + 1e-6
 
 
+def test_a_flight_towards_the_wall_is_stopped_where_its_nose_meets_it():
+    """collides_along, the flight's check, skips checks far from the wall; it must still report
+    the first contact at the step the closed form gives (the nose, half a length ahead of the
+    centre, reaching x = 50) and at the step a plain check every step gives."""
+    world = wall()
+    level = body_to_scene(0, 0, 0)
+    half = BodyBox().length_m / 2
+    xs = np.arange(0.0, 60.0, 0.25) + 0.13  # no pose exactly touching: the closed form is unambiguous
+    along = next(k for k, x in enumerate(xs) if world.collides_along((x, 0.0, 0.0), level))
+    plain = next(k for k, x in enumerate(xs) if world.collides((x, 0.0, 0.0), level))
+    assert along == plain == int(np.argmax(xs + half > 50.0))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_a_flights_checks_answer_as_plain_checks_do(seed):
+    """A random flight (steps of up to 0.4 m, its attitude re-drawn every sixth step as the
+    simulation's guidance period does) weaving round the cable and the wall's corner: at every
+    pose the sweep answers what a plain check answers."""
+    rng = np.random.default_rng(seed)
+    for world, centre in ((cable_world, (0.0, 0.0, 40.0)), (wall_world_at_corner, (50.0, 50.0, 0.0))):
+        p = np.array(centre) + rng.uniform(-15.0, 15.0, 3)
+        for k in range(240):
+            if k % 6 == 0:
+                rotation = body_to_scene(*rng.uniform(-0.8, 0.8, 2), rng.uniform(-math.pi, math.pi))
+            p = p + rng.uniform(-0.4, 0.4, 3) + 0.1 * (np.array(centre) - p) / 15.0
+            assert world.collides_along(tuple(p), rotation) == world.collides(tuple(p), rotation), (seed, k)
+
+
+wall_world_at_corner = wall()
+
+
 def test_clearance_is_distance_to_nearest_surface_when_rotated():
     box = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
     world = CollisionWorld(box)
@@ -96,7 +132,7 @@ def test_a_trajectorys_clearance_is_the_closed_form_and_measured_only_when_asked
         half = np.array([BodyBox().length_m, BodyBox().span_m, BodyBox().height_m]) / 2
         expected[s.t_s] = s.z_m - float(half @ np.abs(r[2]))
         rolls.append(abs(math.degrees(s.roll_rad)))
-    assert queries == []  # a training env, which never asks for the trajectory, pays no distance query
+    assert queries == []  # a training env never asks for the trajectory: no clearance measured for it
     traj = sim.trajectory()
     assert len(queries) == len(traj)
     at = traj.set_index("t_s").clearance_m

@@ -70,6 +70,23 @@ def test_the_heading_field_costs_what_flying_costs():
     assert behind >= ahead + 0.8 * math.pi * radius
 
 
+def test_the_heading_field_counts_lattice_moves_exactly():
+    """Empty scene, every metre weighing 1: a move costs its length L = R * 2 pi / 24 and
+    carries the X8 at most round(L / cell) = 7 cells east whatever its heading and turn, so
+    from a cell 1000 m west of the goal, facing it, the nearest cell of the 30 m goal disc
+    (28 m short of the goal) is ceil(972 / 28) = 35 moves away, and straight ahead is such a
+    path: the cost is exactly 35 L. A cell the disc covers costs 0 on every heading."""
+    empty = box_scene(centre=(0.0, 0.0, -50.0), size=(10.0, 10.0, 10.0))
+    cm = ClearanceMap.build(empty, *BOUNDS, altitude_m=40.0, cell_m=4.0)
+    radius = 110.0
+    length = radius * 2 * math.pi / 24
+    assert round(length / 4.0) == 7
+    field = heading_cost_to_go(cm, (1402.0, 2.0), 30.0, 12.0, 50.0, 0.0, radius)
+    i, j, _ = cm.cells(np.array([[402.0, 2.0], [1402.0, 2.0]]))
+    assert field.cost[i[0], j[0], 0] == pytest.approx(35 * length, rel=1e-12)
+    assert (field.cost[i[1], j[1]] == 0.0).all()
+
+
 def test_the_expert_is_registered_as_privileged():
     e = entry("expert")
     assert e.kind == "privileged" and not e.trainable

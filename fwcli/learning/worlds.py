@@ -118,7 +118,10 @@ def check_flyable(world: StreamWorld, sim=None, expert=None) -> Verdict:
 
     t0 = time.perf_counter()
     try:
-        check_geometry(world.mission, world.scene)
+        if sim is None:
+            check_geometry(world.mission, world.scene)
+        else:  # the simulation's own set-ups: building a scene's BVHs is a tenth of a second each
+            check_geometry(world.mission, world.scene, sim.collision, sim.camera.caster)
     except UserError as exc:
         return Verdict(False, f"geometry: {exc}", time.perf_counter() - t0, 0.0)
     sim = sim or Simulation(world.scene, world.mission)

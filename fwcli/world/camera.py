@@ -67,8 +67,9 @@ class DepthCamera:
 
     def __init__(self, mesh: trimesh.Trimesh, config: CameraConfig = CameraConfig()):
         self.config = config
-        self._caster = RayCaster(mesh)
-        self._scene = self._caster.scene
+        self.caster = RayCaster(mesh)
+        """Its scene's Embree set-up, shared with whoever else casts rays there."""
+        self._scene = self.caster.scene
         self._rays_body = config.pixel_rays_body()
         n = len(self._rays_body)
         self._origins = np.empty((n, 3), dtype=np.float32)

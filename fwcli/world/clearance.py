@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 from scipy import ndimage
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 
@@ -173,8 +173,14 @@ def heading_cost_to_go(cm: ClearanceMap, goal_xy: tuple[float, float], goal_radi
     dpsi = 2 * math.pi / n_headings
     length = radius_m * dpsi
     cell = cm.cell_m
-    index = np.arange(ny * nx * n_headings).reshape(ny, nx, n_headings)
-    rows, cols, vals = [], [], []
+    plane = ny * nx
+    node = np.arange(n_headings * plane).reshape(n_headings, ny, nx)  # heading-major: planes are contiguous
+    # The graph reversed (distances from the goal over it are costs to go to it), built as CSR
+    # directly: a state is entered from at most three others, one per turn, so each row has
+    # three slots, filled a heading plane at a time by shifting. A move that is not allowed
+    # keeps an infinite weight (Dijkstra never relaxes it) and points at the state itself.
+    into = np.repeat(node[..., None], 3, axis=3)
+    weight_in = np.full((n_headings, ny, nx, 3), np.inf)
     for h in range(n_headings):
         psi = h * dpsi
         for turn in (-1, 0, 1):
@@ -193,29 +199,33 @@ def heading_cost_to_go(cm: ClearanceMap, goal_xy: tuple[float, float], goal_radi
             for oi, oj in set(zip(di.tolist(), dj.tolist(), strict=True)):
                 ok &= _shifted(free, oi, oj)
             h2 = (h + turn) % n_headings
-            ei, ej = di[-1], dj[-1]
-            src_i, src_j = np.nonzero(ok)
-            w = 0.5 * (weight[src_i, src_j] + weight[src_i + ei, src_j + ej]) * length
-            rows.append(index[src_i, src_j, h])
-            cols.append(index[src_i + ei, src_j + ej, h2])
-            vals.append(w)
-    n_nodes = ny * nx * n_headings
-    # Reversed edges: distances from the goal over them are costs to go to it.
-    graph = coo_matrix((np.concatenate(vals), (np.concatenate(cols), np.concatenate(rows))),
-                       shape=(n_nodes, n_nodes)).tocsr()
+            ei, ej = int(di[-1]), int(dj[-1])
+            # Seen from where the move ends: its start is (i - ei, j - ej) on heading plane h.
+            enters = _shifted(ok, -ei, -ej)
+            w = 0.5 * (_shifted_values(weight, -ei, -ej) + weight) * length
+            into[h2, :, :, turn + 1][enters] = node[h2][enters] + (h - h2) * plane - ei * nx - ej
+            weight_in[h2, :, :, turn + 1][enters] = w[enters]
+    n_nodes = n_headings * plane
+    graph = csr_matrix((weight_in.ravel(), into.ravel(), np.arange(0, 3 * n_nodes + 1, 3)),
+                       shape=(n_nodes, n_nodes))
     xs = cm.x0 + (np.arange(nx) + 0.5) * cell
     ys = cm.y0 + (np.arange(ny) + 0.5) * cell
     near = ((xs[None, :] - goal_xy[0]) ** 2 + (ys[:, None] - goal_xy[1]) ** 2 <= goal_radius_m ** 2) & free
-    goals = index[near].ravel()
+    goals = node[:, near].ravel()
     if len(goals) == 0:
         return HeadingField(np.full((ny, nx, n_headings), np.inf), n_headings)
     dist = dijkstra(graph, directed=True, indices=goals, min_only=True)
-    return HeadingField(dist.reshape(ny, nx, n_headings), n_headings)
+    return HeadingField(np.ascontiguousarray(dist.reshape(n_headings, ny, nx).transpose(1, 2, 0)), n_headings)
 
 
 def _shifted(a: np.ndarray, di: int, dj: int) -> np.ndarray:
     """out[i, j] = a[i + di, j + dj], False outside."""
-    out = np.zeros_like(a)
+    return _shifted_values(a, di, dj, fill=False)
+
+
+def _shifted_values(a: np.ndarray, di: int, dj: int, fill=0.0) -> np.ndarray:
+    """out[i, j] = a[i + di, j + dj], ``fill`` outside."""
+    out = np.full_like(a, fill)
     ny, nx = a.shape
     src = a[max(0, di):ny + min(0, di), max(0, dj):nx + min(0, dj)]
     out[max(0, -di):ny + min(0, -di), max(0, -dj):nx + min(0, -dj)] = src

@@ -15,6 +15,7 @@ from fwcli.config import AIRSPEED_RANGE_MPS, Table, read_toml
 from fwcli.errors import UserError
 from fwcli.flight.wind import TURBULENCE, Wind
 from fwcli.world.collision import CollisionWorld
+from fwcli.world.raycast import RayCaster
 from fwcli.world.scene import Scene, load_scene, shipped_mission_dir
 
 PATH_CHOICES = ("uniform", "cycle")
@@ -174,12 +175,12 @@ def scene_for(mission: Mission) -> Scene:
     return load_scene(ref)
 
 
-def check_geometry(mission: Mission, scene: Scene, world: CollisionWorld | None = None) -> None:
-    """Refuse starts and targets outside the scene or inside/against an obstacle."""
-    from fwcli.world.raycast import RayCaster
-
+def check_geometry(mission: Mission, scene: Scene, world: CollisionWorld | None = None,
+                   caster: RayCaster | None = None) -> None:
+    """Refuse starts and targets outside the scene or inside/against an obstacle. ``world``
+    and ``caster``: the scene's collision and ray-cast set-ups, when they are built already."""
     world = world or CollisionWorld(scene.mesh)
-    caster = RayCaster(scene.mesh)
+    caster = caster or RayCaster(scene.mesh)
     where = mission.source or mission.name
     for p in mission.paths:
         z = mission.altitude_of(p)
