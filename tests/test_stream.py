@@ -266,6 +266,34 @@ def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_a_run_resumes_only_with_the_options_it_started_with(cli, tmp_path):
+    """A run's recipe.json keeps what decides its episodes; resuming it with another share of
+    near starts (or stream, or seed) would mix two runs, so it is refused in one line and the run
+    is left as it was. A run from before the file gets one from the command that resumes it."""
+    import json
+
+    from fwcli.errors import UserError
+    from fwcli.learning.runs import check_recipe
+
+    run = tmp_path / "run"
+    recipe = {"method": "dagger", "seed": 0, "near_starts": 0.0, "worlds": "stream-hard", "entropy": None}
+    check_recipe(run, recipe)
+    check_recipe(run, dict(recipe))  # the same: resumed
+    with pytest.raises(UserError, match="--near-starts 0.0; this command asks for --near-starts 0.3"):
+        check_recipe(run, {**recipe, "near_starts": 0.3})
+    assert json.loads((run / "recipe.json").read_text()) == recipe
+    r = cli("train", "--method", "dagger", "--episodes", "1", "--worlds", "stream-hard", "--out", str(run))
+    assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
+    assert "started with --altitudes (default)" in r.err and "asks for --altitudes uniform" in r.err
+    assert "--no-memory" in r.err.split("asks for")[1]
+    assert sorted(p.name for p in run.iterdir()) == ["recipe.json"]
+    older = tmp_path / "older"
+    older.mkdir()
+    (older / "checkpoint.pt").write_bytes(b"")
+    check_recipe(older, recipe)
+    assert json.loads((older / "recipe.json").read_text()) == recipe
+
+
 def test_training_on_the_shipped_scenes_is_the_papers_protocol_and_is_labelled_so(tmp_path):
     import json
 

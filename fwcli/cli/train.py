@@ -22,7 +22,7 @@ def train(
     envs: Annotated[int, typer.Option(help="Parallel environments (one process each, or one Ray actor each with --backend ray).", min=1)] = 2,
     backend: Annotated[str, typer.Option(help="Where the envs run: local processes, or ray actors (dagger, ipo, ppo; pip install -e \".\\[ray]\"). The learner stays here.")] = "local",
     address: AddressOption = None,
-    out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed.")] = None,
+    out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed, with the options it started with (its recipe.json: others are refused, but for --episodes, --encoder-runtime and --backend).")] = None,
     worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of the five base kinds each --episodes-per-world episodes (the default); stream-hard: the hard tier's three kinds too, at drawn difficulties; fixed: the nine worlds of seeds 1-3 the first shipped policies trained on; shipped: the three shipped scenes themselves, the paper's protocol (its scores there are seen-scene figures).")] = "stream",
     episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream or stream-hard: episodes flown in each world before the next.", min=1)] = 4,
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
@@ -48,7 +48,7 @@ def train(
     from fwcli.cluster import Backend
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
-    from fwcli.learning.runs import method_of, run_tag
+    from fwcli.learning.runs import check_recipe, method_of, run_tag
     from fwcli.learning.train import ENCODER_RUNTIMES, policy_stem, train_method, training_encoder
     from fwcli.learning.worlds import WORLD_MODES
     from fwcli.methods.ipo import IMITATION_MODES
@@ -114,6 +114,13 @@ def train(
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     check_output_dir(run, "training run directory")
+    # What decides a run's episodes and updates: resuming with other values would mix two runs.
+    check_recipe(run, {
+        "method": method, "seed": seed, "envs": envs, "worlds": worlds, "episodes_per_world": episodes_per_world,
+        "entropy": entropy, "distance_only": distance_only, "memory": memory, "geometry": geometry,
+        "label_temperature": label_temperature, "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
+        "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
+        "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts, "encoder": encoder})
     on_interrupt(lambda: f"the last checkpoint is kept in {run}; the same command carries on from it: {command()}")
     with progress() as bar:
         task = bar.add_task(f"training {tag}", total=episodes)

@@ -116,6 +116,37 @@ SNAPSHOT_KEYS = ("encoder", "worlds", "seed", "command", "git_revision")
 """What a snapshot's manifest keeps of its run's."""
 
 
+RECIPE_FILE = "recipe.json"
+
+
+def check_recipe(run: Path, recipe: dict) -> None:
+    """Refuse to resume ``run`` with options that fly other episodes or train otherwise than
+    those it started with (kept in its recipe.json, written here when a run starts); the
+    budget, the encoder's runtime and where the envs run may change. A run older than the file
+    gets one now, from the command that resumes it."""
+    from fwcli.errors import UserError
+
+    path = run / RECIPE_FILE
+    recipe = json.loads(json.dumps(recipe))  # as the file would give it back
+    if path.is_file():
+        started = json.loads(path.read_text())
+        changed = [k for k in sorted(set(started) | set(recipe)) if started.get(k) != recipe.get(k)]
+        if changed:
+            def flag(name: str, value) -> str:
+                name = name.replace("_", "-")
+                if isinstance(value, bool):
+                    return f"--{name}" if value else f"--no-{name}"
+                return f"--{name} {'(default)' if value is None else value}"
+
+            def flags(r: dict) -> str:
+                return " ".join(flag(k, r.get(k)) for k in changed)
+            raise UserError(f"{run} was started with {flags(started)}; this command asks for {flags(recipe)}: "
+                            "give the same to resume it, or another --out")
+        return
+    run.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(recipe, indent=1) + "\n")
+
+
 class TrainingRun:
     """One training run's directory, as every trainer writes it.
 
