@@ -73,7 +73,9 @@ class CollisionWorld:
         d; no point of the body then moves more than |p - p0| + r ||R - R0|| (r: the body's
         half-diagonal; ||R - R0|| = 2 sin(angle / 2) = sqrt(3 - trace(R0^T R))), so while that
         stays below d the body cannot touch anything and the check is skipped. Near a surface,
-        where a distance query would buy a step or two, plain checks run instead for a while."""
+        where a distance query would buy a step or two, plain checks run instead for a while.
+        A ``rotation`` is read once per array: pass a new one when the attitude changes, never
+        the same one changed in place (the flight makes a new one every guidance period)."""
         # Plain floats, and the rotation's term once per rotation (a flight keeps one for a
         # guidance period): numpy on three numbers costs as much as the FCL call it saves.
         if self._anchor is not None:
