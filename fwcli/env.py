@@ -98,6 +98,9 @@ class FixedWingAvoidEnv(gym.Env):
         ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end)
     """
 
+    worlds_drawn: int | None = None
+    """A stream's position (``StreamEnv``); None: the env flies fixed worlds."""
+
     metadata = {"render_modes": []}
 
     def __init__(
@@ -273,6 +276,21 @@ class StreamEnv(FixedWingAvoidEnv):
         self.worlds.expert = self._expert  # checks the next worlds with the labeller's cached maps
         self.episodes_per_world = episodes_per_world
         self.near_starts = near_starts
+        self._on_world = 0
+
+    @property
+    def worlds_drawn(self) -> int:
+        """The stream's position: how many worlds it has drawn (kept or not). A trainer's
+        checkpoint keeps it, so that a resumed run goes on to new worlds."""
+        return self.worlds.drawn
+
+    @worlds_drawn.setter
+    def worlds_drawn(self, drawn: int) -> None:
+        """Go on from a stream position: the next episode flies the first world kept from draw
+        ``drawn`` on, not the stream's first worlds again."""
+        self.worlds.drawn = int(drawn)
+        self.world, self.sim = next(self.worlds)
+        self.mission = self.world.mission
         self._on_world = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -25,6 +25,7 @@ class Corridor(gym.Env):
 
     observation_space = spaces.Box(-2.0, 2.0, (1,), np.float32)
     action_space = spaces.Discrete(8)
+    worlds_drawn = None  # what the trainers ask of their envs: no stream of worlds here
 
     @staticmethod
     def expert(state: np.ndarray) -> np.ndarray:
@@ -166,6 +167,45 @@ def test_a_killed_run_resumes_from_its_last_iteration(tmp_path):
     assert [int(r["iteration"]) for r in rows] == [1, 2, 3]
     with np.load(tmp_path / "aggregate.npz") as saved:
         assert len(saved["labels"]) == int(rows[-1]["samples"]) > first
+
+
+class StreamCorridor(Corridor):
+    """The corridor as a stream of worlds: every episode a new one, numbered by its position."""
+
+    flown: list[int] = []  # the positions flown, whichever env instance the trainer built
+
+    def __init__(self):
+        super().__init__()
+        self.worlds_drawn = 0
+
+    def reset(self, *, seed=None, options=None):
+        self.worlds_drawn += 1
+        StreamCorridor.flown.append(self.worlds_drawn)
+        return super().reset(seed=seed, options=options)
+
+
+@pytest.mark.parametrize("method", ["dagger", "ipo"])
+def test_a_resumed_run_goes_on_to_new_worlds(tmp_path, method):
+    """The checkpoint keeps each env's stream position; the resumed run's envs start there."""
+    from fwcli.learning.trainer import train
+    from fwcli.methods.ipo import IPOConfig
+
+    def fit(episodes: int) -> None:
+        if method == "dagger":
+            train_dagger(DaggerConfig(episodes=episodes, episodes_per_iteration=10, epochs=1, hidden=8, minibatch=32,
+                                      seed=0), tmp_path, [StreamCorridor])
+        else:
+            train(IPOConfig(batch_steps=64, minibatch=32, episodes=episodes, seed=0, hidden=8), tmp_path,
+                  [StreamCorridor])
+
+    StreamCorridor.flown.clear()
+    fit(10)
+    assert StreamCorridor.flown[0] == 1
+    kept = torch.load(tmp_path / "checkpoint.pt", weights_only=True)["worlds_drawn"]
+    assert kept == [StreamCorridor.flown[-1]] and kept[0] >= 10
+    StreamCorridor.flown.clear()
+    fit(20)
+    assert StreamCorridor.flown[0] == kept[0] + 1
 
 
 class UnlabelledCorridor(Corridor):

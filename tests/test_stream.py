@@ -266,6 +266,21 @@ def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_a_stream_goes_on_from_its_position():
+    """A resumed run's envs are new processes: told the position a checkpoint kept, a new
+    stream env flies the world the old one would have flown next, not its first world again."""
+    from fwcli.env import StreamEnv
+
+    a = StreamEnv(run_seed=3, stream=0, episodes_per_world=1, kinds=("open",))
+    first = a.reset(seed=0)[1]["world"]
+    for _ in range(2):
+        a.reset()
+    b = StreamEnv(run_seed=3, stream=0, episodes_per_world=1, kinds=("open",))
+    b.worlds_drawn = a.worlds_drawn
+    assert a.reset()[1]["world"] == b.reset(seed=0)[1]["world"] != first
+    assert a.worlds_drawn == b.worlds_drawn >= 4
+
+
 def test_a_run_resumes_only_with_the_options_it_started_with(cli, tmp_path):
     """A run's recipe.json keeps what decides its episodes; resuming it with another share of
     near starts (or stream, or seed) would mix two runs, so it is refused in one line and the run

@@ -38,6 +38,9 @@ class EnvWorker:
     def get_attr(self, name: str) -> Any:
         return getattr(self.env, name)
 
+    def set_attr(self, name: str, value: Any) -> None:
+        setattr(self.env, name, value)
+
     def close(self) -> None:
         self.env.close()
 
@@ -82,6 +85,14 @@ class RayVectorEnv(gym.vector.VectorEnv):
 
     def get_attr(self, name: str) -> tuple:
         return tuple(self._ray.get([w.get_attr.remote(name) for w in self.workers]))
+
+    def set_attr(self, name: str, values: list | Any) -> None:
+        """One value per env (as gymnasium's vector envs take it), or one for all."""
+        if not isinstance(values, list | tuple):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"{len(values)} values for {self.num_envs} envs")
+        self._ray.get([w.set_attr.remote(name, v) for w, v in zip(self.workers, values, strict=True)])
 
     def close_extras(self, **kwargs) -> None:
         self._ray.get([w.close.remote() for w in self.workers])

@@ -40,7 +40,7 @@ from torch import nn
 
 from fwcli.cluster import LOCAL, Backend
 from fwcli.learning.runs import TrainingRun
-from fwcli.learning.trainer import vector_env
+from fwcli.learning.trainer import go_on_from, stream_positions, vector_env
 from fwcli.methods.ipo import ActorCritic
 
 LOG_FIELDS = ["iteration", "beta", "episodes", "steps", "successes", "batch_episodes", "success_rate",
@@ -264,8 +264,10 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
             n = int(state["samples"])
             targets = saved["targets"][:n] if "targets" in saved else None  # a run from before soft targets
             data.add(saved["states"][:n], saved["labels"][:n], targets)
+        go_on_from(envs, state)
     run.resume("iteration", iteration)
-    # A resumed run starts its envs afresh (their seeds move on with the iteration).
+    # A resumed run starts its envs' episodes afresh (their seeds move on with the iteration),
+    # its streams where they were.
     obs, info = envs.reset(seed=config.seed + 1000 * iteration)
     ep_return = np.zeros(len(env_fns))
     label = expert_labeller(config.label_temperature_m) if teacher is None else teacher_labeller(teacher)
@@ -293,7 +295,7 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
         _save_aggregate(run, data, data_path)
         checkpoint = {"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
                       "rng_seed": int(rng.integers(2**62)), "iteration": iteration, "episodes": episodes_done,
-                      "steps": steps, "wall_s": wall, "samples": data.n}
+                      "steps": steps, "wall_s": wall, "samples": data.n, "worlds_drawn": stream_positions(envs)}
         rng = np.random.default_rng(checkpoint["rng_seed"])  # what a resumed run would draw from
         run.checkpoint(functools.partial(torch.save, checkpoint))
         run.snapshot(model, before, episodes_done, policy_config, steps)

@@ -96,6 +96,24 @@ def vector_env(env_fns, backend: Backend = LOCAL) -> gym.vector.VectorEnv:
     return gym.vector.SyncVectorEnv(env_fns, autoreset_mode=mode)
 
 
+def stream_positions(envs) -> list[int] | None:
+    """Each env's position in its stream of worlds (None: the envs fly fixed worlds). Every env
+    a trainer runs has the attribute: in a worker process a missing one would close its pipe."""
+    try:
+        positions = envs.get_attr("worlds_drawn")
+    except AttributeError:  # an env of another kind in this process (the tests' toy worlds)
+        return None
+    return None if any(d is None for d in positions) else [int(d) for d in positions]
+
+
+def go_on_from(envs, checkpoint: dict) -> None:
+    """Put a resumed run's envs where its checkpoint left their streams (a checkpoint from
+    before positions were kept: the streams start again from their first world)."""
+    positions = checkpoint.get("worlds_drawn")
+    if positions is not None:
+        envs.set_attr("worlds_drawn", [int(d) for d in positions])
+
+
 class SuccessBuffer:
     """The newest ``size`` (state, action) pairs of successful episodes: the journal version's
     high-quality experience, which the imitation term 'buffer' pulls the policy towards."""
@@ -148,6 +166,7 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
         opt.load_state_dict(state["opt"])
         generator.set_state(state["generator"])
         progress = Progress(int(state["updates"]), int(state["episodes"]), int(state["steps"]), float(state["wall_s"]))
+        go_on_from(envs, state)
     run.resume("update", progress.updates)
     obs, info = envs.reset(seed=config.seed + 1000 * progress.updates)
     labels = np.asarray(info["expert_action"]) if config.imitation == "expert" else None
@@ -177,7 +196,7 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
         run.log(row)
         checkpoint = {"model": model.state_dict(), "opt": opt.state_dict(), "generator": generator.get_state(),
                       "updates": progress.updates, "episodes": progress.episodes, "steps": progress.steps,
-                      "wall_s": progress.wall_s}
+                      "wall_s": progress.wall_s, "worlds_drawn": stream_positions(envs)}
         run.checkpoint(functools.partial(torch.save, checkpoint))
         run.snapshot(model, before, progress.episodes, policy_config, progress.steps)
         if on_update is not None:
