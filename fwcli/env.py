@@ -252,13 +252,15 @@ class StreamEnv(FixedWingAvoidEnv):
     expert-checked world every ``episodes_per_world`` episodes, so a run of N episodes meets
     about N / K worlds it has never seen, each in air drawn within ``air``, its height drawn by
     ``altitudes`` (``WorldStream``'s). A share ``near_starts`` of its episodes start late on their
-    path (``fwcli.simulation.near_start_spec``). ``info`` names the world an episode flies."""
+    path (``fwcli.simulation.near_start_spec``), in the worlds of ``near_kinds`` only if given.
+    ``info`` names the world an episode flies."""
 
     def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4,
                  kinds: tuple[str, ...] | None = None, reward: RewardConfig = RewardConfig(),
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
                  memory: bool = False, labels: bool = False, air=None, geometry: bool = False,
-                 altitudes: str = "uniform", near_starts: float = 0.0):
+                 altitudes: str = "uniform", near_starts: float = 0.0,
+                 near_kinds: tuple[str, ...] | None = None):
         from fwcli.learning.worlds import WorldStream
         from fwcli.world.stream import BASE_KINDS, CALM
 
@@ -266,6 +268,8 @@ class StreamEnv(FixedWingAvoidEnv):
             raise ValueError("episodes_per_world must be >= 1")
         if not 0.0 <= near_starts <= 1.0:
             raise ValueError(f"near_starts is a share of episodes, in [0, 1], got {near_starts}")
+        if near_kinds is not None and not set(near_kinds) <= set(kinds or BASE_KINDS):
+            raise ValueError(f"near_kinds {near_kinds} are not all kinds of this stream ({kinds or BASE_KINDS})")
         self.worlds = WorldStream(run_seed, stream, kinds or BASE_KINDS,
                                   make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source),
                                   air=air or CALM, altitudes=altitudes)
@@ -276,6 +280,7 @@ class StreamEnv(FixedWingAvoidEnv):
         self.worlds.expert = self._expert  # checks the next worlds with the labeller's cached maps
         self.episodes_per_world = episodes_per_world
         self.near_starts = near_starts
+        self.near_kinds = near_kinds
         self._on_world = 0
 
     @property
@@ -303,7 +308,8 @@ class StreamEnv(FixedWingAvoidEnv):
         options = dict(options or {})
         options.setdefault("episode", int(self.np_random.integers(2**31)))
         # Drawn only when asked for, so a stream without near starts flies the episodes it flew before.
-        if self.near_starts > 0 and "spec" not in options and self.np_random.random() < self.near_starts:
+        near = self.near_kinds is None or self.world.kind in self.near_kinds
+        if self.near_starts > 0 and near and "spec" not in options and self.np_random.random() < self.near_starts:
             spec = episode_spec(self.mission, options["episode"], self.mission.seed)
             options["spec"] = near_start_spec(self.mission, spec, self.np_random)
         obs, info = super().reset(seed=None, options=options)

@@ -260,7 +260,9 @@ def test_a_windy_stream_draws_each_worlds_wind_from_its_seed():
 def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
     for args in (("--worlds", "fixed", "--wind-mps", "5"), ("--wind-mps", "20"), ("--turbulence", "gale"),
                  ("--worlds", "fixed", "--turbulence", "light"), ("--encoder-runtime", "tensorrt"),
-                 ("--altitudes", "normal"), ("--worlds", "shipped", "--altitudes", "log")):
+                 ("--altitudes", "normal"), ("--worlds", "shipped", "--altitudes", "log"),
+                 ("--near-kinds", "open"), ("--near-starts", "0.3", "--near-kinds", "open,mars"),
+                 ("--near-starts", "0.3", "--near-kinds", "city-hard")):
         r = cli("train", "--method", "dagger", "--episodes", "1", *args, "--out", str(tmp_path / "run"))
         assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
     assert not (tmp_path / "run").exists()
@@ -388,3 +390,24 @@ def test_the_stream_env_starts_near_the_target_when_asked():
         # Every start is within 3 R of arc, so within 3 R in a straight line, of the target.
         assert math.dist(spec.start_xy, spec.target_xy) <= 3 * R + 1e-6
         assert env.observation_space.contains(obs)
+
+
+def test_near_starts_can_be_kept_to_some_kinds_of_world():
+    from fwcli.env import StreamEnv
+    from fwcli.mdp import TURN_RADIUS_M as R
+    from fwcli.simulation import episode_spec
+
+    with pytest.raises(ValueError, match="kinds"):
+        StreamEnv(run_seed=3, kinds=("open",), near_starts=1.0, near_kinds=("field",))
+    env = StreamEnv(run_seed=3, stream=0, episodes_per_world=1, kinds=("open", "field"), near_starts=1.0,
+                    near_kinds=("open",))
+    seen = set()
+    for i in range(6):
+        _, info = env.reset(seed=0 if i == 0 else None, options={"episode": i})
+        seen.add(info["kind"])
+        if info["kind"] == "open":  # every episode there starts within 3 R of arc of the target
+            assert math.dist(info["spec"].start_xy, info["spec"].target_xy) <= 3 * R + 1e-6
+        else:  # a field world flies its episode from the path's start, as without near starts
+            assert info["spec"] == episode_spec(env.mission, i, env.mission.seed)
+            assert math.dist(info["spec"].start_xy, info["spec"].target_xy) > 3 * R
+    assert seen == {"open", "field"}

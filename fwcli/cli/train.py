@@ -37,6 +37,7 @@ def train(
     turbulence: Annotated[str, typer.Option(help="With a stream: each world's turbulence is drawn from none up to this severity (none, light, moderate, severe), each equally likely.")] = "none",
     altitudes: Annotated[str, typer.Option(help="With a stream: how the open and field worlds draw their height above the ground, 20-120 m: uniform (as before), or log (log-uniform, each doubling as often: 20-30 m in 23 % of them, not 10 %).")] = "uniform",
     near_starts: Annotated[float, typer.Option(help="With a stream: this share of the episodes start late on their path, 0.5-3 turn radii of it before the target and heading up to 60 deg off it: the approach's last seconds, where a student that just misses the goal disc orbits it; 0 (default): every episode from the path's start.", min=0.0, max=1.0)] = 0.0,
+    near_kinds: Annotated[str | None, typer.Option(help="With --near-starts: only the worlds of these stream kinds (comma-separated, e.g. open,field) start episodes late; default: every kind.")] = None,
     encoder: Annotated[str | None, typer.Option(help="The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) or a weights file; the manifest names it.")] = None,
     encoder_runtime: Annotated[str, typer.Option(help="Where the envs run the frozen encoder: torch, or onnx (onnxruntime, the deploy extra: the same latent within 1e-4, several times cheaper; exported once into the run directory).")] = "torch",
     ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
@@ -74,6 +75,17 @@ def train(
         raise UserError(f"--altitudes draws each stream world's height; the {worlds} worlds stay as built")
     if near_starts > 0 and worlds in ("fixed", "shipped"):
         raise UserError(f"--near-starts moves a stream episode's start; the {worlds} worlds' episodes stay as built")
+    near_kind_list = None
+    if near_kinds is not None:
+        from fwcli.learning.worlds import stream_kinds
+
+        near_kind_list = tuple(k.strip() for k in near_kinds.split(",") if k.strip())
+        if near_starts == 0:
+            raise UserError("--near-kinds says where --near-starts applies; give --near-starts too")
+        unknown = [k for k in near_kind_list if k not in stream_kinds(worlds)]
+        if not near_kind_list or unknown:
+            raise UserError(f"--near-kinds: {', '.join(unknown) or 'none given'} not among the kinds of --worlds "
+                            f"{worlds} ({', '.join(stream_kinds(worlds))})")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (memory or geometry or label_temperature is not None) and method != "dagger":
@@ -120,7 +132,8 @@ def train(
         "entropy": entropy, "distance_only": distance_only, "memory": memory, "geometry": geometry,
         "label_temperature": label_temperature, "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
         "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
-        "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts, "encoder": encoder})
+        "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
+        "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder})
     on_interrupt(lambda: f"the last checkpoint is kept in {run}; the same command carries on from it: {command()}")
     with progress() as bar:
         task = bar.add_task(f"training {tag}", total=episodes)
@@ -135,7 +148,7 @@ def train(
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
-                             encoder_runtime, geometry, altitudes, teacher, near_starts)
+                             encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -84,7 +84,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  label_temperature_m: float | None = None, backend: Backend = LOCAL,
                  encoder: str | None = None, air=None, encoder_runtime: str = "torch",
                  geometry: bool = False, altitudes: str = "uniform", teacher: str | None = None,
-                 near_starts: float = 0.0) -> Path:
+                 near_starts: float = 0.0, near_kinds: tuple[str, ...] | None = None) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -98,7 +98,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     one that policy reads), named in the manifest. ``air``: on a stream, each world's wind and
     turbulence are drawn within it (a ``DrawnAir``; None: calm air); ``altitudes``: how its open
     and field worlds draw their height (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the
-    share of its episodes that start late on their path, near the target. ``encoder_runtime``: 'onnx'
+    share of its episodes that start late on their path, near the target (in the worlds of
+    ``near_kinds`` only, if given). ``encoder_runtime``: 'onnx'
     runs the frozen encoder in the envs on onnxruntime (exported once into ``out``); the policy is
     the same torch policy either way. ``teacher`` (dagger): a trained policy (name or weights stem)
     whose actions are the labels in the expert's place; the state (memory, geometry, encoder) is
@@ -130,7 +131,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     else:
         where = {"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
                  "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence},
-                 "altitudes": altitudes, **({"near_starts": near_starts} if near_starts > 0 else {})}
+                 "altitudes": altitudes, **({"near_starts": near_starts} if near_starts > 0 else {}),
+                 **({"near_kinds": list(near_kinds)} if near_starts > 0 and near_kinds is not None else {})}
     if encoder_runtime not in ENCODER_RUNTIMES:
         raise ValueError(f"encoder_runtime must be one of {ENCODER_RUNTIMES}, got '{encoder_runtime}'")
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
@@ -145,7 +147,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
             label_temperature_m = 0.0  # the teacher's choice, one-hot
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
-                            near_starts=near_starts)
+                            near_starts=near_starts, near_kinds=near_kinds)
                    for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry,
                               episodes_per_world=episodes_per_world, seed=seed)
@@ -163,7 +165,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
-                            near_starts=near_starts)
+                            near_starts=near_starts, near_kinds=near_kinds)
                    for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
                      backend=backend)
@@ -173,7 +175,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         raise ValueError("--memory, --geometry and --label-temperature are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
     env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph,
-                        altitudes=altitudes, near_starts=near_starts) for i in range(n_envs)]
+                        altitudes=altitudes, near_starts=near_starts, near_kinds=near_kinds) for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 
     return train_baseline(method, env_fns, episodes, seed, out, on_update=on_update, manifest=manifest)
