@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -67,8 +68,27 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, mo
     scene, mission = easy_world(tmp_path)
     camera = CameraConfig(16, 16, 90.0, 200.0)
 
+    class NumberedWorlds(MultiWorldEnv):
+        """The world as a stream: each episode 'draws' the next world, numbered by its position."""
+
+        flown: list[int] = []
+        drawn = 0
+
+        @property
+        def worlds_drawn(self) -> int:
+            return self.drawn
+
+        @worlds_drawn.setter
+        def worlds_drawn(self, drawn: int) -> None:
+            self.drawn = drawn
+
+        def reset(self, *, seed=None, options=None):
+            self.drawn += 1
+            NumberedWorlds.flown.append(self.drawn)
+            return super().reset(seed=seed, options=options)
+
     def make():
-        return MultiWorldEnv([(scene, mission)], camera=camera, encoder=PooledDepth())
+        return NumberedWorlds([(scene, mission)], camera=camera, encoder=PooledDepth())
 
     run = tmp_path / name
     monkeypatch.setattr("fwcli.learning.runs.SNAPSHOT_EVERY_EPISODES", LOG_EVERY_EPISODES)
@@ -82,9 +102,17 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, mo
     pd.concat([log, log.assign(steps=log["steps"] + 1, episodes=log["episodes"] + 1)]).to_csv(
         run / "log.csv", index=False)
 
+    # The checkpoint keeps the env's place in its stream (SB3 resets on its own: the next world's
+    # episode may have begun).
+    kept = json.loads((run / "streams.json").read_text())
+    assert NumberedWorlds.flown[0] == 1 and kept[0] >= NumberedWorlds.flown[-1] - 1 >= LOG_EVERY_EPISODES - 1
+
     # Resuming with a larger budget continues the log (without the stray row) and the step
-    # count; the budget's last episodes (fewer than a log row's) get a row of their own.
+    # count, on worlds after the checkpoint's; the budget's last episodes (fewer than a log
+    # row's) get a row of their own.
+    NumberedWorlds.flown.clear()
     train_baseline(name, [make], 2 * LOG_EVERY_EPISODES + 5, 0, run, manifest={"seed": 0})
+    assert NumberedWorlds.flown[0] == kept[0] + 1
     log2 = pd.read_csv(run / "log.csv")
     if off_policy:
         # The replay buffer came through the resume: it holds every step (one env) but the one

@@ -6,13 +6,14 @@
   actions (DDPG needs continuous actions; the policy still flies the same MDP).
 All see the paper's state: the 256-d encoder latent and the two target features, and train on
 the same parallel envs until the same number of episodes as IPO's. A checkpoint (SB3's zip, our
-own file), with DQN's and DDPG's replay buffer, is saved at every log row and training resumes
-from it; the shipped policy is the policy network's state dict alone, with a manifest, so
+own file), with DQN's and DDPG's replay buffer and each env's place in its stream of worlds, is
+saved at every log row and training resumes from it (on new worlds); the shipped policy is the policy network's state dict alone, with a manifest, so
 loading it runs no pickled code (``fwcli.methods.sb3``, where the algorithms are configured).
 """
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -21,6 +22,7 @@ import numpy as np
 from gymnasium import spaces
 
 from fwcli.learning.runs import TrainingRun
+from fwcli.learning.trainer import stream_positions
 from fwcli.mdp import N_ACTIONS
 from fwcli.methods.sb3 import make_baseline, yaw_to_action
 
@@ -52,7 +54,7 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
 
     fns = [wrap(f) for f in env_fns]
     venv = SubprocVecEnv(fns) if len(fns) > 1 else DummyVecEnv(fns)
-    ckpt, replay = run.checkpoint_path, out / "replay.pkl"
+    ckpt, replay, streams = run.checkpoint_path, out / "replay.pkl", out / "streams.json"
     state = {"episodes": 0, "wall_s": 0.0}
     model = make_baseline(name, venv, seed)
     off_policy = hasattr(model, "replay_buffer")
@@ -60,6 +62,9 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
         model = type(model).load(ckpt, env=venv, device="cpu")
         if off_policy and replay.is_file():
             model.load_replay_buffer(replay)
+        if streams.is_file():  # SB3 owns the env loop: put each env where the checkpoint left its stream
+            for i, drawn in enumerate(json.loads(streams.read_text())):
+                venv.env_method("set_wrapper_attr", "worlds_drawn", int(drawn), indices=[i])
     # The log continues from the checkpoint (or starts again without one).
     rows = run.resume("steps", model.num_timesteps)
     if rows:
@@ -96,6 +101,9 @@ def train_baseline(name: str, env_fns, episodes: int, seed: int, out: Path, on_u
                 run.checkpoint(self.model.save)
                 if off_policy:  # 104 MB and 0.1 s when full; without it a resumed run relearns from nothing
                     run.checkpoint(self.model.save_replay_buffer, replay)
+                positions = stream_positions(venv)
+                if positions is not None:
+                    run.checkpoint(lambda fh: fh.write(json.dumps(positions).encode()), streams)
                 run.snapshot(self.model.policy, self.logged, state["episodes"], policy_config, self.num_timesteps)
                 self.logged = state["episodes"]
                 if on_update is not None:
