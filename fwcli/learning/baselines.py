@@ -7,8 +7,9 @@
 All see the paper's state: the 256-d encoder latent and the two target features, and train on
 the same parallel envs until the same number of episodes as IPO's. A checkpoint (SB3's zip, our
 own file), with DQN's and DDPG's replay buffer and each env's place in its stream of worlds, is
-saved at every log row and training resumes from it (on new worlds); the shipped policy is the policy network's state dict alone, with a manifest, so
-loading it runs no pickled code (``fwcli.methods.sb3``, where the algorithms are configured).
+saved at every log row and training resumes from it (on new worlds); the shipped policy is the
+policy network's state dict alone, with a manifest, so loading it runs no pickled code
+(``fwcli.methods.sb3``, where the algorithms are configured).
 """
 
 from __future__ import annotations
