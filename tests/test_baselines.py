@@ -102,10 +102,10 @@ def test_a_baseline_trains_resumes_and_flies_from_its_weights(tmp_path, name, mo
     pd.concat([log, log.assign(steps=log["steps"] + 1, episodes=log["episodes"] + 1)]).to_csv(
         run / "log.csv", index=False)
 
-    # The checkpoint keeps the env's place in its stream (SB3 resets on its own: the next world's
-    # episode may have begun).
+    # The checkpoint keeps the env's place in its stream: the world of the episode SB3's
+    # autoreset began after the last one logged.
     kept = json.loads((run / "streams.json").read_text())
-    assert NumberedWorlds.flown[0] == 1 and kept[0] >= NumberedWorlds.flown[-1] - 1 >= LOG_EVERY_EPISODES - 1
+    assert NumberedWorlds.flown[0] == 1 and kept == [NumberedWorlds.flown[-1]] == [LOG_EVERY_EPISODES + 1]
 
     # Resuming with a larger budget continues the log (without the stray row) and the step
     # count, on worlds after the checkpoint's; the budget's last episodes (fewer than a log
