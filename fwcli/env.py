@@ -95,7 +95,8 @@ class FixedWingAvoidEnv(gym.Env):
     geometry : with an encoder, append ``fwcli.mdp.geometry_features`` (the target in turn radii)
     labels : put the privileged expert's action for every observation in ``info["expert_action"]``
         (DAgger's labels; -1 after the episode's end) and its per-action costs in
-        ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end)
+        ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end), with how far each
+        action leaves the course off the target in ``info["expert_facing"]`` (``Expert.first_facing``)
     """
 
     worlds_drawn: int | None = None
@@ -215,9 +216,11 @@ class FixedWingAvoidEnv(gym.Env):
     def _labels(self, obs: Observation | None, waypoint: Waypoint | None) -> dict:
         """The expert's action and per-action costs for ``obs`` (-1 and NaN after the end)."""
         if obs is None:
-            return {"expert_action": -1, "expert_costs": np.full(N_ACTIONS, np.nan)}
+            return {"expert_action": -1, "expert_costs": np.full(N_ACTIONS, np.nan),
+                    "expert_facing": np.full(N_ACTIONS, np.nan)}
         costs = self._expert.label_costs(obs, waypoint)
-        return {"expert_action": int(np.argmin(costs)), "expert_costs": costs}
+        return {"expert_action": int(np.argmin(costs)), "expert_costs": costs,
+                "expert_facing": self._expert.first_facing.copy()}
 
 
 class MultiWorldEnv(FixedWingAvoidEnv):

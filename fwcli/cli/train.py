@@ -28,6 +28,7 @@ def train(
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
     geometry: Annotated[bool, typer.Option(help="dagger: add the target in turn radii (x, y ahead and to the left, and its distance from either minimum-radius turn circle) to the state.")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
+    label_aim: Annotated[float | None, typer.Option(help="dagger: metres added to an action's cost in the labels per radian the course is off the target after it (e.g. 10): over open ground, where the expert's costs tie, the labels then aim at the target; default: none.", min=0.0)] = None,
     teacher: Annotated[str | None, typer.Option(help="dagger: learn this trained policy's choices (a shipped one's name, e.g. dagger-ensemble3, or a policy file) in the privileged expert's place, on hard labels: distillation into one actor. Its state (memory, geometry, encoder) is the student's.")] = None,
     init: Annotated[str | None, typer.Option(help="ipo, ppo: start from this policy (a shipped one's name, e.g. dagger, or a policy file); the critic learns alone for --critic-warmup updates first.")] = None,
     critic_warmup: Annotated[int, typer.Option(help="With --init: updates in which only the critic learns.", min=0)] = 5,
@@ -88,13 +89,14 @@ def train(
                             f"{worlds} ({', '.join(stream_kinds(worlds))})")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
-    if (memory or geometry or label_temperature is not None) and method != "dagger":
-        raise UserError("--memory, --geometry and --label-temperature apply to --method dagger only")
+    if (memory or geometry or label_temperature is not None or label_aim is not None) and method != "dagger":
+        raise UserError("--memory, --geometry, --label-temperature and --label-aim apply to --method dagger only")
     if teacher is not None:
         if method != "dagger":
             raise UserError("--teacher applies to --method dagger only")
-        if label_temperature is not None:
-            raise UserError("--label-temperature weighs the expert's costs; a --teacher's choice is the label itself")
+        if label_temperature is not None or label_aim is not None:
+            raise UserError("--label-temperature and --label-aim weigh the expert's costs; a --teacher's choice is "
+                            "the label itself")
         teacher_stem = policy_stem(teacher, option="--teacher ")
         teacher_config = read_manifest(teacher_stem)["config"]
         if "sb3" in teacher_config:
@@ -122,7 +124,8 @@ def train(
     else:
         training_encoder(encoder, teacher_stem, option="--teacher")
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
-                  hard_labels=label_temperature == 0, geometry=geometry, distilled=teacher is not None)
+                  hard_labels=label_temperature == 0, geometry=geometry, distilled=teacher is not None,
+                  aimed=bool(label_aim))
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     check_output_dir(run, "training run directory")
@@ -130,7 +133,7 @@ def train(
     check_recipe(run, {
         "method": method, "seed": seed, "envs": envs, "worlds": worlds, "episodes_per_world": episodes_per_world,
         "entropy": entropy, "distance_only": distance_only, "memory": memory, "geometry": geometry,
-        "label_temperature": label_temperature, "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
+        "label_temperature": label_temperature, "label_aim": label_aim, "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
         "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
         "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder})
@@ -148,7 +151,7 @@ def train(
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
-                             encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list)
+                             encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list, label_aim)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -70,6 +70,14 @@ class DaggerConfig:
     30, 45 and 60 deg fly the same first second (the bank command saturates), so they tie
     exactly and share their weight; the three kinds of move (straight, left, right) differ by
     a few metres in most states (docs/dagger.md)."""
+    label_aim_m: float = 0.0
+    """Metres added to an action's cost, in the labels only, per radian that the course is off
+    the target when its first second ends (``Expert.first_facing``). Over open ground the
+    expert's costs tie for every action (its cost-to-go lattice is 7-9 m coarse, and a few
+    degrees off at 800 m cost less than that), so the soft targets are uniform there and the
+    student learns nothing of aiming until the last 150 m, where one that drifted then misses
+    the goal disc (docs/dagger.md); the aim breaks such ties towards the target. 0: the costs
+    as they are."""
     normalize: bool = True
     """Standardise the state by the statistics of the first iteration's states."""
     seed: int = 0
@@ -77,8 +85,8 @@ class DaggerConfig:
     def __post_init__(self) -> None:
         if self.episodes < 1 or self.episodes_per_iteration < 1 or not 0 <= self.beta_decay <= 1:
             raise ValueError("episodes >= 1, episodes_per_iteration >= 1, 0 <= beta_decay <= 1")
-        if self.label_temperature_m < 0:
-            raise ValueError("label_temperature_m >= 0")
+        if self.label_temperature_m < 0 or self.label_aim_m < 0:
+            raise ValueError("label_temperature_m >= 0, label_aim_m >= 0")
 
     def beta(self, iteration: int) -> float:
         return self.beta_decay ** iteration
@@ -103,11 +111,17 @@ Labeller = Callable[[np.ndarray, dict], tuple[np.ndarray, np.ndarray]]
 """(labels, target distributions) of a batch of states, given the envs' info for them."""
 
 
-def expert_labeller(temperature_m: float) -> Labeller:
-    """The privileged expert's action and soft targets, computed by the envs (``labels=True``)."""
+def expert_labeller(temperature_m: float, aim_m: float = 0.0) -> Labeller:
+    """The privileged expert's action and soft targets, computed by the envs (``labels=True``);
+    with ``aim_m`` > 0 both from its costs plus ``aim_m`` per radian of ``expert_facing``."""
     def label(states: np.ndarray, info: dict) -> tuple[np.ndarray, np.ndarray]:
         costs = np.asarray(info["expert_costs"], dtype=np.float64)
-        return np.asarray(info["expert_action"], dtype=np.int64), soft_targets(costs, temperature_m)
+        if aim_m == 0:
+            return np.asarray(info["expert_action"], dtype=np.int64), soft_targets(costs, temperature_m)
+        aimed = costs + aim_m * np.asarray(info["expert_facing"], dtype=np.float64)
+        expert = np.asarray(info["expert_action"], dtype=np.int64)  # -1 (no state) stays
+        return np.where(expert < 0, expert, np.argmin(np.nan_to_num(aimed, nan=np.inf), axis=1)), \
+            soft_targets(aimed, temperature_m)
     return label
 
 
@@ -270,7 +284,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     # its streams where they were.
     obs, info = envs.reset(seed=config.seed + 1000 * iteration)
     ep_return = np.zeros(len(env_fns))
-    label = expert_labeller(config.label_temperature_m) if teacher is None else teacher_labeller(teacher)
+    label = (expert_labeller(config.label_temperature_m, config.label_aim_m) if teacher is None
+             else teacher_labeller(teacher))
     while episodes_done < config.episodes:
         t0 = time.perf_counter()
         beta = config.beta(iteration)

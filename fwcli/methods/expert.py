@@ -175,6 +175,12 @@ class Expert:
         np.minimum.at(per_action, self._sequences[:, 0], np.where(clear, cost, np.inf))
         return per_action
 
+    @property
+    def first_facing(self) -> np.ndarray:
+        """(8,), radians: per first action, how far the ground course is off the direction to the
+        goal when that action's decision period ends, by the model, for the state last scored."""
+        return self._first_facing
+
     def predicted_ends(self, obs: Observation) -> np.ndarray:
         """(8^depth, 2): where the kinematic model puts the aircraft after each sequence."""
         self._score(obs)
@@ -205,7 +211,7 @@ class Expert:
         reached = np.zeros(1, dtype=bool)
         yaw = np.array([*YAW_CHANGES_RAD, 0.0])
         t = 0.0
-        for _ in range(c.depth):
+        for level in range(c.depth):
             # Each state branches into the 8 actions (the order of ``self._sequences``).
             state = (x, y, psi, bank, bank_cmd, wx, wy, margin, survived, arrival, reached)
             x, y, psi, bank, bank_cmd, wx, wy, margin, survived, arrival, reached = (
@@ -233,6 +239,9 @@ class Expert:
                 survived = np.where(margin >= c.min_clearance_m, t, survived)
                 arrival = np.where(reached, arrival, t)
                 reached |= (x - self._goal[0]) ** 2 + (y - self._goal[1]) ** 2 <= self._aim_radius**2
+            if level == 0:
+                off = np.arctan2(self._goal[1] - y, self._goal[0] - x) - (psi if calm else course(psi, speed, we, wn))
+                self._first_facing = np.abs(np.arctan2(np.sin(off), np.cos(off)))
         # From here on psi is the ground course (the field's arcs and the straight run-in below
         # are over the ground).
         ground = speed
