@@ -4,6 +4,7 @@ student that learns a scripted expert on a toy world until it succeeds as the ex
 from __future__ import annotations
 
 import csv
+import math
 
 import gymnasium as gym
 import numpy as np
@@ -12,7 +13,15 @@ import torch
 from gymnasium import spaces
 from torch import nn
 
-from fwcli.learning.dagger import Aggregate, DaggerConfig, fit, mixture_actions, soft_targets, train_dagger
+from fwcli.learning.dagger import (
+    Aggregate,
+    DaggerConfig,
+    expert_labeller,
+    fit,
+    mixture_actions,
+    soft_targets,
+    train_dagger,
+)
 from fwcli.methods.ipo import ActorCritic, Standardize
 
 LIMIT = 6
@@ -89,6 +98,31 @@ def test_soft_targets_weigh_each_action_by_its_cost_gap():
     assert soft_targets(costs, 0.0)[0].tolist() == [0, 1, 0, 0, 0, 0, 0, 0]
     # Costs near -1e6 (sequences that reach the goal) lose no precision: only gaps count.
     np.testing.assert_allclose(soft_targets(costs - 1e6, 10.0), soft_targets(costs, 10.0), rtol=1e-6)
+
+
+def test_aimed_labels_add_the_aim_per_radian_of_facing_to_the_costs():
+    """Hand-computed: aim 10 m per radian, T = 1 m. Row 0 ties every cost, so the facing alone
+    decides; row 1 has clear costs and the aim on top; row 2 is a state after an episode's end
+    (the expert's -1), which stays -1."""
+    inf, nan = np.inf, np.nan
+    info = {"expert_costs": np.array([[5.0] * 8, [0, 2, inf, 2, inf, 2, inf, 0], [nan] * 8]),
+            "expert_facing": np.array([[0.2, 0.1, 0.3, 0.1, 0.3, 0.1, 0.3, 0.2], [1.0, 0, 0, 0, 0, 0, 0, 1.0],
+                                       [nan] * 8]),
+            "expert_action": np.array([0, 0, -1])}
+    with np.errstate(invalid="ignore"):  # row 2 has no costs, so no target either
+        labels, targets = expert_labeller(1.0, 10.0)(np.zeros((3, 4)), info)
+    assert labels.tolist() == [1, 1, -1]  # the first of the cheapest aimed, not the expert's own 0
+    # Row 0: aimed costs 7, 6, 8, 6, 8, 6, 8, 7, so weights e^-1, 1, e^-2, ...
+    w = np.array([math.exp(-1), 1, math.exp(-2), 1, math.exp(-2), 1, math.exp(-2), math.exp(-1)])
+    np.testing.assert_allclose(targets[0], w / w.sum(), rtol=1e-6)
+    # Row 1: aimed 10, 2, inf, 2, inf, 2, inf, 10: the left turns share all but e^-8 of it.
+    w = np.array([math.exp(-8), 1, 0, 1, 0, 1, 0, math.exp(-8)])
+    np.testing.assert_allclose(targets[1], w / w.sum(), rtol=1e-6)
+    # No aim: the expert's own action and the costs' own targets.
+    with np.errstate(invalid="ignore"):
+        plain, plain_targets = expert_labeller(1.0)(np.zeros((3, 4)), info)
+    assert plain.tolist() == [0, 0, -1]
+    np.testing.assert_allclose(plain_targets[:2], soft_targets(info["expert_costs"][:2], 1.0))
 
 
 def test_fit_to_a_soft_target_reproduces_the_distribution():

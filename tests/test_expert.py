@@ -155,6 +155,29 @@ def _observation_at(x: float, y: float, course: float, airspeed: float = 30.0):
                        bank_rad=0.0, pitch_rad=0.0, airspeed_mps=airspeed, target_xy=(1000.0, 0.0), goal_radius_m=30.0)
 
 
+def test_first_facing_is_how_far_each_action_leaves_the_course_off_the_target(tmp_path):
+    """An empty plane, course east at (700, -300), the target at (1000, 0), 45 deg to the left.
+    Straight on, the model flies 30 m east in the first second with the wings level, so the
+    target is then atan2(300, 270) off the course; each left turn leaves it less far off, each
+    right turn further (30, 45 and 60 deg fly the same first second: the bank saturates)."""
+    from fwcli.mdp import Observation
+
+    _, mission_toml = write_world(tmp_path, [], start=(40.0, 0.0), target=(1000.0, 0.0), bounds=BOUNDS)
+    mission, scene = load_mission(mission_toml)
+    expert = Expert()
+    expert.see_scene(scene)
+    expert.reset(mission, episode_spec(mission, 0, 0))
+    obs = Observation(depth=None, t_s=0.0, position=(700.0, -300.0, 40.0), course_rad=0.0, heading_rad=0.0,
+                      bank_rad=0.0, pitch_rad=0.0, airspeed_mps=30.0, target_xy=(1000.0, 0.0), goal_radius_m=30.0)
+    expert.action_costs(obs)
+    f = expert.first_facing
+    assert f[0] == pytest.approx(math.atan2(300.0, 270.0), abs=1e-9)
+    assert f[7] == f[0]  # keep, with no waypoint yet: straight on
+    assert f[1] == pytest.approx(f[3], abs=1e-9) and f[3] == pytest.approx(f[5], abs=1e-9)
+    assert f[2] == pytest.approx(f[4], abs=1e-9) and f[4] == pytest.approx(f[6], abs=1e-9)
+    assert f[1] < f[0] - 0.05 and f[2] > f[0] + 0.05
+
+
 def test_in_a_crosswind_the_model_crabs_and_flies_the_course_at_the_reduced_ground_speed(tmp_path):
     """Wind from the north (blowing south at 10 m/s), course east, straight on for 3 s: the
     autopilot holds the course by crabbing into the wind, so the ground speed is
