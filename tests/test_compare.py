@@ -254,3 +254,37 @@ def test_a_run_in_a_directory_of_any_name_selects_as_its_own_method(tmp_path):
     other.mkdir()
     save_weights(torch.nn.Linear(1, 1), other / "policy", {"config": {}})  # no method recorded (ipo, ppo): the name's
     assert run_method(other) == "ppo"
+
+
+def test_select_on_stream_kinds_flies_fresh_validation_worlds_none_compared_on(cli, tmp_path):
+    """--kinds open: every checkpoint flies the same fresh open worlds of the 'select' pool, one
+    episode each; the counts in the table are those in selection/worlds.csv."""
+    import json
+    import shutil
+
+    from fwcli.learning.validation_worlds import world_seed
+    from fwcli.methods.policy import POLICY_DIR
+
+    run = tmp_path / "train" / "dagger-s0"
+    (run / "snapshots").mkdir(parents=True)
+    for src, dst in (("ppo", run / "snapshots" / "policy-ep500"), ("dagger", run / "policy")):
+        for suffix in (".pt", ".json"):
+            shutil.copy(POLICY_DIR / f"{src}{suffix}", dst.with_suffix(suffix))
+    r = cli("select", str(run), "--episodes", "2", "--kinds", "open", "--worlds", str(tmp_path / "worlds"))
+    assert r.code == 0, r.err
+    rows = pd.read_csv(run / "selection" / "worlds.csv")
+    assert sorted(set(rows.world_seed)) == sorted(world_seed("open", n, "select") for n in (0, 1))
+    kept = rows[rows.accepted.astype(bool)]
+    table = pd.read_csv(run / "selection.csv").set_index("checkpoint")
+    for label, tag_rows in kept.groupby(kept.method.str.split("-").str[0]):
+        assert table.loc[label, "open"] == (tag_rows.outcome == "success").sum() == table.loc[label, "successes"]
+        assert table.loc[label, "episodes"] == len(tag_rows) == kept.world.nunique()
+    assert table.loc["final", "successes"] > table.loc["ep500", "successes"]  # the student flies the open
+    assert table.selected.tolist() == [False, True]
+    assert json.loads((run / "selected.json").read_text())["validation"]["kinds"] == ["open"]
+    assert not (tmp_path / "worlds" / "scenes").exists()  # no paper-kind world was asked for
+    # Bad kinds and too many episodes for the pool: one line, exit 2.
+    for args, says in ((("--kinds", "moon"), "--kinds: moon not among"),
+                       (("--kinds", "field", "--episodes", "26"), "has 25 validation worlds")):
+        bad = cli("select", str(run), *args)
+        assert bad.code == 2 and says in bad.err, bad.err

@@ -11,6 +11,7 @@ from fwcli.evaluate.metrics import wilson_interval
 from fwcli.learning.validation_worlds import COLUMNS, fly_worlds, world_seed
 from fwcli.learning.worlds import VALIDATION_RANGE, partition
 from fwcli.report.worlds import paired, worlds_table
+from fwcli.world.stream import STREAM_KINDS
 
 
 def test_world_seeds_are_validation_seeds_distinct_across_kinds():
@@ -19,6 +20,13 @@ def test_world_seeds_are_validation_seeds_distinct_across_kinds():
     assert world_seed("city", 0) == VALIDATION_RANGE[0]
     with pytest.raises(ValueError):
         world_seed("city", 100)
+    # fwcli select's pool: 25 of each of the eight kinds, validation seeds none of the compared use.
+    compared = {world_seed(k, n) for k in STREAM_KINDS for n in range(100)}
+    chosen_on = [world_seed(k, n, "select") for k in STREAM_KINDS for n in range(25)]
+    assert len(set(chosen_on)) == 200 and all(partition(s) == "validation" for s in chosen_on)
+    assert not compared & set(chosen_on)
+    with pytest.raises(ValueError):
+        world_seed("open", 25, "select")
 
 
 def frame(rows: list[tuple]) -> pd.DataFrame:

@@ -12,7 +12,8 @@ from fwcli.cli.common import out_console, progress
 
 def select(
     run: Annotated[Path, typer.Argument(help="A training run directory (runs/train/TAG-sSEED).", file_okay=False)],
-    episodes: Annotated[int, typer.Option(help="Episodes per validation world and checkpoint.", min=1)] = 30,
+    episodes: Annotated[int, typer.Option(help="Episodes per validation world and checkpoint (of a kind beyond the paper's three: fresh worlds of it, one episode each, at most 25).", min=1)] = 30,
+    kinds: Annotated[str, typer.Option(help="The kinds to choose on, comma-separated: the paper's three (default) and any of the stream's (open, field, city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley",
     workers: Annotated[int, typer.Option(help="Worker processes (the same episodes for any number).", min=1)] = 1,
     worlds: Annotated[Path, typer.Option(help="Where the validation worlds are generated (once).", file_okay=False)] = Path("runs/validation"),
     ship: Annotated[bool, typer.Option(help="Ship the selected policy (fwcli/models/policies/NAME) with its manifest.")] = False,
@@ -21,24 +22,35 @@ def select(
     """Choose a training run's checkpoint on validation worlds.
 
     Flies the run's snapshots (every 500 episodes) and final policy on worlds of the three kinds
-    made with the validation seed (4), never the shipped scenes; the most successful is written
-    as selected.pt / .json with the table in selection.md."""
+    made with the validation seed (4), never the shipped scenes, and with --kinds on fresh
+    validation worlds of the stream's other kinds; the most successful is written as
+    selected.pt / .json with the table in selection.md."""
     import re
 
     from fwcli.errors import UserError
     from fwcli.learning.runs import method_of
     from fwcli.learning.select import KINDS, candidates, run_method, select_checkpoint
+    from fwcli.learning.validation_worlds import SELECTION_PER_KIND
+    from fwcli.world.stream import STREAM_KINDS
 
     if not run.is_dir():
         raise UserError(f"{run}: no such training run")
+    chosen_kinds = tuple(dict.fromkeys(k.strip() for k in kinds.split(",") if k.strip()))
+    unknown = [k for k in chosen_kinds if k not in STREAM_KINDS]
+    if not chosen_kinds or unknown:
+        raise UserError(f"--kinds: {', '.join(unknown) or 'none given'} not among {', '.join(STREAM_KINDS)}")
+    if episodes > SELECTION_PER_KIND and any(k not in KINDS for k in chosen_kinds):
+        raise UserError(f"--episodes {episodes}: a kind beyond {', '.join(KINDS)} has {SELECTION_PER_KIND} "
+                        "validation worlds to choose on")
     if ship_as is not None and not re.fullmatch(r"[a-z0-9][a-z0-9.-]*", ship_as):
         raise UserError(f"--ship-as {ship_as!r}: a method name is lowercase letters, digits, '.' and '-'")
     tag = run.name.rpartition("-s")[0] or run.name
     base = run_method(run)
-    n = len(candidates(run)) * len(KINDS) * episodes
+    n = len(candidates(run)) * len(chosen_kinds) * episodes
     with progress() as bar:
         task = bar.add_task(f"validating {run.name}", total=n)
-        table = select_checkpoint(run, base, episodes, worlds, workers, on_episode=lambda _row: bar.advance(task))
+        table = select_checkpoint(run, base, episodes, worlds, workers, on_episode=lambda _row: bar.advance(task),
+                                  kinds=chosen_kinds)
     out_console.print((run / "selection.md").read_text())
     chosen = table[table.selected].iloc[0]
     out_console.print(f"selected {chosen.checkpoint}: wrote {run / 'selected.pt'}, {run / 'selected.json'}")

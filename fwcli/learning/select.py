@@ -3,6 +3,11 @@
 A training run's snapshots (every 500 episodes) and its final policy are flown on worlds of the
 three kinds made with the validation seed (never trained on, and not the shipped scenes); the one
 with the most successes is the run's selected policy. Ties go to the later checkpoint.
+
+Asked for other kinds of the stream too (open, field, the hard tier's), each flies that many
+fresh validation worlds of the kind, one episode each (a stream world is one path), from seeds
+that ``fwcli compare --worlds`` never flies (``validation_worlds``, pool 'select'); a world the
+expert does not fly is left out for every checkpoint alike.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from fwcli.world.build import build, scene_name
 from fwcli.world.generators import SCENE_KINDS
 
 KINDS = SCENE_KINDS
+"""The kinds a checkpoint is chosen on unless asked for others."""
 
 
 @dataclass(frozen=True)
@@ -55,10 +61,12 @@ def run_method(run: Path) -> str:
     return method or (run.name.rpartition("-s")[0] or run.name).split("-")[0]
 
 
-def validation_worlds(root: Path, seed: int = VALIDATION_SEED) -> list[tuple[str, Path, Path]]:
-    """(kind, scene TOML, mission TOML) of the validation worlds, generated once under ``root``."""
+def validation_worlds(root: Path, seed: int = VALIDATION_SEED,
+                      kinds: tuple[str, ...] = KINDS) -> list[tuple[str, Path, Path]]:
+    """(kind, scene TOML, mission TOML) of the validation worlds of the paper's ``kinds``,
+    generated once under ``root``."""
     worlds = []
-    for kind in KINDS:
+    for kind in (k for k in KINDS if k in kinds):
         name = scene_name(kind, seed)
         scene_toml, mission_toml = root / "scenes" / f"{name}.toml", root / "missions" / f"{name}.toml"
         if not (scene_toml.is_file() and mission_toml.is_file()):
@@ -69,18 +77,23 @@ def validation_worlds(root: Path, seed: int = VALIDATION_SEED) -> list[tuple[str
 
 
 def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, workers: int = 1,
-                      seed: int = VALIDATION_SEED, on_episode: Callable[[dict], None] | None = None) -> pd.DataFrame:
-    """Fly every candidate on the validation worlds; writes selection.csv / .md and
-    selected.pt / .json in ``run``; returns the table (one row per candidate)."""
+                      seed: int = VALIDATION_SEED, on_episode: Callable[[dict], None] | None = None,
+                      kinds: tuple[str, ...] = KINDS) -> pd.DataFrame:
+    """Fly every candidate on the validation worlds of ``kinds`` (``episodes`` episodes on the
+    paper kinds' world each, ``episodes`` worlds of each other kind); writes selection.csv / .md
+    and selected.pt / .json in ``run``; returns the table (one row per candidate)."""
     from fwcli.evaluate.runner import RunConfig, run_evaluation
 
     rows = []
-    worlds = validation_worlds(worlds_root, seed)
+    worlds = validation_worlds(worlds_root, seed, kinds)
     cands = candidates(run)
-    for cand in cands:
+    # Named by the weights too: a run extended after a selection has a new "final".
+    tags = [sha256(beside(c.stem, ".pt"))[:8] for c in cands]
+    streamed = _fly_stream_kinds(run, method, cands, tags, [k for k in kinds if k not in KINDS], episodes,
+                                 workers, on_episode)
+    for cand, tag in zip(cands, tags, strict=True):
         row = {"checkpoint": cand.label, "training_episodes": cand.episodes}
-        # Named by the weights too: a run extended after a selection has a new "final".
-        tag = sha256(beside(cand.stem, ".pt"))[:8]
+        counted = 0
         for kind, scene_toml, mission_toml in worlds:
             out = run / "selection" / f"{cand.label}-{tag}-{kind}"
             config = RunConfig(scene=str(scene_toml), mission=str(mission_toml), method=method, episodes=episodes,
@@ -93,32 +106,58 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
                                    extend_to=episodes if grown else None)
             df = pd.read_csv(flown.episodes_csv)
             row[kind] = int((df[df.episode < episodes].outcome == "success").sum())
-        row["successes"] = sum(row[k] for k in KINDS)
-        row["episodes"] = episodes * len(KINDS)
+            counted += episodes
+        for kind, flown_here in streamed.items():
+            mine = flown_here[flown_here.method == f"{cand.label}-{tag}"]
+            row[kind] = int((mine.outcome == "success").sum())
+            counted += len(mine)
+        row["successes"] = sum(row[k] for k in kinds)
+        row["episodes"] = counted
         rows.append(row)
     table = pd.DataFrame(rows)
     best = table.iloc[::-1]["successes"].idxmax()  # the later checkpoint wins a tie
     table["selected"] = table.index == best
     table.to_csv(run / "selection.csv", index=False)
-    _write_markdown(table, run / "selection.md", episodes, seed)
+    kept = {k: len(f) // len(cands) for k, f in streamed.items()}
+    _write_markdown(table, run / "selection.md", episodes, seed, kinds, kept)
     chosen = cands[best]
     final = read_manifest(run / "policy")
     shutil.copy(beside(chosen.stem, ".pt"), run / "selected.pt")
     selected = {**final, "weights_file": "selected.pt", "weights_sha256": sha256(run / "selected.pt"),
                 "selected_checkpoint": chosen.label, "selected_at_episodes": chosen.episodes,
-                "validation": {"worlds_seed": seed, "episodes_per_world": episodes,
+                "validation": {"worlds_seed": seed, "episodes_per_world": episodes, "kinds": list(kinds),
+                               **({"stream_worlds_kept": kept} if kept else {}),
                                "successes": {r["checkpoint"]: int(r["successes"]) for r in rows}}}
     (run / "selected.json").write_text(json.dumps(selected, indent=2, default=str))
     return table
 
 
-def _write_markdown(table: pd.DataFrame, path: Path, episodes: int, seed: int) -> None:
-    lines = [f"# Checkpoint selection: {episodes} episodes on each validation world (seed {seed})", "",
-             "| checkpoint | training episodes | " + " | ".join(KINDS) + " | all: success % [95% CI] | selected |",
-             "|---" * (len(KINDS) + 4) + "|"]
+def _fly_stream_kinds(run: Path, method: str, cands: list[Candidate], tags: list[str], kinds: list[str],
+                      count: int, workers: int, on_episode: Callable[[dict], None] | None) -> dict[str, pd.DataFrame]:
+    """Every candidate on ``count`` validation worlds of each of ``kinds`` (pool 'select', one
+    episode each, resumed from selection/worlds.csv); the kept worlds' rows by kind."""
+    from fwcli.learning.validation_worlds import Flier, fly_worlds
+
+    if not kinds:
+        return {}
+    fliers = [Flier(f"{c.label}-{t}", method, str(c.stem.resolve())) for c, t in zip(cands, tags, strict=True)]
+    (run / "selection").mkdir(exist_ok=True)
+    rows = fly_worlds(kinds, count, fliers, 0, run / "selection" / "worlds.csv", workers, pool="select",
+                      on_world=None if on_episode is None else lambda got: [on_episode(r) for r in got])
+    rows = rows[rows.accepted.astype(bool)]
+    return {k: rows[rows.kind == k] for k in kinds}
+
+
+def _write_markdown(table: pd.DataFrame, path: Path, episodes: int, seed: int, kinds: tuple[str, ...],
+                    kept: dict[str, int]) -> None:
+    streams = "".join(f"; {k}: {n} of {episodes} fresh validation worlds kept, one episode each"
+                      for k, n in kept.items())
+    lines = [f"# Checkpoint selection: {episodes} episodes on each validation world (seed {seed}){streams}", "",
+             "| checkpoint | training episodes | " + " | ".join(kinds) + " | all: success % [95% CI] | selected |",
+             "|---" * (len(kinds) + 4) + "|"]
     for _, r in table.iterrows():
         lo, hi = wilson_interval(int(r["successes"]), int(r["episodes"]))
-        cells = " | ".join(str(int(r[k])) for k in KINDS)
+        cells = " | ".join(str(int(r[k])) for k in kinds)
         lines.append(f"| {r['checkpoint']} | {r['training_episodes']} | {cells} | "
                      f"{100 * r['successes'] / r['episodes']:.1f} [{100 * lo:.1f}, {100 * hi:.1f}] | "
                      f"{'yes' if r['selected'] else ''} |")

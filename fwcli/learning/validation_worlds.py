@@ -33,6 +33,10 @@ from fwcli.world.stream import STREAM_KINDS
 WORLDS_PER_KIND = 100
 """The validation seeds of kind k are ``VALIDATION_RANGE[k * 100 : k * 100 + 100]`` (as the
 encoder probe's worlds are): at most 100 worlds of a kind."""
+SELECTION_PER_KIND = 25
+"""``fwcli select``'s worlds of the stream's kinds (pool 'select'): the last 200 validation
+seeds, 25 of each kind, never one that the worlds compared on (pool 'compare') use."""
+POOLS = ("compare", "select")
 COLUMNS = ["kind", "world", "world_seed", "accepted", "reason", "method", "episode", "path", "outcome",
            "flight_time_s", "path_length_m", "min_clearance_m"]
 """Of ``worlds.csv``: each a function of the seeds (no timing)."""
@@ -70,19 +74,22 @@ def training_fliers(training: Path, methods: list[str]) -> list[Flier]:
     return fliers
 
 
-def world_seed(kind: str, n: int) -> int:
-    if not 0 <= n < WORLDS_PER_KIND:
-        raise ValueError(f"a kind has {WORLDS_PER_KIND} validation worlds, asked for number {n}")
-    return VALIDATION_RANGE[STREAM_KINDS.index(kind) * WORLDS_PER_KIND + n]
+def world_seed(kind: str, n: int, pool: str = "compare") -> int:
+    """The seed of validation world ``n`` of ``kind`` in ``pool`` (one of ``POOLS``)."""
+    per_kind, first = ((WORLDS_PER_KIND, 0) if pool == "compare"
+                       else (SELECTION_PER_KIND, len(STREAM_KINDS) * WORLDS_PER_KIND))
+    if not 0 <= n < per_kind:
+        raise ValueError(f"a kind has {per_kind} validation worlds to {pool} on, asked for number {n}")
+    return VALIDATION_RANGE[first + STREAM_KINDS.index(kind) * per_kind + n]
 
 
 _METHODS: dict[str, Method] = {}
 """A worker's methods by label, built once (a policy's weights and encoder load once per process)."""
 
 
-def run_settings(seed: int, depth_source: str, altitudes: str) -> dict:
+def run_settings(seed: int, depth_source: str, altitudes: str, pool: str = "compare") -> dict:
     """What a run's rows depend on besides the worlds and methods (kept in ``worlds.json``)."""
-    return {"seed": seed, "depth_source": depth_source, "altitudes": altitudes}
+    return {"seed": seed, "depth_source": depth_source, "altitudes": altitudes, "pool": pool}
 
 
 def settings_file(out_csv: Path) -> Path:
@@ -101,10 +108,10 @@ def settings_conflict(out_csv: Path, settings: dict) -> str | None:
 
 
 def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_source: str = "oracle",
-              altitudes: str = "uniform") -> list[dict]:
-    """One row per flier: world ``n`` of ``kind`` (its height drawn by ``altitudes``, for the open
-    and field kinds), kept or not, and each flier's outcome on its second episode (randomised by
-    ``seed``) when kept."""
+              altitudes: str = "uniform", pool: str = "compare") -> list[dict]:
+    """One row per flier: world ``n`` of ``kind`` in ``pool`` (its height drawn by ``altitudes``,
+    for the open and field kinds), kept or not, and each flier's outcome on its second episode
+    (randomised by ``seed``) when kept."""
     from fwcli.evaluate import conditions as cond
     from fwcli.evaluate.episode import run_episode
     from fwcli.learning.worlds import check_flyable
@@ -112,7 +119,7 @@ def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_sou
     from fwcli.simulation import Simulation, episode_spec
     from fwcli.world.stream import stream_world
 
-    seed_of_world = world_seed(kind, n)
+    seed_of_world = world_seed(kind, n, pool)
     world = stream_world(kind, seed_of_world, altitudes)
     sim = Simulation(world.scene, world.mission, depth_source=depth_source, noise=cond.noise({}, depth_source))
     verdict = check_flyable(world, sim)
@@ -131,7 +138,7 @@ def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_sou
     return rows
 
 
-def _task(args: tuple[str, int, tuple[Flier, ...], int, str, str]) -> list[dict]:
+def _task(args: tuple[str, int, tuple[Flier, ...], int, str, str, str]) -> list[dict]:
     return fly_world(*args)
 
 
@@ -152,17 +159,17 @@ def missing(kinds: list[str], count: int, methods: list[str | Flier],
 
 def fly_worlds(kinds: list[str], count: int, methods: list[str | Flier], seed: int, out_csv: Path, workers: int = 1,
                depth_source: str = "oracle", on_world: Callable[[list[dict]], None] | None = None,
-               altitudes: str = "uniform") -> pd.DataFrame:
-    """``count`` validation worlds of each of ``kinds``, every method (a name, or a ``Flier``) in
-    each; resumes from the rows already in ``out_csv`` (a world flies only the labels it lacks
-    there; rows flown with other settings are refused). Returns every row asked for, in the order
-    of kinds, worlds and methods."""
-    settings = run_settings(seed, depth_source, altitudes)
+               altitudes: str = "uniform", pool: str = "compare") -> pd.DataFrame:
+    """``count`` validation worlds of each of ``kinds`` from ``pool``, every method (a name, or a
+    ``Flier``) in each; resumes from the rows already in ``out_csv`` (a world flies only the labels
+    it lacks there; rows flown with other settings are refused). Returns every row asked for, in
+    the order of kinds, worlds and methods."""
+    settings = run_settings(seed, depth_source, altitudes, pool)
     conflict = settings_conflict(out_csv, settings)
     if conflict:
         raise ValueError(f"{out_csv} was flown with {conflict}")
     settings_file(out_csv).write_text(json.dumps(settings, indent=2) + "\n")
-    tasks = [(kind, n, lacking, seed, depth_source, altitudes)
+    tasks = [(kind, n, lacking, seed, depth_source, altitudes, pool)
              for kind, n, lacking in missing(kinds, count, methods, out_csv)]
 
     def record(rows: list[dict]) -> None:
