@@ -16,6 +16,7 @@ from torch import nn
 from fwcli.learning.dagger import (
     Aggregate,
     DaggerConfig,
+    aim_costs,
     expert_labeller,
     fit,
     mixture_actions,
@@ -118,6 +119,17 @@ def test_aimed_labels_add_the_aim_per_radian_of_facing_to_the_costs():
     # Row 1: aimed 10, 2, inf, 2, inf, 2, inf, 10: the left turns share all but e^-8 of it.
     w = np.array([math.exp(-8), 1, 0, 1, 0, 1, 0, math.exp(-8)])
     np.testing.assert_allclose(targets[1], w / w.sum(), rtol=1e-6)
+    # Capped at 3 m: a facing f adds 3 (1 - e^(-10 f / 3)), never more than 3 m.
+    np.testing.assert_allclose(aim_costs(np.array([0.0, 0.1, 1.0, math.pi]), 10.0, 3.0),
+                               [0.0, 3 * (1 - math.exp(-1 / 3)), 3 * (1 - math.exp(-10 / 3)),
+                                3 * (1 - math.exp(-10 * math.pi / 3))], rtol=1e-12)
+    with np.errstate(invalid="ignore"):
+        capped, capped_targets = expert_labeller(1.0, 10.0, 3.0)(np.zeros((3, 4)), info)
+    assert capped.tolist() == [1, 1, -1]
+    # Row 1 aimed: straight and keep 0 + 2.893, the left turns 2 + 0: gap 0.893 m, not 8.
+    gap = 3 * (1 - math.exp(-10 / 3)) - 2
+    w = np.array([math.exp(-gap), 1, 0, 1, 0, 1, 0, math.exp(-gap)])
+    np.testing.assert_allclose(capped_targets[1], w / w.sum(), rtol=1e-6)
     # No aim: the expert's own action and the costs' own targets.
     with np.errstate(invalid="ignore"):
         plain, plain_targets = expert_labeller(1.0)(np.zeros((3, 4)), info)

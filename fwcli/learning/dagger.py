@@ -78,6 +78,11 @@ class DaggerConfig:
     student learns nothing of aiming until the last 150 m, where one that drifted then misses
     the goal disc (docs/dagger.md); the aim breaks such ties towards the target. 0: the costs
     as they are."""
+    label_aim_cap_m: float | None = None
+    """The most the aim adds to a cost: it adds cap (1 - exp(-aim facing / cap)), aim per radian
+    near zero and never more than the cap, so it can reorder actions only within that many
+    metres of each other. None: no cap (up to aim x pi, 31 m at aim 10, enough to override real
+    cost differences in the hard city, docs/dagger.md)."""
     normalize: bool = True
     """Standardise the state by the statistics of the first iteration's states."""
     seed: int = 0
@@ -85,8 +90,9 @@ class DaggerConfig:
     def __post_init__(self) -> None:
         if self.episodes < 1 or self.episodes_per_iteration < 1 or not 0 <= self.beta_decay <= 1:
             raise ValueError("episodes >= 1, episodes_per_iteration >= 1, 0 <= beta_decay <= 1")
-        if self.label_temperature_m < 0 or self.label_aim_m < 0:
-            raise ValueError("label_temperature_m >= 0, label_aim_m >= 0")
+        cap = self.label_aim_cap_m
+        if self.label_temperature_m < 0 or self.label_aim_m < 0 or (cap is not None and not cap > 0):
+            raise ValueError("label_temperature_m >= 0, label_aim_m >= 0, label_aim_cap_m > 0")
 
     def beta(self, iteration: int) -> float:
         return self.beta_decay ** iteration
@@ -111,14 +117,22 @@ Labeller = Callable[[np.ndarray, dict], tuple[np.ndarray, np.ndarray]]
 """(labels, target distributions) of a batch of states, given the envs' info for them."""
 
 
-def expert_labeller(temperature_m: float, aim_m: float = 0.0) -> Labeller:
+def aim_costs(facing: np.ndarray, aim_m: float, cap_m: float | None = None) -> np.ndarray:
+    """What the aim adds to each cost: ``aim_m`` per radian of ``facing``, saturating at ``cap_m``
+    (``DaggerConfig.label_aim_cap_m``; None: no cap)."""
+    if cap_m is None:
+        return aim_m * facing
+    return cap_m * -np.expm1(-aim_m * facing / cap_m)
+
+
+def expert_labeller(temperature_m: float, aim_m: float = 0.0, aim_cap_m: float | None = None) -> Labeller:
     """The privileged expert's action and soft targets, computed by the envs (``labels=True``);
-    with ``aim_m`` > 0 both from its costs plus ``aim_m`` per radian of ``expert_facing``."""
+    with ``aim_m`` > 0 both from its costs plus ``aim_costs`` of ``expert_facing``."""
     def label(states: np.ndarray, info: dict) -> tuple[np.ndarray, np.ndarray]:
         costs = np.asarray(info["expert_costs"], dtype=np.float64)
         if aim_m == 0:
             return np.asarray(info["expert_action"], dtype=np.int64), soft_targets(costs, temperature_m)
-        aimed = costs + aim_m * np.asarray(info["expert_facing"], dtype=np.float64)
+        aimed = costs + aim_costs(np.asarray(info["expert_facing"], dtype=np.float64), aim_m, aim_cap_m)
         expert = np.asarray(info["expert_action"], dtype=np.int64)  # -1 (no state) stays
         return np.where(expert < 0, expert, np.argmin(np.nan_to_num(aimed, nan=np.inf), axis=1)), \
             soft_targets(aimed, temperature_m)
@@ -284,7 +298,7 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     # its streams where they were.
     obs, info = envs.reset(seed=config.seed + 1000 * iteration)
     ep_return = np.zeros(len(env_fns))
-    label = (expert_labeller(config.label_temperature_m, config.label_aim_m) if teacher is None
+    label = (expert_labeller(config.label_temperature_m, config.label_aim_m, config.label_aim_cap_m) if teacher is None
              else teacher_labeller(teacher))
     while episodes_done < config.episodes:
         t0 = time.perf_counter()
