@@ -1,14 +1,14 @@
 """How often the expert's labels say nothing: decisions where every action's cost ties.
 
-    python benchmarks/label_ties.py [--scenes open,city,line-cruising,valley] [--episodes 24] [--aim 10]
+    python benchmarks/label_ties.py [--scenes open,city,line-cruising,valley] [--episodes 24] [--aim 10] [--cap 3]
 
 The expert flies each scene's first ``--episodes`` episodes (the open field's 24 paths once
 each). At every decision its per-action costs, and how far each action leaves the course off the
 target (``Expert.first_facing``), give DAgger's soft targets at T = 1 m, without and with
-``--label-aim``. Prints per scene: decisions, the share where all 8 actions are within 0.1 m of
-the best (a uniform target: the student is taught nothing there), the mean probability of the
-most probable action, and the share of decisions where the aimed label is another action than
-the expert's own.
+``--label-aim`` (capped at ``--cap``: ``--label-aim-cap``). Prints per scene: decisions, the
+share where all 8 actions are within 0.1 m of the best (a uniform target: the student is taught
+nothing there), the mean probability of the most probable action, and the share of decisions
+where the aimed label is another action than the expert's own.
 """
 
 from __future__ import annotations
@@ -45,9 +45,11 @@ def main() -> None:
     parser.add_argument("--scenes", default="open,city,line-cruising,valley")
     parser.add_argument("--episodes", type=int, default=24)
     parser.add_argument("--aim", type=float, default=10.0, help="--label-aim, metres per radian")
+    parser.add_argument("--cap", type=float, default=None, help="--label-aim-cap, metres (default: none)")
     parser.add_argument("--temperature", type=float, default=1.0)
     args = parser.parse_args()
-    print(f"| scene | decisions | every action tied | mean top probability | top probability, aim {args.aim:g} "
+    aim = f"aim {args.aim:g}" + (f" capped at {args.cap:g} m" if args.cap else "")
+    print(f"| scene | decisions | every action tied | mean top probability | top probability, {aim} "
           "| aimed label is another action |")
     print("|---|---|---|---|---|---|")
     for name in args.scenes.split(","):
@@ -61,7 +63,7 @@ def main() -> None:
         own = np.argmin(costs, axis=1)
         info = {"expert_costs": costs, "expert_facing": facing, "expert_action": own}
         _, plain = expert_labeller(args.temperature)(costs, info)
-        aimed_labels, aimed = expert_labeller(args.temperature, args.aim)(costs, info)
+        aimed_labels, aimed = expert_labeller(args.temperature, args.aim, args.cap)(costs, info)
         finite = np.where(np.isfinite(costs), costs, np.inf)
         tied = (finite.max(axis=1) - finite.min(axis=1)) < 0.1
         print(f"| {name} | {len(costs)} | {100 * tied.mean():.1f} % | {plain.max(axis=1).mean():.2f} | "
