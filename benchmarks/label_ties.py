@@ -1,14 +1,16 @@
 """How often the expert's labels say nothing: decisions where every action's cost ties.
 
-    python benchmarks/label_ties.py [--scenes open,city,line-cruising,valley] [--episodes 24] [--aim 10] [--cap 3]
+    python benchmarks/label_ties.py [--scenes open,city,line-cruising,valley] [--episodes 24] [--aim 10] [--cap 3] [--ties 1]
 
 The expert flies each scene's first ``--episodes`` episodes (the open field's 24 paths once
 each). At every decision its per-action costs, and how far each action leaves the course off the
 target (``Expert.first_facing``), give DAgger's soft targets at T = 1 m, without and with
-``--label-aim`` (capped at ``--cap``: ``--label-aim-cap``). Prints per scene: decisions, the
+``--label-aim`` (capped at ``--cap``: ``--label-aim-cap``; only at decisions tied within
+``--ties``: ``--label-aim-ties``). Prints per scene: decisions, the
 share where all 8 actions are within 0.1 m of the best (a uniform target: the student is taught
 nothing there), the mean probability of the most probable action, and the share of decisions
-where the aimed label is another action than the expert's own.
+where the aimed label is another action than the expert's own (and with ``--ties``, the share of
+decisions the gate lets the aim act on).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import argparse
 import numpy as np
 
 from fwcli.evaluate.episode import run_episode
-from fwcli.learning.dagger import expert_labeller
+from fwcli.learning.dagger import expert_labeller, tied
 from fwcli.methods.expert import Expert
 from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.mission import load_mission
@@ -46,12 +48,15 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=24)
     parser.add_argument("--aim", type=float, default=10.0, help="--label-aim, metres per radian")
     parser.add_argument("--cap", type=float, default=None, help="--label-aim-cap, metres (default: none)")
+    parser.add_argument("--ties", type=float, default=None, help="--label-aim-ties, metres (default: none)")
     parser.add_argument("--temperature", type=float, default=1.0)
     args = parser.parse_args()
-    aim = f"aim {args.aim:g}" + (f" capped at {args.cap:g} m" if args.cap else "")
+    aim = (f"aim {args.aim:g}" + (f" capped at {args.cap:g} m" if args.cap else "")
+           + (f" at ties within {args.ties:g} m" if args.ties else ""))
+    gated = " | aimed at" if args.ties else ""
     print(f"| scene | decisions | every action tied | mean top probability | top probability, {aim} "
-          "| aimed label is another action |")
-    print("|---|---|---|---|---|---|")
+          f"| aimed label is another action{gated} |")
+    print("|---" * (7 if args.ties else 6) + "|")
     for name in args.scenes.split(","):
         scene = load_scene(name)
         mission, _ = load_mission(scene.name, scene)
@@ -63,11 +68,10 @@ def main() -> None:
         own = np.argmin(costs, axis=1)
         info = {"expert_costs": costs, "expert_facing": facing, "expert_action": own}
         _, plain = expert_labeller(args.temperature)(costs, info)
-        aimed_labels, aimed = expert_labeller(args.temperature, args.aim, args.cap)(costs, info)
-        finite = np.where(np.isfinite(costs), costs, np.inf)
-        tied = (finite.max(axis=1) - finite.min(axis=1)) < 0.1
-        print(f"| {name} | {len(costs)} | {100 * tied.mean():.1f} % | {plain.max(axis=1).mean():.2f} | "
-              f"{aimed.max(axis=1).mean():.2f} | {100 * (aimed_labels != own).mean():.1f} % |")
+        aimed_labels, aimed = expert_labeller(args.temperature, args.aim, args.cap, args.ties)(costs, info)
+        share = f" | {100 * tied(costs, args.ties).mean():.1f} %" if args.ties else ""
+        print(f"| {name} | {len(costs)} | {100 * tied(costs, 0.1).mean():.1f} % | {plain.max(axis=1).mean():.2f} | "
+              f"{aimed.max(axis=1).mean():.2f} | {100 * (aimed_labels != own).mean():.1f} %{share} |")
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from fwcli.learning.dagger import (
     fit,
     mixture_actions,
     soft_targets,
+    tied,
     train_dagger,
 )
 from fwcli.methods.ipo import ActorCritic, Standardize
@@ -135,6 +136,28 @@ def test_aimed_labels_add_the_aim_per_radian_of_facing_to_the_costs():
         plain, plain_targets = expert_labeller(1.0)(np.zeros((3, 4)), info)
     assert plain.tolist() == [0, 0, -1]
     np.testing.assert_allclose(plain_targets[:2], soft_targets(info["expert_costs"][:2], 1.0))
+
+
+def test_aim_only_at_ties_leaves_costs_the_expert_tells_apart():
+    """Hand-made: with the gate at 1 m, row 0 (every cost 5) is tied and aimed as without the
+    gate; row 1 (costs 0 and 2 m apart) is not, so its labels are the costs' own; row 2 spreads
+    0.9 m over its clear actions (inf ones do not count) and is aimed."""
+    inf, nan = np.inf, np.nan
+    costs = np.array([[5.0] * 8, [0, 2, inf, 2, inf, 2, inf, 0], [0.9, 0, inf, 0, inf, 0, inf, 0.9], [nan] * 8])
+    facing = np.array([[0.2, 0.1, 0.3, 0.1, 0.3, 0.1, 0.3, 0.2], [1.0, 0, 0, 0, 0, 0, 0, 1.0],
+                       [0, 1.0, 0, 1.0, 0, 1.0, 0, 0], [nan] * 8])
+    assert tied(costs, 1.0).tolist() == [True, False, True, False]
+    info = {"expert_costs": costs, "expert_facing": facing, "expert_action": np.array([0, 0, 1, -1])}
+    with np.errstate(invalid="ignore"):
+        labels, targets = expert_labeller(1.0, 10.0, aim_ties_m=1.0)(np.zeros((4, 4)), info)
+        everywhere, everywhere_targets = expert_labeller(1.0, 10.0)(np.zeros((4, 4)), info)
+    assert labels.tolist() == [1, 0, 0, -1]  # row 2: straight aimed at 0.9 beats the turns' 0 + 10
+    np.testing.assert_allclose(targets[0], everywhere_targets[0])
+    np.testing.assert_allclose(targets[1], soft_targets(costs[1:2], 1.0)[0])
+    # Row 2 aimed: 0.9, 10, inf, 10, inf, 10, inf, 0.9: straight and keep share all but 3 e^-9.1.
+    w = np.array([1, math.exp(-9.1), 0, math.exp(-9.1), 0, math.exp(-9.1), 0, 1])
+    np.testing.assert_allclose(targets[2], w / w.sum(), rtol=1e-6)
+    assert everywhere.tolist()[1] == 1  # without the gate the aim overrides row 1's 2 m
 
 
 def test_fit_to_a_soft_target_reproduces_the_distribution():

@@ -110,6 +110,7 @@ def test_bad_fine_tuning_options_are_one_line_errors(cli, tmp_path):
                        (("--method", "ppo", "--label-temperature", "2"), "apply to --method dagger only"),
                        (("--method", "ppo", "--label-aim", "10"), "apply to --method dagger only"),
                        (("--method", "dagger", "--label-aim-cap", "3"), "give --label-aim too"),
+                       (("--method", "dagger", "--label-aim-ties", "1"), "give --label-aim too"),
                        (("--method", "dagger", "--teacher", "dagger", "--label-aim", "10"),
                         "a --teacher's choice is the label itself"),
                        (("--method", "ipo", "--teacher", "dagger"), "--teacher applies to --method dagger only"),

@@ -29,7 +29,8 @@ def train(
     geometry: Annotated[bool, typer.Option(help="dagger: add the target in turn radii (x, y ahead and to the left, and its distance from either minimum-radius turn circle) to the state.")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
     label_aim: Annotated[float | None, typer.Option(help="dagger: metres added to an action's cost in the labels per radian the course is off the target after it (e.g. 10): over open ground, where the expert's costs tie, the labels then aim at the target; default: none.", min=0.0)] = None,
-    label_aim_cap: Annotated[float | None, typer.Option(help="With --label-aim: the most the aim adds to a cost, metres (it saturates smoothly), so that it breaks near-ties and never overrides a real difference; default: no cap.", min=0.01)] = None,
+    label_aim_cap: Annotated[float | None, typer.Option(help="With --label-aim: the most the aim adds to a cost, metres (it saturates smoothly, so every large error costs about the cap); default: no cap.", min=0.01)] = None,
+    label_aim_ties: Annotated[float | None, typer.Option(help="With --label-aim: aim only where every clear action's cost is within this many metres of the best (e.g. 1, the soft targets' T), so the aim never reorders actions the expert tells apart; default: everywhere.", min=0.01)] = None,
     teacher: Annotated[str | None, typer.Option(help="dagger: learn this trained policy's choices (a shipped one's name, e.g. dagger-ensemble3, or a policy file) in the privileged expert's place, on hard labels: distillation into one actor. Its state (memory, geometry, encoder) is the student's.")] = None,
     init: Annotated[str | None, typer.Option(help="ipo, ppo: start from this policy (a shipped one's name, e.g. dagger, or a policy file); the critic learns alone for --critic-warmup updates first.")] = None,
     critic_warmup: Annotated[int, typer.Option(help="With --init: updates in which only the critic learns.", min=0)] = 5,
@@ -90,8 +91,8 @@ def train(
                             f"{worlds} ({', '.join(stream_kinds(worlds))})")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
-    if label_aim_cap is not None and not label_aim:
-        raise UserError("--label-aim-cap caps --label-aim; give --label-aim too")
+    if (label_aim_cap is not None or label_aim_ties is not None) and not label_aim:
+        raise UserError("--label-aim-cap and --label-aim-ties shape --label-aim; give --label-aim too")
     if (memory or geometry or label_temperature is not None or label_aim is not None) and method != "dagger":
         raise UserError("--memory, --geometry, --label-temperature and --label-aim apply to --method dagger only")
     if teacher is not None:
@@ -137,6 +138,7 @@ def train(
         "method": method, "seed": seed, "envs": envs, "worlds": worlds, "episodes_per_world": episodes_per_world,
         "entropy": entropy, "distance_only": distance_only, "memory": memory, "geometry": geometry,
         "label_temperature": label_temperature, "label_aim": label_aim, "label_aim_cap": label_aim_cap,
+        "label_aim_ties": label_aim_ties,
         "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
         "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
@@ -156,7 +158,7 @@ def train(
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
                              encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list, label_aim,
-                             label_aim_cap)
+                             label_aim_cap, label_aim_ties)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -82,7 +82,14 @@ class DaggerConfig:
     """The most the aim adds to a cost: it adds cap (1 - exp(-aim facing / cap)), aim per radian
     near zero and never more than the cap, so it can reorder actions only within that many
     metres of each other. None: no cap (up to aim x pi, 31 m at aim 10, enough to override real
-    cost differences in the hard city, docs/dagger.md)."""
+    cost differences in the hard city, docs/dagger.md). Measured to lose the aim's open-field
+    gain too: past the cap every large error costs about the same, so a turn from 90 deg off
+    towards the target gains almost nothing."""
+    label_aim_ties_m: float | None = None
+    """Aim only at decisions where the expert's labels say little: every clear action's cost
+    within this many metres of the best (at 1 m, the soft targets' T, no action is weighted more
+    than e times another). The aim's full slope there, the costs as they are elsewhere, so it
+    never reorders actions that the expert tells apart. None: aim at every decision."""
     normalize: bool = True
     """Standardise the state by the statistics of the first iteration's states."""
     seed: int = 0
@@ -90,9 +97,10 @@ class DaggerConfig:
     def __post_init__(self) -> None:
         if self.episodes < 1 or self.episodes_per_iteration < 1 or not 0 <= self.beta_decay <= 1:
             raise ValueError("episodes >= 1, episodes_per_iteration >= 1, 0 <= beta_decay <= 1")
-        cap = self.label_aim_cap_m
-        if self.label_temperature_m < 0 or self.label_aim_m < 0 or (cap is not None and not cap > 0):
-            raise ValueError("label_temperature_m >= 0, label_aim_m >= 0, label_aim_cap_m > 0")
+        cap, ties = self.label_aim_cap_m, self.label_aim_ties_m
+        if (self.label_temperature_m < 0 or self.label_aim_m < 0 or (cap is not None and not cap > 0)
+                or (ties is not None and not ties > 0)):
+            raise ValueError("label_temperature_m >= 0, label_aim_m >= 0, label_aim_cap_m > 0, label_aim_ties_m > 0")
 
     def beta(self, iteration: int) -> float:
         return self.beta_decay ** iteration
@@ -125,14 +133,26 @@ def aim_costs(facing: np.ndarray, aim_m: float, cap_m: float | None = None) -> n
     return cap_m * -np.expm1(-aim_m * facing / cap_m)
 
 
-def expert_labeller(temperature_m: float, aim_m: float = 0.0, aim_cap_m: float | None = None) -> Labeller:
+def tied(costs: np.ndarray, within_m: float) -> np.ndarray:
+    """(N,) whether every clear (finite) action's cost is within ``within_m`` of the best."""
+    finite = np.isfinite(costs)
+    spread = np.where(finite, costs, -np.inf).max(axis=1) - np.where(finite, costs, np.inf).min(axis=1)
+    return finite.any(axis=1) & (spread <= within_m)
+
+
+def expert_labeller(temperature_m: float, aim_m: float = 0.0, aim_cap_m: float | None = None,
+                    aim_ties_m: float | None = None) -> Labeller:
     """The privileged expert's action and soft targets, computed by the envs (``labels=True``);
-    with ``aim_m`` > 0 both from its costs plus ``aim_costs`` of ``expert_facing``."""
+    with ``aim_m`` > 0 both from its costs plus ``aim_costs`` of ``expert_facing`` (with
+    ``aim_ties_m``, only where the costs are ``tied`` within it)."""
     def label(states: np.ndarray, info: dict) -> tuple[np.ndarray, np.ndarray]:
         costs = np.asarray(info["expert_costs"], dtype=np.float64)
         if aim_m == 0:
             return np.asarray(info["expert_action"], dtype=np.int64), soft_targets(costs, temperature_m)
-        aimed = costs + aim_costs(np.asarray(info["expert_facing"], dtype=np.float64), aim_m, aim_cap_m)
+        aim = aim_costs(np.asarray(info["expert_facing"], dtype=np.float64), aim_m, aim_cap_m)
+        if aim_ties_m is not None:
+            aim = np.where(tied(costs, aim_ties_m)[:, None], aim, 0.0)
+        aimed = costs + aim
         expert = np.asarray(info["expert_action"], dtype=np.int64)  # -1 (no state) stays
         return np.where(expert < 0, expert, np.argmin(np.nan_to_num(aimed, nan=np.inf), axis=1)), \
             soft_targets(aimed, temperature_m)
@@ -298,8 +318,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     # its streams where they were.
     obs, info = envs.reset(seed=config.seed + 1000 * iteration)
     ep_return = np.zeros(len(env_fns))
-    label = (expert_labeller(config.label_temperature_m, config.label_aim_m, config.label_aim_cap_m) if teacher is None
-             else teacher_labeller(teacher))
+    label = (expert_labeller(config.label_temperature_m, config.label_aim_m, config.label_aim_cap_m,
+                             config.label_aim_ties_m) if teacher is None else teacher_labeller(teacher))
     while episodes_done < config.episodes:
         t0 = time.perf_counter()
         beta = config.beta(iteration)

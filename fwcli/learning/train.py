@@ -85,7 +85,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  encoder: str | None = None, air=None, encoder_runtime: str = "torch",
                  geometry: bool = False, altitudes: str = "uniform", teacher: str | None = None,
                  near_starts: float = 0.0, near_kinds: tuple[str, ...] | None = None,
-                 label_aim_m: float | None = None, label_aim_cap_m: float | None = None) -> Path:
+                 label_aim_m: float | None = None, label_aim_cap_m: float | None = None,
+                 label_aim_ties_m: float | None = None) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -93,8 +94,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     (ipo, ppo): a shipped policy's name or a weights stem to start from, the critic trained alone
     for ``critic_warmup`` updates first; ``imitation``: IPO's soft imitation term ('buffer',
     'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``: dagger's soft targets
-    (None: ``DaggerConfig``'s; 0: the expert's action alone); ``label_aim_m``, ``label_aim_cap_m``:
-    its labels' aim and the most it adds (``DaggerConfig``). ``backend``: where dagger's, ipo's and
+    (None: ``DaggerConfig``'s; 0: the expert's action alone); ``label_aim_m``, ``label_aim_cap_m``,
+    ``label_aim_ties_m``: its labels' aim, the most it adds and where (``DaggerConfig``). ``backend``: where dagger's, ipo's and
     ppo's envs run (the baselines' are always local processes). ``encoder``: the encoder the policy
     reads (a shipped one's name or a weights path; None: the shipped 'encoder', or with ``init`` the
     one that policy reads), named in the manifest. ``air``: on a stream, each world's wind and
@@ -159,6 +160,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
             config = replace(config, label_aim_m=label_aim_m)
         if label_aim_cap_m is not None:
             config = replace(config, label_aim_cap_m=label_aim_cap_m)
+        if label_aim_ties_m is not None:
+            config = replace(config, label_aim_ties_m=label_aim_ties_m)
         return train_dagger(config, out, env_fns, on_update, manifest, backend, teacher_net)
     if method in ("ipo", "ppo"):
         from fwcli.learning.trainer import train
@@ -178,7 +181,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if backend.is_ray:
         raise ValueError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines' train in local processes")
     if (memory or geometry or label_temperature_m is not None or label_aim_m is not None
-            or label_aim_cap_m is not None or init is not None or imitation != "none"):
+            or label_aim_cap_m is not None or label_aim_ties_m is not None or init is not None or imitation != "none"):
         raise ValueError("--memory, --geometry, --label-temperature and --label-aim are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
     env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph,
