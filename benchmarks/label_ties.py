@@ -1,6 +1,7 @@
 """How often the expert's labels say nothing: decisions where every action's cost ties.
 
-    python benchmarks/label_ties.py [--scenes open,city,line-cruising,valley] [--episodes 24] [--aim 10] [--cap 3] [--ties 1]
+    python benchmarks/label_ties.py [--scenes open,city,line-cruising,valley] [--episodes 24] [--aim 10]
+        [--cap 3] [--ties 1]
 
 The expert flies each scene's first ``--episodes`` episodes (the open field's 24 paths once
 each). At every decision its per-action costs, and how far each action leaves the course off the

@@ -95,10 +95,11 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     for ``critic_warmup`` updates first; ``imitation``: IPO's soft imitation term ('buffer',
     'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``: dagger's soft targets
     (None: ``DaggerConfig``'s; 0: the expert's action alone); ``label_aim_m``, ``label_aim_cap_m``,
-    ``label_aim_ties_m``: its labels' aim, the most it adds and where (``DaggerConfig``). ``backend``: where dagger's, ipo's and
-    ppo's envs run (the baselines' are always local processes). ``encoder``: the encoder the policy
-    reads (a shipped one's name or a weights path; None: the shipped 'encoder', or with ``init`` the
-    one that policy reads), named in the manifest. ``air``: on a stream, each world's wind and
+    ``label_aim_ties_m``: its labels' aim, the most it adds and where (``DaggerConfig``).
+    ``backend``: where dagger's, ipo's and ppo's envs run (the baselines' are always local
+    processes). ``encoder``: the encoder the policy reads (a shipped one's name or a weights path;
+    None: the shipped 'encoder', or with ``init`` the one that policy reads), named in the manifest.
+    ``air``: on a stream, each world's wind and
     turbulence are drawn within it (a ``DrawnAir``; None: calm air); ``altitudes``: how its open
     and field worlds draw their height (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the
     share of its episodes that start late on their path, near the target (in the worlds of
