@@ -99,8 +99,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     ``backend``: where dagger's, ipo's and ppo's envs run (the baselines' are always local
     processes). ``encoder``: the encoder the policy reads (a shipped one's name or a weights path;
     None: the shipped 'encoder', or with ``init`` the one that policy reads), named in the manifest.
-    ``air``: on a stream, each world's wind and
-    turbulence are drawn within it (a ``DrawnAir``; None: calm air); ``altitudes``: how its open
+    ``air``: on a stream, each world's wind and turbulence are drawn within it (a ``DrawnAir``;
+    None: calm air); ``altitudes``: how its open
     and field worlds draw their height (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the
     share of its episodes that start late on their path, near the target (in the worlds of
     ``near_kinds`` only, if given). ``encoder_runtime``: 'onnx'
