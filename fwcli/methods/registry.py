@@ -113,9 +113,17 @@ def is_privileged(name: str) -> bool:
     return name in _TABLE and _TABLE[name].kind == "privileged"
 
 
+DEFAULT_POLICY = "dagger-aim6"
+"""The shipped learned policy that meets issue 15's targets on the shipped scenes and the open
+field, above the planner in the city and on the power line (docs/dagger.md, "Six actors")."""
+
+
 def default_method() -> str:
-    """The trained IPO policy when it is shipped, else the planner."""
-    return "ipo" if (POLICY_DIR / "ipo.json").is_file() else "mpp"
+    """``DEFAULT_POLICY`` when it is shipped, else the paper's IPO policy, else the planner."""
+    for name in (DEFAULT_POLICY, "ipo"):
+        if (POLICY_DIR / f"{name}.json").is_file():
+            return name
+    return "mpp"
 
 
 def method_options(path: Path | None) -> dict[str, Any]:
