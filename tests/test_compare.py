@@ -243,7 +243,7 @@ def test_table2_marks_a_policy_trained_on_the_shipped_scenes(tmp_path):
 
 def test_a_run_in_a_directory_of_any_name_selects_as_its_own_method(tmp_path):
     """``fwcli train --out`` may name the run anything: the manifest says what trained it."""
-    from fwcli.learning.select import run_method
+    from fwcli.learning.runs import run_method
     from fwcli.perception.weights import save_weights
 
     run = tmp_path / "distill-s3"

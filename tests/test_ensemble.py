@@ -115,8 +115,7 @@ def test_an_ensemble_exports_and_matches_torch(tmp_path, members, cli):
 
 
 def test_a_split_ensemble_gives_back_its_members_as_seeds_of_their_runs(cli, tmp_path, members):
-    from fwcli.learning.runs import finished_runs
-    from fwcli.learning.select import run_method
+    from fwcli.learning.runs import finished_runs, run_method
     from fwcli.learning.train import policy_stem
 
     assert cli("ensemble", *members, "--out", str(tmp_path / "ens")).code == 0

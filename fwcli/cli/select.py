@@ -28,8 +28,8 @@ def select(
     import re
 
     from fwcli.errors import UserError
-    from fwcli.learning.runs import method_of
-    from fwcli.learning.select import KINDS, candidates, run_method, select_checkpoint
+    from fwcli.learning.runs import method_of, run_method
+    from fwcli.learning.select import KINDS, candidates, select_checkpoint
     from fwcli.learning.validation_worlds import SELECTION_PER_KIND
     from fwcli.world.stream import STREAM_KINDS
 

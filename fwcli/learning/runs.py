@@ -53,6 +53,15 @@ def training_runs(folder: Path) -> list[tuple[str, int, Path]]:
     return runs
 
 
+def run_method(run: Path) -> str:
+    """The method a training run trained: its final manifest's ``method``, else the first word of
+    its directory's name (``TAG-sSEED``, the default of ``fwcli train``)."""
+    from fwcli.perception.weights import read_manifest
+
+    method = read_manifest(run / "policy").get("method") if (run / "policy.json").is_file() else None
+    return method or (run.name.rpartition("-s")[0] or run.name).split("-")[0]
+
+
 def finished_runs(folder: Path) -> list[tuple[str, int, Path]]:
     """The training runs in ``folder`` that have written their final policy."""
     return [r for r in training_runs(folder) if (r[2] / "policy.json").is_file()]

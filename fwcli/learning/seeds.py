@@ -7,8 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from fwcli.evaluate.compare import Comparison, fly
-from fwcli.learning.runs import finished_runs, method_of
-from fwcli.learning.select import run_method
+from fwcli.learning.runs import finished_runs, method_of, run_method
 from fwcli.methods.registry import policy_manifest
 from fwcli.perception.weights import read_manifest
 

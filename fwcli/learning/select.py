@@ -54,13 +54,6 @@ def candidates(run: Path) -> list[Candidate]:
     return sorted(found, key=lambda c: c.episodes) + [Candidate("final", run / "policy", int(final.get("episodes", 0)))]
 
 
-def run_method(run: Path) -> str:
-    """The method a training run trained: its final manifest's ``method``, else the first word of
-    its directory's name (``TAG-sSEED``, the default of ``fwcli train``)."""
-    method = read_manifest(run / "policy").get("method") if (run / "policy.json").is_file() else None
-    return method or (run.name.rpartition("-s")[0] or run.name).split("-")[0]
-
-
 def validation_worlds(root: Path, seed: int = VALIDATION_SEED,
                       kinds: tuple[str, ...] = KINDS) -> list[tuple[str, Path, Path]]:
     """(kind, scene TOML, mission TOML) of the validation worlds of the paper's ``kinds``,

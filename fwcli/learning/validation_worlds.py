@@ -56,8 +56,7 @@ def training_fliers(training: Path, methods: list[str]) -> list[Flier]:
     'RECIPE sSEED' flying the checkpoint ``fwcli select`` chose, else its final policy. RECIPE is
     the name the run's tag ships as (``method_of``); a run whose weights are the shipped ones of
     that name is left out, its rows being the method's own."""
-    from fwcli.learning.runs import finished_runs, method_of
-    from fwcli.learning.select import run_method
+    from fwcli.learning.runs import finished_runs, method_of, run_method
     from fwcli.methods.registry import policy_manifest
     from fwcli.perception.weights import read_manifest
 
