@@ -100,14 +100,13 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     processes). ``encoder``: the encoder the policy reads (a shipped one's name or a weights path;
     None: the shipped 'encoder', or with ``init`` the one that policy reads), named in the manifest.
     ``air``: on a stream, each world's wind and turbulence are drawn within it (a ``DrawnAir``;
-    None: calm air); ``altitudes``: how its open
-    and field worlds draw their height (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the
-    share of its episodes that start late on their path, near the target (in the worlds of
-    ``near_kinds`` only, if given). ``encoder_runtime``: 'onnx'
-    runs the frozen encoder in the envs on onnxruntime (exported once into ``out``); the policy is
-    the same torch policy either way. ``teacher`` (dagger): a trained policy (name or weights stem)
-    whose actions are the labels in the expert's place; the state (memory, geometry, encoder) is
-    the teacher's."""
+    None: calm air); ``altitudes``: how its open and field worlds draw their height
+    (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the share of its episodes that start
+    late on their path, near the target (in the worlds of ``near_kinds`` only, if given).
+    ``encoder_runtime``: 'onnx' runs the frozen encoder in the envs on onnxruntime (exported once
+    into ``out``); the policy is the same torch policy either way. ``teacher`` (dagger): a trained
+    policy (name or weights stem) whose actions are the labels in the expert's place; the state
+    (memory, geometry, encoder) is the teacher's."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig

@@ -115,7 +115,7 @@ def is_privileged(name: str) -> bool:
 
 DEFAULT_POLICY = "dagger-aim6"
 """The shipped learned policy that meets issue 15's targets on the shipped scenes and the open
-field, above the planner in the city and on the power line (docs/dagger.md, "Six actors")."""
+field, above the planner in the city and on the power line (docs/dagger.md, "The aim at ties only")."""
 
 
 def default_method() -> str:
