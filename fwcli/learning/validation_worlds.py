@@ -75,6 +75,8 @@ def training_fliers(training: Path, methods: list[str]) -> list[Flier]:
 
 def world_seed(kind: str, n: int, pool: str = "compare") -> int:
     """The seed of validation world ``n`` of ``kind`` in ``pool`` (one of ``POOLS``)."""
+    if pool not in POOLS:
+        raise ValueError(f"pool {pool!r}: one of {', '.join(POOLS)}")
     per_kind, first = ((WORLDS_PER_KIND, 0) if pool == "compare"
                        else (SELECTION_PER_KIND, len(STREAM_KINDS) * WORLDS_PER_KIND))
     if not 0 <= n < per_kind:
