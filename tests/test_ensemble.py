@@ -68,6 +68,20 @@ def test_an_ensemble_flies_and_says_what_it_is_made_of(cli, tmp_path, members):
     assert run["method"]["weights"]["weights_sha256"] == manifest["weights_sha256"]
 
 
+def test_members_given_by_a_relative_path_are_found_from_anywhere(cli, tmp_path, members, monkeypatch):
+    """A member's weights are recorded whole, so its run's log (the ensemble's curve) is found from
+    any folder the ensemble is read in, not only the one it was built in."""
+    from fwcli.learning.ensemble import member_logs
+
+    (tmp_path / "log.csv").write_text("update,episodes\n1,10\n")
+    monkeypatch.chdir(tmp_path)
+    assert cli("ensemble", members[0], "other.pt", "--out", "ens").code == 0
+    manifest = json.loads((tmp_path / "ens.json").read_text())
+    assert manifest["members"][1]["weights"] == str(tmp_path / "other.pt")
+    monkeypatch.chdir("/")
+    assert list(member_logs(manifest).values()) == [tmp_path / "log.csv"]
+
+
 def test_an_ensemble_joins_with_its_members_each_weighing_as_one(cli, tmp_path, members):
     """A seed added to an ensemble of two: the mean of the three, not of the pair and the one."""
     assert cli("ensemble", *members, "--out", str(tmp_path / "pair")).code == 0

@@ -67,3 +67,24 @@ def test_the_table_drives_the_cli_choices(cli):
     assert r.code == 2 and "choose from ipo, ppo, trpo, a3c, dqn, ddpg, dagger" in r.err
     r = cli("evaluate", "--method", "teleport")
     assert r.code == 2 and "unknown method 'teleport'" in r.err and "fwcli methods" in r.err
+
+
+def test_a_shipped_variant_is_described_by_its_recipe(tmp_path, monkeypatch):
+    """A variant's line in ``fwcli methods`` is its training command's recipe, the run's own flags
+    dropped; an ensemble's counts its members by recipe."""
+    import json
+
+    from fwcli.methods import registry
+
+    assert registry.recipe_flags("fwcli train --method ipo --episodes 3000 --seed 0 --entropy 0.03 "
+                                 "--envs 2 --out runs/x --ship") == "--entropy 0.03"
+    assert registry.recipe_flags("fwcli ensemble a.pt b.pt --out x") == ""
+    member = "fwcli train --method dagger --memory --label-aim 10 --episodes 1500 --seed {} --out r{}"
+    plain = "fwcli train --method dagger --memory --episodes 1500 --seed 2 --out r2"
+    (tmp_path / "dagger-mix.json").write_text(json.dumps({"members": [
+        {"command": member.format(0, 0)}, {"command": member.format(1, 1)}, {"command": plain}]}))
+    (tmp_path / "ipo-w.json").write_text(json.dumps({"command": "fwcli train --method ipo --worlds shipped --seed 1"}))
+    monkeypatch.setattr(registry, "POLICY_DIR", tmp_path)
+    assert registry._variant_help("dagger-mix") == \
+        "the mean of 3 dagger actors: 2 x --memory --label-aim 10; --memory"
+    assert registry._variant_help("ipo-w") == "ipo trained with --worlds shipped"

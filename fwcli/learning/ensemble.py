@@ -109,7 +109,8 @@ def _members(stem: Path, manifest: dict) -> list[tuple[ActorCritic, dict]]:
     if not cfg.get("ensemble"):
         model = network()
         load_weights(model, stem, manifest)
-        return [(model, {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
+        # The path whole: the member's run log (the curve) is found from wherever the manifest is read.
+        return [(model, {"weights": str(beside(stem, ".pt").resolve()), "weights_sha256": manifest["weights_sha256"],
                          **{k: manifest.get(k) for k in MEMBER_KEYS if k in manifest}})]
     ensemble = Ensemble([network() for _ in range(int(cfg["ensemble"]))])
     load_weights(ensemble, stem, manifest)

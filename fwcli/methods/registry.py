@@ -8,6 +8,8 @@ which fly as methods of their own) all come from this table.
 from __future__ import annotations
 
 import json
+import shlex
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -194,9 +196,37 @@ def _learned(name: str) -> Factory:
     return factory
 
 
+_RUN_FLAGS = {"--method", "--episodes", "--seed", "--envs", "--out", "--ship-as", "--backend"}
+"""Flags of a training command that say where and how long it ran, not what it learns."""
+
+
+def recipe_flags(command: str) -> str:
+    """What a training command changed from its method's defaults: its flags without the run's
+    own (method, budget, seed, envs, output), e.g. '--memory --label-temperature 1'."""
+    words, kept = shlex.split(command), []
+    i = 2 if words[:2] == ["fwcli", "train"] else len(words)  # not a training command: nothing to say
+    while i < len(words):
+        word, value = words[i], words[i + 1] if i + 1 < len(words) else None
+        takes_value = value is not None and not value.startswith("--")
+        if word not in _RUN_FLAGS and word != "--ship":
+            kept += [word, value] if takes_value else [word]
+        i += 2 if takes_value else 1
+    return " ".join(kept)
+
+
 def _variant_help(name: str) -> str:
-    base = name.split("-")[0]
-    return f"a shipped variant of {base}" if base in _TABLE else "a shipped policy"
+    """A shipped variant's line in ``fwcli methods``: its recipe, read from its manifest (an
+    ensemble's from its members' commands)."""
+    base, manifest = name.split("-")[0], policy_manifest(name) or {}
+    if base not in _TABLE:
+        return "a shipped policy"
+    members = manifest.get("members")
+    if members:
+        recipes = Counter(recipe_flags(m.get("command", "")) or "defaults" for m in members)
+        parts = [f"{n} x {r}" if n > 1 else r for r, n in recipes.items()]
+        return f"the mean of {len(members)} {base} actors: " + "; ".join(parts)
+    flags = recipe_flags(manifest.get("command", ""))
+    return f"{base} trained with {flags}" if flags else f"a shipped variant of {base}"
 
 
 for _name, _help in (
