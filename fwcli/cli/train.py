@@ -43,6 +43,7 @@ def train(
     near_kinds: Annotated[str | None, typer.Option(help="With --near-starts: only the worlds of these stream kinds (comma-separated, e.g. open,field) start episodes late; default: every kind.")] = None,
     encoder: Annotated[str | None, typer.Option(help="The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) or a weights file; the manifest names it.")] = None,
     encoder_runtime: Annotated[str, typer.Option(help="Where the envs run the frozen encoder: torch, or onnx (onnxruntime, the deploy extra: the same latent within 1e-4, several times cheaper; exported once into the run directory).")] = "torch",
+    rollouts: Annotated[str, typer.Option(help="ipo, ppo: how the envs collect a batch: lockstep (stepped together by the learner, as every shipped policy trained) or workers (each env process with a copy of the policy, collecting on its own: no env waits for another's step or world draw; faster, with episodes of its own).")] = "lockstep",
     ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
 ) -> None:
     """Train a policy on worlds of other seeds than the shipped and validation ones.
@@ -114,6 +115,13 @@ def train(
     where = Backend(backend, address)
     if where.is_ray and method not in ("dagger", "ipo", "ppo"):
         raise UserError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines train in local processes")
+    from fwcli.learning.rollouts import ROLLOUT_MODES
+
+    if rollouts not in ROLLOUT_MODES:
+        raise UserError(f"--rollouts must be one of {', '.join(ROLLOUT_MODES)}, got '{rollouts}'")
+    if rollouts != "lockstep" and (method not in ("ipo", "ppo") or where.is_ray):
+        raise UserError(f"--rollouts {rollouts} collects ipo's and ppo's batches in local processes "
+                        "(not --backend ray)")
     if imitation not in IMITATION_MODES:
         raise UserError(f"--imitation must be one of {', '.join(IMITATION_MODES)}, got '{imitation}'")
     if encoder_runtime not in ENCODER_RUNTIMES:
@@ -142,7 +150,8 @@ def train(
         "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
         "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
-        "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder})
+        "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder,
+        "rollouts": None if rollouts == "lockstep" else rollouts})
     on_interrupt(lambda: f"the last checkpoint is kept in {run}; the same command carries on from it: {command()}")
     with progress() as bar:
         task = bar.add_task(f"training {tag}", total=episodes)
@@ -158,7 +167,7 @@ def train(
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
                              encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list, label_aim,
-                             label_aim_cap, label_aim_ties)
+                             label_aim_cap, label_aim_ties, rollouts=rollouts)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

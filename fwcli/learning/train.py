@@ -86,7 +86,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  geometry: bool = False, altitudes: str = "uniform", teacher: str | None = None,
                  near_starts: float = 0.0, near_kinds: tuple[str, ...] | None = None,
                  label_aim_m: float | None = None, label_aim_cap_m: float | None = None,
-                 label_aim_ties_m: float | None = None) -> Path:
+                 label_aim_ties_m: float | None = None, rollouts: str = "lockstep") -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -106,7 +106,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     ``encoder_runtime``: 'onnx' runs the frozen encoder in the envs on onnxruntime (exported once
     into ``out``); the policy is the same torch policy either way. ``teacher`` (dagger): a trained
     policy (name or weights stem) whose actions are the labels in the expert's place; the state
-    (memory, geometry, encoder) is the teacher's."""
+    (memory, geometry, encoder) is the teacher's. ``rollouts`` (ipo, ppo): how the envs collect a
+    batch (``fwcli.learning.rollouts``)."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
@@ -141,6 +142,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
                 "encoder": encoder_record(enc), "encoder_runtime": encoder_runtime}
     graph = None if encoder_runtime == "torch" else training_graph(enc, out)
+    if rollouts != "lockstep" and method not in ("ipo", "ppo"):
+        raise ValueError(f"rollouts '{rollouts}' collect ipo's and ppo's batches only")
     if method == "dagger":
         from fwcli.learning.dagger import DaggerConfig, train_dagger
 
@@ -176,8 +179,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
                             near_starts=near_starts, near_kinds=near_kinds)
                    for i in range(n_envs)]
-        return train(config, out, env_fns=env_fns, on_update=on_update, manifest=manifest, init=init_stem,
-                     backend=backend)
+        return train(config, out, env_fns=env_fns, on_update=on_update, manifest={**manifest, "rollouts": rollouts},
+                     init=init_stem, backend=backend, rollouts=rollouts)
     if backend.is_ray:
         raise ValueError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines' train in local processes")
     if (memory or geometry or label_temperature_m is not None or label_aim_m is not None

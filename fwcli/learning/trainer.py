@@ -134,15 +134,22 @@ class SuccessBuffer:
 
 
 def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], None] | None = None,
-          manifest: dict | None = None, init: Path | None = None, backend: Backend = LOCAL) -> Path:
+          manifest: dict | None = None, init: Path | None = None, backend: Backend = LOCAL,
+          rollouts: str = "lockstep") -> Path:
     """Train until ``config.episodes`` episodes (the last batch is cut short at the budget, so a
     run of N episodes trains on N, give or take the episodes parallel envs end on the same step);
     returns the final weights path. ``init``: a policy (weights stem) the actor-critic starts
-    from (e.g. the DAgger student; its state must be the envs')."""
+    from (e.g. the DAgger student; its state must be the envs'). ``rollouts``: the envs stepped
+    together ('lockstep') or each collecting on its own ('workers', local processes;
+    ``fwcli.learning.rollouts``)."""
+    from fwcli.learning.rollouts import Lockstep, RolloutWorkers
     from fwcli.perception.weights import load_weights, read_manifest
 
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt", manifest)
-    envs = vector_env(env_fns, backend)
+    if rollouts == "workers" and backend.is_ray:
+        raise ValueError("rollouts 'workers' run in local processes, not on Ray")
+    envs = RolloutWorkers(env_fns) if rollouts == "workers" else vector_env(env_fns, backend)
+    source = envs if rollouts == "workers" else Lockstep(envs)
     torch.manual_seed(config.seed)  # after the envs: building them may draw on torch's generator
     state_dim = envs.single_observation_space.shape[0]
     hidden, normalize = config.hidden, False
@@ -170,15 +177,10 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
         progress = Progress(int(state["updates"]), int(state["episodes"]), int(state["steps"]), float(state["wall_s"]))
         go_on_from(envs, state)
     run.resume("update", progress.updates)
-    obs, info = envs.reset(seed=config.seed + 1000 * progress.updates)
-    labels = np.asarray(info["expert_action"]) if config.imitation == "expert" else None
-    episode_ids = np.arange(len(env_fns)) * 10**7 + progress.episodes
-    next_id = int(episode_ids.max()) + 1
-    ep_return = np.zeros(len(env_fns))
+    source.start(config.seed + 1000 * progress.updates, progress.episodes, config.imitation == "expert")
     while progress.episodes < config.episodes:
         t0 = time.perf_counter()
-        batch, obs, episode_ids, next_id, ep_return, labels, succeeded = collect(
-            envs, model, obs, config, episode_ids, next_id, ep_return, config.episodes - progress.episodes, labels)
+        batch, succeeded = source.collect(model, config, config.episodes - progress.episodes)
         if config.imitation == "buffer":
             buffer.add(batch.states[succeeded], batch.actions[succeeded])
             batch.imitate_states, batch.imitate_actions = buffer.states, buffer.actions
