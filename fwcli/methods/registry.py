@@ -196,7 +196,8 @@ def _learned(name: str) -> Factory:
     return factory
 
 
-_RUN_FLAGS = {"--method", "--episodes", "--seed", "--envs", "--out", "--ship-as", "--backend"}
+_RUN_FLAGS = {"--method", "--episodes", "--seed", "--envs", "--out", "--ship-as", "--backend", "--address",
+              "--encoder-runtime", "--rollouts"}
 """Flags of a training command that say where and how long it ran, not what it learns."""
 
 
