@@ -107,3 +107,18 @@ def test_the_cli_refuses_workers_where_they_do_not_collect(cli, tmp_path):
                        (("--method", "ipo", "--rollouts", "each"), "--rollouts must be one of lockstep, workers")):
         r = cli("train", *args, "--episodes", "1", "--out", str(tmp_path / "run"))
         assert r.code == 2 and says in r.err and len(r.err.strip().splitlines()) == 1, r.err
+
+
+def test_workers_carry_each_states_own_expert_label():
+    """Imitation 'expert' in workers: every state of the joined batch with the expert's action for it."""
+    from tests.test_finetune import Corridor
+
+    workers = RolloutWorkers([Corridor, Corridor])
+    try:
+        workers.start(seed=0, first_episode=0, labels=True)
+        batch, succeeded = workers.collect(ActorCritic(1, 8, 8), IPOConfig(batch_steps=200, hidden=8), 1000)
+    finally:
+        workers.close()
+    assert len(batch.actions) == 200 and len(succeeded) == 200
+    assert np.array_equal(batch.imitate_actions.numpy(), Corridor.expert(batch.states.numpy()))
+    assert batch.successes > 0 and len(set(batch.episode[succeeded].tolist())) == batch.successes

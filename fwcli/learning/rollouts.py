@@ -81,8 +81,8 @@ class RolloutWorkers:
             self._pipes.append(parent)
             self._procs.append(proc)
         self.single_observation_space, self.single_action_space = self._ask(0, "spaces")
-        # A vector env builds one env here to read its spaces, and the env leaves this process on one
-        # torch thread; the learner's sums are the same only on the same number of threads.
+        # The learner on one torch thread, as in lockstep (whose vector env builds an env here, and
+        # an env sets one thread): its updates' sums depend on the number of threads.
         torch.set_num_threads(1)
 
     def _ask(self, index: int, command: str, *args):
