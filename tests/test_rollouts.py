@@ -76,8 +76,17 @@ def test_workers_split_the_batch_and_the_budget_and_a_seed_gives_one_run(world, 
     pd.testing.assert_frame_equal(a, b)
     assert a["episodes"].iloc[-1] == 9 and (a["steps"].diff().dropna() <= 200).all()
 
+    # Resumed with a larger budget: the same log goes on, to the new budget exactly.
+    trainer.train(IPOConfig(**{**config.to_dict(), "episodes": 15}), tmp_path / "a", env_fns=env_fns,
+                  rollouts="workers")
+    resumed = pd.read_csv(tmp_path / "a" / "log.csv")
+    assert resumed["update"].tolist() == list(range(1, len(resumed) + 1)) and len(resumed) > len(a)
+    assert resumed["episodes"].iloc[-1] == 15 and resumed["steps"].is_monotonic_increasing
+
     workers = RolloutWorkers(env_fns)
     try:
+        workers.set_attr("worlds_drawn", [5, 9])  # what a resumed run's envs are told
+        assert workers.get_attr("worlds_drawn") == [5, 9]
         workers.start(seed=1, first_episode=0, labels=False)
         batch, _ = workers.collect(ActorCritic(PooledDepth.latent_dim + 2, 8, 32), config, episodes_left=100)
     finally:
