@@ -15,6 +15,7 @@ import io
 import math
 import multiprocessing as mp
 import pickle
+import signal
 import traceback
 from dataclasses import replace
 from multiprocessing.connection import Connection
@@ -164,26 +165,34 @@ def join(batches: list[Batch]) -> Batch:
 
 
 def _work(index: int, env_fn, pipe: Connection, parent: Connection) -> None:
-    """A worker's loop: its env, a copy of the policy, and the state between batches."""
+    """A worker: its env, a copy of the policy, and the state between batches, until the learner
+    says close or is gone."""
     parent.close()
+    # Ctrl-C is the learner's to handle (it keeps the last checkpoint and says how to go on); the
+    # workers, daemons, end with it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     torch.set_num_threads(1)  # one worker per core
     try:
-        source = Lockstep(gym.vector.SyncVectorEnv([env_fn.fn], autoreset_mode=gym.vector.AutoresetMode.SAME_STEP))
+        _serve(index, env_fn.fn, pipe)
+    except (EOFError, BrokenPipeError, ConnectionResetError):
+        pass  # the learner is gone: nobody to answer
+
+
+def _serve(index: int, env_fn, pipe: Connection) -> None:
+    try:
+        source = Lockstep(gym.vector.SyncVectorEnv([env_fn], autoreset_mode=gym.vector.AutoresetMode.SAME_STEP))
     except Exception as exc:  # an env that cannot be built: the learner's first question gets why
         pipe.recv()
         _send_error(pipe, index, exc)
         return
     envs, model = source.envs, None
     while True:
+        command, args = pipe.recv()
+        if command == "close":
+            envs.close()
+            pipe.send(("ok", None))
+            return
         try:
-            command, args = pipe.recv()
-        except (EOFError, KeyboardInterrupt):
-            return  # the learner is gone
-        try:
-            if command == "close":
-                envs.close()
-                pipe.send(("ok", None))
-                return
             if command == "spaces":
                 value = (envs.single_observation_space, envs.single_action_space)
             elif command == "get_attr":
@@ -206,7 +215,9 @@ def _work(index: int, env_fn, pipe: Connection, parent: Connection) -> None:
                 value = pickle.dumps(source.collect(model, config, quota)) if quota > 0 else None
             else:
                 raise ValueError(f"unknown command '{command}'")
-            pipe.send(("ok", value))
+            pipe.send(("ok", value))  # pickled before anything is written: a value that does not pickle is an error
+        except (BrokenPipeError, ConnectionResetError):
+            raise
         except Exception as exc:  # the learner raises it; the worker keeps serving
             _send_error(pipe, index, exc)
 
@@ -214,5 +225,7 @@ def _work(index: int, env_fn, pipe: Connection, parent: Connection) -> None:
 def _send_error(pipe: Connection, index: int, exc: Exception) -> None:
     try:
         pipe.send(("error", exc))
+    except (BrokenPipeError, ConnectionResetError):
+        raise
     except Exception:  # an exception that does not pickle: its text
         pipe.send(("error", RuntimeError(f"rollout worker {index}: {traceback.format_exc()}")))
