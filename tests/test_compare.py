@@ -288,3 +288,57 @@ def test_select_on_stream_kinds_flies_fresh_validation_worlds_none_compared_on(c
                        (("--kinds", "field", "--episodes", "26"), "has 25 validation worlds")):
         bad = cli("select", str(run), *args)
         assert bad.code == 2 and says in bad.err, bad.err
+
+
+def write_training_log(run, rows: list[tuple[int, int, int, int, float]]) -> None:
+    """A training run's log.csv: (episodes, steps, successes, batch_episodes, wall_s) a row."""
+    run.mkdir(parents=True, exist_ok=True)
+    lines = ["update,episodes,steps,successes,batch_episodes,success_rate,mean_return,wall_s"]
+    lines += [f"{i + 1},{e},{s},{k},{b},{k / b},1.0,{w}" for i, (e, s, k, b, w) in enumerate(rows)]
+    (run / "log.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_report_of_a_training_run_says_where_it_stands_and_redraws_its_curve(cli, tmp_path):
+    # 1,000 episodes; the last 500 are the rows past episode 500: 60 + 90 successes in 200 + 300.
+    write_training_log(tmp_path / "a", [(300, 6000, 10, 300, 50.0), (500, 10000, 30, 200, 80.0),
+                                        (700, 15000, 60, 200, 110.0), (1000, 22000, 90, 300, 160.0)])
+    write_training_log(tmp_path / "b", [(100, 2000, 1, 100, 20.0)])
+    r = cli("report", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "rep"))
+    assert r.code == 0, r.err
+    text = " ".join(r.out.split())
+    assert "so far 1,000 episodes, 22,000 env steps in 160 s, 137.5 steps/s; success 30.0 % over its last 500" in text
+    assert "success 1.0 % over its last 500" in text
+    assert (tmp_path / "a" / "reward_curve.png").is_file() and (tmp_path / "rep" / "training_curves.png").is_file()
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "log.csv").write_text("update,episodes,steps,successes,batch_episodes,wall_s\n")
+    for args, says in (((str(tmp_path / "empty"),), "no rows yet"),
+                       ((str(tmp_path / "a"), str(tmp_path / "rep")), "not both")):
+        r = cli("report", *args, "--out", str(tmp_path / "rep2"))
+        assert r.code == 2 and says in r.err and len(r.err.strip().splitlines()) == 1, r.err
+
+
+def test_train_redraws_its_curve_at_every_snapshot_mark(cli, tmp_path, monkeypatch):
+    """A long run's reward_curve.png is there to look at while it trains, redrawn when a
+    snapshot mark is crossed (not at every update)."""
+    import fwcli.learning.train as train_module
+    from fwcli.methods.ipo import ActorCritic
+    from fwcli.perception.weights import save_weights
+
+    run = tmp_path / "run"
+    seen = []
+
+    def fake_train_method(method, episodes, seed, out, *args, **kwargs):
+        on_update = args[3]  # after entropy, distance_only and envs
+        rows = [(10, 200, 1, 10, 1.0), (18, 400, 2, 8, 2.0), (26, 600, 3, 8, 3.0)]  # the mark at 20 crossed last
+        for n in range(1, len(rows) + 1):
+            write_training_log(out, rows[:n])
+            on_update({"episodes": rows[n - 1][0], "success_rate": 0.1, "mean_return": 1.0})
+            seen.append((out / "reward_curve.png").is_file())
+        pt, _ = save_weights(ActorCritic(4, 8, 8), out / "policy", {"episodes": 26, "steps": 600, "config": {}})
+        return pt
+
+    monkeypatch.setattr("fwcli.learning.runs.SNAPSHOT_EVERY_EPISODES", 20)
+    monkeypatch.setattr(train_module, "train_method", fake_train_method)
+    r = cli("train", "--method", "ppo", "--episodes", "26", "--worlds", "fixed", "--out", str(run))
+    assert r.code == 0, r.err
+    assert seen == [False, False, True]

@@ -53,7 +53,7 @@ def train(
     from fwcli.cluster import Backend
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
-    from fwcli.learning.runs import check_recipe, method_of, run_tag
+    from fwcli.learning.runs import SNAPSHOT_EVERY_EPISODES, check_recipe, method_of, run_tag
     from fwcli.learning.train import ENCODER_RUNTIMES, policy_stem, train_method, training_encoder
     from fwcli.learning.worlds import WORLD_MODES
     from fwcli.methods.ipo import IMITATION_MODES
@@ -156,12 +156,18 @@ def train(
     with progress() as bar:
         task = bar.add_task(f"training {tag}", total=episodes)
 
+        marks = []
+
         def on_update(row: dict) -> None:
             bar.update(task, completed=min(row["episodes"], episodes), description=(
                 f"training {tag} (success {row['success_rate']:.0%}, return {row['mean_return']:.1f}"
                 + (f", entropy w {row['entropy_weight']:.3f}" if "entropy_weight" in row else "")
                 + (f", agrees with the {'teacher' if teacher else 'expert'} {row['agreement']:.0%}"
                    if "agreement" in row else "") + ")"))
+            # The curve redrawn at every snapshot mark: a run of many sessions can be looked at as it trains.
+            marks.append(int(row["episodes"]) // SNAPSHOT_EVERY_EPISODES)
+            if len(marks) > 1 and marks[-1] > marks[-2]:
+                plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
 
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,

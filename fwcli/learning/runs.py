@@ -76,15 +76,38 @@ def run_cost(run_dir: Path) -> dict:
         with (run_dir / "selection.csv").open(newline="") as fh:
             flies = next(r["checkpoint"] for r in csv.DictReader(fh) if r["selected"] == "True")
     episodes, steps, wall_s = int(m["episodes"]), int(m["steps"]), float(m["wall_s"])
-    # Success on the training worlds late in training, over whole log rows (IPO logs per update,
-    # the baselines every 20 episodes), so every method is measured over about the same span.
-    with (run_dir / "log.csv").open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    last = [r for r in rows if int(r["episodes"]) > int(rows[-1]["episodes"]) - LATE_EPISODES]
-    late = sum(int(r["successes"]) for r in last) / sum(int(r["batch_episodes"]) for r in last)
     return {"episodes": episodes, "env_steps": steps, "wall_s": round(wall_s),
             "s_per_1000_episodes": round(1000 * wall_s / episodes), "steps_per_s": round(steps / wall_s),
-            "late_success_pct": round(100 * late, 1), "flies": flies}
+            "late_success_pct": round(100 * late_success(read_log(run_dir)), 1), "flies": flies}
+
+
+def read_log(run_dir: Path) -> list[dict]:
+    with (run_dir / "log.csv").open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def late_success(rows: list[dict]) -> float:
+    """Success of the sampled flight on the training worlds over the log's last LATE_EPISODES
+    episodes, in whole rows (IPO logs per update, the baselines every 20 episodes), so every
+    method is measured over about the same span."""
+    last = [r for r in rows if int(r["episodes"]) > int(rows[-1]["episodes"]) - LATE_EPISODES]
+    return sum(int(r["successes"]) for r in last) / max(sum(int(r["batch_episodes"]) for r in last), 1)
+
+
+def training_progress(run_dir: Path) -> dict:
+    """Where a training run stands, finished or not, from its log: episodes, env steps, training
+    time (the log's ``wall_s``: time spent in updates and rollouts), steps a second, late success."""
+    from fwcli.errors import UserError
+
+    rows = read_log(run_dir)
+    if not rows:
+        raise UserError(f"{run_dir}: its log.csv has no rows yet")
+    last = rows[-1]
+    wall_s = float(last["wall_s"])
+    return {"episodes": int(last["episodes"]), "env_steps": int(last["steps"]), "wall_s": round(wall_s),
+            "steps_per_s": round(int(last["steps"]) / wall_s, 1) if wall_s > 0 else None,
+            "late_success_pct": round(100 * late_success(rows), 1),
+            "finished": (run_dir / "policy.json").is_file()}
 
 
 def snapshot_due(episodes_before: int, episodes_now: int) -> int | None:
