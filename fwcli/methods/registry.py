@@ -196,8 +196,8 @@ def _learned(name: str) -> Factory:
     return factory
 
 
-_RUN_FLAGS = {"--method", "--episodes", "--seed", "--envs", "--out", "--ship-as", "--backend", "--address",
-              "--encoder-runtime", "--rollouts"}
+_RUN_FLAGS = {"--method", "--episodes", "--seed", "--envs", "--out", "--ship", "--ship-as", "--backend",
+              "--address", "--encoder-runtime", "--rollouts"}
 """Flags of a training command that say where and how long it ran, not what it learns."""
 
 
@@ -209,7 +209,7 @@ def recipe_flags(command: str) -> str:
     while i < len(words):
         word, value = words[i], words[i + 1] if i + 1 < len(words) else None
         takes_value = value is not None and not value.startswith("--")
-        if word not in _RUN_FLAGS and word != "--ship":
+        if word not in _RUN_FLAGS:
             kept += [word, value] if takes_value else [word]
         i += 2 if takes_value else 1
     return " ".join(kept)
