@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from fwcli.learning.trainer import SuccessBuffer, collect, train
+from fwcli.learning.rollouts import collect
+from fwcli.learning.trainer import SuccessBuffer, train
 from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, imitation_loss, imitation_weight, loss_terms
 from fwcli.perception.weights import load_weights, save_weights
 from tests.test_dagger import Corridor

@@ -1,26 +1,26 @@
 """Training IPO and PPO (our code) on the training worlds, with checkpoints and a log.
 
 Experience comes from parallel envs (one process each, so depth rendering and the encoder run on
-every core). Every update appends a row to ``log.csv`` and overwrites ``checkpoint.pt``; a killed
-run resumes from the checkpoint and carries on with the same log and step count.
+every core), stepped together or each collecting on its own (``fwcli.learning.rollouts``). Every
+update appends a row to ``log.csv`` and overwrites ``checkpoint.pt``; a killed run resumes from
+the checkpoint and carries on with the same log and step count.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
 import torch
 
 from fwcli.cluster import LOCAL, Backend
+from fwcli.learning.rollouts import Lockstep, RolloutWorkers
 from fwcli.learning.runs import PPO_DEFAULT_ENTROPY, TrainingRun
-from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, gae, update
+from fwcli.methods.ipo import ActorCritic, IPOConfig, update
 
 LOG_FIELDS = ["update", "episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return",
               "entropy_weight", "entropy", "value", "clip", "sigma_mean", "imitation_weight", "imitation", "wall_s"]
@@ -142,7 +142,6 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
     from (e.g. the DAgger student; its state must be the envs'). ``rollouts``: the envs stepped
     together ('lockstep') or each collecting on its own ('workers', local processes;
     ``fwcli.learning.rollouts``)."""
-    from fwcli.learning.rollouts import Lockstep, RolloutWorkers
     from fwcli.perception.weights import load_weights, read_manifest
 
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt", manifest)
@@ -212,85 +211,3 @@ def train(config: IPOConfig, out: Path, env_fns, on_update: Callable[[dict], Non
         **({"init": {"weights": str(init), **{k: read_manifest(init).get(k) for k in ("command", "git_revision")}}}
            if init is not None else {}),
         "steps": progress.steps, "wall_s": round(progress.wall_s, 1)})
-
-
-def collect(envs, model: ActorCritic, obs: np.ndarray, config: IPOConfig, episode_ids: np.ndarray, next_id: int,
-            ep_return: np.ndarray, episodes_left: int | None = None, labels: np.ndarray | None = None):
-    """Step all envs until ``batch_steps`` steps, or until ``episodes_left`` episodes have ended;
-    returns the batch in per-env time order, the envs' state to carry on from, and which of the
-    batch's steps belong to episodes that ended in success. ``labels``: the expert's actions for
-    ``obs`` (from the envs' info), carried along and put in the batch for imitation 'expert'."""
-    n_envs = envs.num_envs
-    per_env = math.ceil(config.batch_steps / n_envs)
-    buf = {k: [[] for _ in range(n_envs)] for k in
-           ("state", "action", "logp", "reward", "value", "next_value", "terminated", "end", "episode", "label")}
-    succeeded_ids: set[int] = set()
-    successes = episodes = 0
-    done_returns: list[float] = []
-    state = obs
-    for t in range(per_env):
-        if episodes_left is not None and episodes >= episodes_left:
-            break  # the budget is spent: a short last batch
-        with torch.no_grad():
-            s = torch.from_numpy(state)
-            dist = model.dist(s)
-            action = dist.sample()
-            logp = dist.log_prob(action)
-            value = model.value(s)
-        obs, reward, terminated, truncated, info = envs.step(action.numpy())
-        next_state = obs
-        step_labels, labels = labels, (np.asarray(info["expert_action"]) if labels is not None else None)
-        done = terminated | truncated
-        # With same-step autoreset, obs holds the new episode's first state where done; the
-        # ended episode's last state is in final_obs (needed to bootstrap a timeout).
-        boot_state = next_state.copy()
-        if done.any() and "final_obs" in info:
-            for i in np.flatnonzero(done):
-                boot_state[i] = info["final_obs"][i]
-        with torch.no_grad():
-            next_value = model.value(torch.from_numpy(boot_state)).numpy()
-        last = t == per_env - 1 or (episodes_left is not None and episodes + int(done.sum()) >= episodes_left)
-        for i in range(n_envs):
-            buf["state"][i].append(state[i])
-            buf["action"][i].append(int(action[i]))
-            buf["logp"][i].append(float(logp[i]))
-            buf["reward"][i].append(float(reward[i]))
-            buf["value"][i].append(float(value[i]))
-            buf["next_value"][i].append(float(next_value[i]))
-            buf["terminated"][i].append(bool(terminated[i]))
-            buf["end"][i].append(bool(done[i]) or last)
-            buf["episode"][i].append(int(episode_ids[i]))
-            buf["label"][i].append(-1 if step_labels is None else int(step_labels[i]))
-            ep_return[i] += reward[i]
-            if done[i]:
-                episodes += 1
-                # Same-step autoreset: info now describes the new episode; the ended one's
-                # outcome is in final_info.
-                outcome = info["final_info"]["outcome"][i]
-                successes += outcome == "success"
-                if outcome == "success":
-                    succeeded_ids.add(int(episode_ids[i]))
-                done_returns.append(float(ep_return[i]))
-                ep_return[i] = 0.0
-                episode_ids[i] = next_id
-                next_id += 1
-        state = next_state
-    adv, ret, flat = [], [], {k: [] for k in buf}
-    for i in range(n_envs):
-        a, r = gae(np.array(buf["reward"][i]), np.array(buf["value"][i]), np.array(buf["next_value"][i]),
-                   np.array(buf["terminated"][i]), np.array(buf["end"][i]), config.gamma, config.gae_lambda)
-        adv.append(a)
-        ret.append(r)
-        for k in buf:
-            flat[k].extend(buf[k][i])
-    batch = Batch(
-        states=torch.from_numpy(np.stack(flat["state"])), actions=torch.tensor(flat["action"]),
-        logp_old=torch.tensor(flat["logp"], dtype=torch.float32),
-        advantages=torch.from_numpy(np.concatenate(adv)).float(), returns=torch.from_numpy(np.concatenate(ret)).float(),
-        episode=torch.tensor(flat["episode"]), successes=int(successes), episodes=int(episodes),
-        mean_return=float(np.mean(done_returns)) if done_returns else 0.0,
-    )
-    if labels is not None:
-        batch.imitate_states, batch.imitate_actions = batch.states, torch.tensor(flat["label"])
-    succeeded = torch.tensor([e in succeeded_ids for e in flat["episode"]], dtype=torch.bool)
-    return batch, obs, episode_ids, next_id, ep_return, labels, succeeded
