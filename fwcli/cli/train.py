@@ -156,7 +156,7 @@ def train(
     with progress() as bar:
         task = bar.add_task(f"training {tag}", total=episodes)
 
-        marks = []
+        drawn = {"mark": None}  # the snapshot mark the curve was last drawn at (None: not yet seen)
 
         def on_update(row: dict) -> None:
             bar.update(task, completed=min(row["episodes"], episodes), description=(
@@ -165,9 +165,10 @@ def train(
                 + (f", agrees with the {'teacher' if teacher else 'expert'} {row['agreement']:.0%}"
                    if "agreement" in row else "") + ")"))
             # The curve redrawn at every snapshot mark: a run of many sessions can be looked at as it trains.
-            marks.append(int(row["episodes"]) // SNAPSHOT_EVERY_EPISODES)
-            if len(marks) > 1 and marks[-1] > marks[-2]:
+            mark = int(row["episodes"]) // SNAPSHOT_EVERY_EPISODES
+            if drawn["mark"] is not None and mark > drawn["mark"]:
                 plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
+            drawn["mark"] = mark
 
         final = train_method(method, episodes, seed, run, entropy, distance_only, envs, on_update, worlds,
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
