@@ -256,6 +256,24 @@ def test_a_run_in_a_directory_of_any_name_selects_as_its_own_method(tmp_path):
     assert run_method(other) == "ppo"
 
 
+def test_select_every_n_episodes_keeps_those_snapshots_and_the_final_policy(cli, tmp_path):
+    """A 30,000-episode run has 60 snapshots; --every 5000 chooses among its six and the final."""
+    from fwcli.learning.select import candidates
+    from fwcli.perception.weights import save_weights
+
+    run = tmp_path / "ipo-s0"
+    for episodes in range(500, 12_001, 500):  # each its own weights, none the final's
+        layer = torch.nn.Linear(1, 1)
+        torch.nn.init.constant_(layer.weight, episodes)
+        save_weights(layer, run / "snapshots" / f"policy-ep{episodes}", {"config": {}, "episodes": episodes})
+    save_weights(torch.nn.Linear(1, 1), run / "policy", {"config": {}, "episodes": 12_034})
+    assert [c.label for c in candidates(run, 5000)] == ["ep5000", "ep10000", "final"]
+    assert len(candidates(run)) == 25  # every snapshot by default
+    assert [c.episodes for c in candidates(run, 6000)] == [6000, 12000, 12_034]
+    r = cli("select", str(run), "--every", "750")
+    assert r.code == 2 and "--every 750" in r.err and "every 500 episodes" in r.err
+
+
 def test_select_on_stream_kinds_flies_fresh_validation_worlds_none_compared_on(cli, tmp_path):
     """--kinds open: every checkpoint flies the same fresh open worlds of the 'select' pool, one
     episode each; the counts in the table are those in selection/worlds.csv."""

@@ -14,6 +14,7 @@ def select(
     run: Annotated[Path, typer.Argument(help="A training run directory (runs/train/TAG-sSEED).", file_okay=False)],
     episodes: Annotated[int, typer.Option(help="Episodes per validation world and checkpoint (of a kind beyond the paper's three: fresh worlds of it, one episode each, at most 25).", min=1)] = 30,
     kinds: Annotated[str, typer.Option(help="The kinds to choose on, comma-separated: the paper's three (default) and any of the stream's (open, field, city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley",
+    every: Annotated[int, typer.Option(help="Fly the snapshots at multiples of this many episodes (a multiple of 500), and the final policy: fewer candidates for a long run.")] = 500,
     workers: Annotated[int, typer.Option(help="Worker processes (the same episodes for any number).", min=1)] = 1,
     worlds: Annotated[Path, typer.Option(help="Where the validation worlds are generated (once).", file_okay=False)] = Path("runs/validation"),
     ship: Annotated[bool, typer.Option(help="Ship the selected policy (fwcli/models/policies/NAME) with its manifest.")] = False,
@@ -21,7 +22,7 @@ def select(
 ) -> None:
     """Choose a training run's checkpoint on validation worlds.
 
-    Flies the run's snapshots (every 500 episodes) and final policy on worlds of the three kinds
+    Flies the run's snapshots (every 500 episodes, or --every N) and final policy on worlds of the three kinds
     made with the validation seed (4), never the shipped scenes, and with --kinds on fresh
     validation worlds of the stream's other kinds; the most successful is written as
     selected.pt / .json with the table in selection.md."""
@@ -46,11 +47,11 @@ def select(
         raise UserError(f"--ship-as {ship_as!r}: a method name is lowercase letters, digits, '.' and '-'")
     tag = run.name.rpartition("-s")[0] or run.name
     base = run_method(run)
-    n = len(candidates(run)) * len(chosen_kinds) * episodes
+    n = len(candidates(run, every)) * len(chosen_kinds) * episodes
     with progress() as bar:
         task = bar.add_task(f"validating {run.name}", total=n)
         table = select_checkpoint(run, base, episodes, worlds, workers, on_episode=lambda _row: bar.advance(task),
-                                  kinds=chosen_kinds)
+                                  kinds=chosen_kinds, every=every)
     out_console.print((run / "selection.md").read_text())
     chosen = table[table.selected].iloc[0]
     out_console.print(f"selected {chosen.checkpoint}: wrote {run / 'selected.pt'}, {run / 'selected.json'}")

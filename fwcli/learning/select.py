@@ -23,6 +23,7 @@ import pandas as pd
 
 from fwcli.errors import UserError
 from fwcli.evaluate.metrics import wilson_interval
+from fwcli.learning.runs import SNAPSHOT_EVERY_EPISODES
 from fwcli.learning.worlds import VALIDATION_SEED
 from fwcli.perception.weights import beside, read_manifest, same_weights, sha256
 from fwcli.world.build import build, scene_name
@@ -39,14 +40,19 @@ class Candidate:
     episodes: int
 
 
-def candidates(run: Path) -> list[Candidate]:
-    """The run's snapshots in training order, then its final policy."""
+def candidates(run: Path, every: int = SNAPSHOT_EVERY_EPISODES) -> list[Candidate]:
+    """The run's snapshots at multiples of ``every`` episodes in training order, then its final
+    policy. A long run chooses among fewer candidates this way: the more are flown, the more the
+    best of them owes its place to the validation episodes' luck."""
+    if every < 1 or every % SNAPSHOT_EVERY_EPISODES:
+        raise UserError(f"--every {every}: snapshots are taken every {SNAPSHOT_EVERY_EPISODES} episodes; "
+                        "give a multiple of it")
     if not (run / "policy.json").is_file():
         raise UserError(f"{run}: no finished training run here (no policy.json)")
     found = []
     for js in (run / "snapshots").glob("policy-ep*.json"):
         m = re.fullmatch(r"policy-ep(\d+)", js.stem)
-        if m:
+        if m and int(m.group(1)) % every == 0:
             found.append(Candidate(f"ep{m.group(1)}", js.with_suffix(""), int(m.group(1))))
     final = read_manifest(run / "policy")
     # The last snapshot is often the final policy itself (saved by the same update): fly it once.
@@ -71,7 +77,7 @@ def validation_worlds(root: Path, seed: int = VALIDATION_SEED,
 
 def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, workers: int = 1,
                       seed: int = VALIDATION_SEED, on_episode: Callable[[dict], None] | None = None,
-                      kinds: tuple[str, ...] = KINDS) -> pd.DataFrame:
+                      kinds: tuple[str, ...] = KINDS, every: int = SNAPSHOT_EVERY_EPISODES) -> pd.DataFrame:
     """Fly every candidate on the validation worlds of ``kinds`` (``episodes`` episodes on the
     paper kinds' world each, ``episodes`` worlds of each other kind); writes selection.csv / .md
     and selected.pt / .json in ``run``; returns the table (one row per candidate)."""
@@ -79,7 +85,7 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
 
     rows = []
     worlds = validation_worlds(worlds_root, seed, kinds)
-    cands = candidates(run)
+    cands = candidates(run, every)
     # Named by the weights too: a run extended after a selection has a new "final".
     tags = [sha256(beside(c.stem, ".pt"))[:8] for c in cands]
     streamed = _fly_stream_kinds(run, method, cands, tags, [k for k in kinds if k not in KINDS], episodes,
@@ -119,6 +125,7 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
     selected = {**final, "weights_file": "selected.pt", "weights_sha256": sha256(run / "selected.pt"),
                 "selected_checkpoint": chosen.label, "selected_at_episodes": chosen.episodes,
                 "validation": {"worlds_seed": seed, "episodes_per_world": episodes, "kinds": list(kinds),
+                               "snapshots_every": every,
                                **({"stream_worlds_kept": kept} if kept else {}),
                                "successes": {r["checkpoint"]: int(r["successes"]) for r in rows}}}
     (run / "selected.json").write_text(json.dumps(selected, indent=2, default=str))
