@@ -262,10 +262,43 @@ def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
                  ("--worlds", "fixed", "--turbulence", "light"), ("--encoder-runtime", "tensorrt"),
                  ("--altitudes", "normal"), ("--worlds", "shipped", "--altitudes", "log"),
                  ("--near-kinds", "open"), ("--near-starts", "0.3", "--near-kinds", "open,mars"),
-                 ("--near-starts", "0.3", "--near-kinds", "city-hard")):
+                 ("--near-starts", "0.3", "--near-kinds", "city-hard"),
+                 ("--worlds", "fixed", "--without-kinds", "city"),
+                 ("--without-kinds", "city-hard"), ("--without-kinds", "city,mars"), ("--without-kinds", ","),
+                 ("--without-kinds", "city,line-cruising,valley,open,field"),
+                 ("--without-kinds", "open", "--near-starts", "0.3", "--near-kinds", "open")):
         r = cli("train", "--method", "dagger", "--episodes", "1", *args, "--out", str(tmp_path / "run"))
         assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
     assert not (tmp_path / "run").exists()
+
+
+def test_kinds_held_out_of_training_are_never_flown_and_the_manifest_says_so(tmp_path):
+    """--without-kinds: a leave-kinds-out run (fly the held-out kinds' worlds as kinds it never
+    saw). Everything but the open field held out: every episode flies an open world."""
+    import json
+
+    import pandas as pd
+
+    from fwcli.learning.train import train_method
+    from fwcli.learning.trainer import make_env
+    from fwcli.learning.worlds import stream_kinds
+    from fwcli.world.stream import STREAM_KINDS
+
+    held_out = tuple(k for k in STREAM_KINDS if k != "open")
+    assert stream_kinds("stream-hard", held_out) == ("open",)
+    assert stream_kinds("stream", ("city", "valley")) == ("line-cruising", "open", "field")
+    with pytest.raises(ValueError, match="no kind"):
+        train_method("ppo", episodes=1, seed=0, out=tmp_path / "none", n_envs=1, worlds="stream",
+                     without_kinds=("city", "line-cruising", "valley", "open", "field"))
+    final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream-hard",
+                         without_kinds=held_out, episodes_per_world=1)
+    manifest = json.loads(final.with_suffix(".json").read_text())
+    assert manifest["kinds"] == ["open"] and manifest["without_kinds"] == list(held_out)
+    log = pd.read_csv(tmp_path / "run" / "log.csv")
+    assert log.episodes.iloc[-1] >= 2
+    env = make_env("stream-hard", 1, 0, without_kinds=held_out)()  # a training env process's stream
+    assert env.worlds.kinds == ("open",) and env.world.kind == "open"
+    env.close()
 
 
 def test_a_stream_goes_on_from_its_position():

@@ -41,6 +41,7 @@ def train(
     altitudes: Annotated[str, typer.Option(help="With a stream: how the open and field worlds draw their height above the ground, 20-120 m: uniform (as before), or log (log-uniform, each doubling as often: 20-30 m in 23 % of them, not 10 %).")] = "uniform",
     near_starts: Annotated[float, typer.Option(help="With a stream: this share of the episodes start late on their path, 0.5-3 turn radii of it before the target and heading up to 60 deg off it: the approach's last seconds, where a student that just misses the goal disc orbits it; 0 (default): every episode from the path's start.", min=0.0, max=1.0)] = 0.0,
     near_kinds: Annotated[str | None, typer.Option(help="With --near-starts: only the worlds of these stream kinds (comma-separated, e.g. open,field) start episodes late; default: every kind.")] = None,
+    without_kinds: Annotated[str | None, typer.Option(help="With a stream: hold these of its kinds out of training (comma-separated, e.g. city,city-hard), so that their worlds can be flown as kinds the policy never saw.")] = None,
     encoder: Annotated[str | None, typer.Option(help="The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) or a weights file; the manifest names it.")] = None,
     encoder_runtime: Annotated[str, typer.Option(help="Where the envs run the frozen encoder: torch, or onnx (onnxruntime, the deploy extra: the same latent within 1e-4, several times cheaper; exported once into the run directory).")] = "torch",
     rollouts: Annotated[str, typer.Option(help="ipo, ppo: how the envs collect a batch: lockstep (stepped together by the learner, as every shipped policy trained) or workers (each env process with a copy of the policy, collecting on its own: no env waits for another's step or world draw; faster, with episodes of its own).")] = "lockstep",
@@ -79,17 +80,28 @@ def train(
         raise UserError(f"--altitudes draws each stream world's height; the {worlds} worlds stay as built")
     if near_starts > 0 and worlds in ("fixed", "shipped"):
         raise UserError(f"--near-starts moves a stream episode's start; the {worlds} worlds' episodes stay as built")
+    from fwcli.learning.worlds import stream_kinds
+
+    held_out: tuple[str, ...] = ()
+    if without_kinds is not None:
+        held_out = tuple(dict.fromkeys(k.strip() for k in without_kinds.split(",") if k.strip()))
+        if worlds in ("fixed", "shipped"):
+            raise UserError(f"--without-kinds holds kinds out of a stream; the {worlds} worlds stay as built")
+        unknown = [k for k in held_out if k not in stream_kinds(worlds)]
+        if not held_out or unknown:
+            raise UserError(f"--without-kinds: {', '.join(unknown) or 'none given'} not among the kinds of --worlds "
+                            f"{worlds} ({', '.join(stream_kinds(worlds))})")
+        if not stream_kinds(worlds, held_out):
+            raise UserError(f"--without-kinds {without_kinds}: no kind of --worlds {worlds} is left to train on")
     near_kind_list = None
     if near_kinds is not None:
-        from fwcli.learning.worlds import stream_kinds
-
         near_kind_list = tuple(k.strip() for k in near_kinds.split(",") if k.strip())
         if near_starts == 0:
             raise UserError("--near-kinds says where --near-starts applies; give --near-starts too")
-        unknown = [k for k in near_kind_list if k not in stream_kinds(worlds)]
+        unknown = [k for k in near_kind_list if k not in stream_kinds(worlds, held_out)]
         if not near_kind_list or unknown:
-            raise UserError(f"--near-kinds: {', '.join(unknown) or 'none given'} not among the kinds of --worlds "
-                            f"{worlds} ({', '.join(stream_kinds(worlds))})")
+            raise UserError(f"--near-kinds: {', '.join(unknown) or 'none given'} not among the kinds trained on "
+                            f"({', '.join(stream_kinds(worlds, held_out))})")
     if entropy is not None and method not in ("ipo", "ppo"):
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (label_aim_cap is not None or label_aim_ties is not None) and not label_aim:
@@ -151,6 +163,7 @@ def train(
         "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
         "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder,
+        "without_kinds": list(held_out) or None,
         "rollouts": None if rollouts == "lockstep" else rollouts})
     on_interrupt(lambda: f"the last checkpoint is kept in {run}; the same command carries on from it: {command()}")
     with progress() as bar:
@@ -174,7 +187,7 @@ def train(
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
                              encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list, label_aim,
-                             label_aim_cap, label_aim_ties, rollouts=rollouts)
+                             label_aim_cap, label_aim_ties, rollouts=rollouts, without_kinds=held_out)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -86,7 +86,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  geometry: bool = False, altitudes: str = "uniform", teacher: str | None = None,
                  near_starts: float = 0.0, near_kinds: tuple[str, ...] | None = None,
                  label_aim_m: float | None = None, label_aim_cap_m: float | None = None,
-                 label_aim_ties_m: float | None = None, rollouts: str = "lockstep") -> Path:
+                 label_aim_ties_m: float | None = None, rollouts: str = "lockstep",
+                 without_kinds: tuple[str, ...] = ()) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -102,7 +103,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     ``air``: on a stream, each world's wind and turbulence are drawn within it (a ``DrawnAir``;
     None: calm air); ``altitudes``: how its open and field worlds draw their height
     (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the share of its episodes that start
-    late on their path, near the target (in the worlds of ``near_kinds`` only, if given).
+    late on their path, near the target (in the worlds of ``near_kinds`` only, if given);
+    ``without_kinds``: stream kinds held out of training.
     ``encoder_runtime``: 'onnx' runs the frozen encoder in the envs on onnxruntime (exported once
     into ``out``); the policy is the same torch policy either way. ``teacher`` (dagger): a trained
     policy (name or weights stem) whose actions are the labels in the expert's place; the state
@@ -125,15 +127,19 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if worlds not in WORLD_MODES:
         raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
     air = air or CALM
-    if (not air.calm or altitudes != "uniform" or near_starts > 0) and worlds in ("fixed", "shipped"):
-        raise ValueError("drawn air, heights and near starts are for stream worlds: the fixed and shipped worlds "
-                         "stay as built")
+    if worlds in ("fixed", "shipped") and (not air.calm or altitudes != "uniform" or near_starts > 0 or without_kinds):
+        raise ValueError("drawn air, heights, near starts and held-out kinds are for stream worlds: the fixed and "
+                         "shipped worlds stay as built")
+    if not stream_kinds(worlds, without_kinds):
+        raise ValueError(f"without_kinds {without_kinds} leaves no kind of {worlds} to train on")
     if worlds == "fixed":
         where = {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)}
     elif worlds == "shipped":
         where = {"worlds": "shipped", "training_scenes": list(SCENE_KINDS), "seen_scenes": True}
     else:
-        where = {"worlds": worlds, "kinds": list(stream_kinds(worlds)), "episodes_per_world": episodes_per_world,
+        where = {"worlds": worlds, "kinds": list(stream_kinds(worlds, without_kinds)),
+                 **({"without_kinds": list(without_kinds)} if without_kinds else {}),
+                 "episodes_per_world": episodes_per_world,
                  "stream_seed": seed, "air": {"wind_mps_max": air.wind_mps, "turbulence_max": air.turbulence},
                  "altitudes": altitudes, **({"near_starts": near_starts} if near_starts > 0 else {}),
                  **({"near_kinds": list(near_kinds)} if near_starts > 0 and near_kinds is not None else {})}
@@ -153,7 +159,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
             label_temperature_m = 0.0  # the teacher's choice, one-hot
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
-                            near_starts=near_starts, near_kinds=near_kinds)
+                            near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds)
                    for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry,
                               episodes_per_world=episodes_per_world, seed=seed)
@@ -177,7 +183,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
-                            near_starts=near_starts, near_kinds=near_kinds)
+                            near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds)
                    for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest={**manifest, "rollouts": rollouts},
                      init=init_stem, backend=backend, rollouts=rollouts)
@@ -188,7 +194,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         raise ValueError("--memory, --geometry, --label-temperature and --label-aim are dagger's options; "
                          "--init and --imitation are ipo's and ppo's")
     env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph,
-                        altitudes=altitudes, near_starts=near_starts, near_kinds=near_kinds) for i in range(n_envs)]
+                        altitudes=altitudes, near_starts=near_starts, near_kinds=near_kinds,
+                        without_kinds=without_kinds) for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 
     return train_baseline(method, env_fns, episodes, seed, out, on_update=on_update, manifest=manifest)

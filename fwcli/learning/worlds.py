@@ -47,9 +47,10 @@ shipped: the three shipped scenes themselves, the paper's protocol (what a polic
 scores there is a seen-scene figure)."""
 
 
-def stream_kinds(worlds: str) -> tuple[str, ...]:
-    """The kinds a stream mode draws."""
-    return STREAM_KINDS if worlds == "stream-hard" else BASE_KINDS
+def stream_kinds(worlds: str, without: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The kinds a stream mode draws, but those ``without`` (held out of training, to be flown as
+    kinds the policy never saw)."""
+    return tuple(k for k in (STREAM_KINDS if worlds == "stream-hard" else BASE_KINDS) if k not in without)
 
 
 def partition(seed: int) -> str:
