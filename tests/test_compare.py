@@ -258,6 +258,8 @@ def test_a_run_in_a_directory_of_any_name_selects_as_its_own_method(tmp_path):
 
 def test_select_every_n_episodes_keeps_those_snapshots_and_the_final_policy(cli, tmp_path):
     """A 30,000-episode run has 60 snapshots; --every 5000 chooses among its six and the final."""
+    import json
+
     from fwcli.learning.select import candidates
     from fwcli.perception.weights import save_weights
 
@@ -272,6 +274,11 @@ def test_select_every_n_episodes_keeps_those_snapshots_and_the_final_policy(cli,
     assert [c.episodes for c in candidates(run, 6000)] == [6000, 12000, 12_034]
     r = cli("select", str(run), "--every", "750")
     assert r.code == 2 and "--every 750" in r.err and "every 500 episodes" in r.err
+    # A run that held the city out of training is not chosen on city worlds (the default kinds).
+    (run / "recipe.json").write_text(json.dumps({"method": "ipo", "without_kinds": ["city", "city-hard"]}))
+    r = cli("select", str(run), "--worlds", str(tmp_path / "worlds"))
+    assert r.code == 2 and "held city out of training" in r.err and len(r.err.strip().splitlines()) == 1
+    assert not (run / "selection").exists()
 
 
 def test_select_on_stream_kinds_flies_fresh_validation_worlds_none_compared_on(cli, tmp_path):

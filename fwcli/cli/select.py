@@ -29,7 +29,7 @@ def select(
     import re
 
     from fwcli.errors import UserError
-    from fwcli.learning.runs import method_of, run_method
+    from fwcli.learning.runs import held_out_kinds, method_of, run_method
     from fwcli.learning.select import KINDS, candidates, select_checkpoint
     from fwcli.learning.validation_worlds import SELECTION_PER_KIND
     from fwcli.world.stream import STREAM_KINDS
@@ -47,6 +47,10 @@ def select(
         raise UserError(f"--ship-as {ship_as!r}: a method name is lowercase letters, digits, '.' and '-'")
     tag = run.name.rpartition("-s")[0] or run.name
     base = run_method(run)
+    held_out = [k for k in chosen_kinds if k in held_out_kinds(run)]
+    if held_out:
+        raise UserError(f"--kinds: {run.name} held {', '.join(held_out)} out of training, so that its worlds test a kind "
+                        "it never saw; choose on kinds it trained on (--kinds KIND,...)")
     n = len(candidates(run, every)) * len(chosen_kinds) * episodes
     with progress() as bar:
         task = bar.add_task(f"validating {run.name}", total=n)

@@ -62,6 +62,13 @@ def run_method(run: Path) -> str:
     return method or (run.name.rpartition("-s")[0] or run.name).split("-")[0]
 
 
+def held_out_kinds(run: Path) -> tuple[str, ...]:
+    """The stream kinds a training run held out of training (``fwcli train --without-kinds``),
+    from its recipe (known from its start, before any policy is written)."""
+    recipe = run / RECIPE_FILE
+    return tuple(json.loads(recipe.read_text()).get("without_kinds") or ()) if recipe.is_file() else ()
+
+
 def finished_runs(folder: Path) -> list[tuple[str, int, Path]]:
     """The training runs in ``folder`` that have written their final policy."""
     return [r for r in training_runs(folder) if (r[2] / "policy.json").is_file()]
