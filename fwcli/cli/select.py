@@ -22,10 +22,11 @@ def select(
 ) -> None:
     """Choose a training run's checkpoint on validation worlds.
 
-    Flies the run's snapshots (every 500 episodes, or --every N) and final policy on worlds of the three kinds
-    made with the validation seed (4), never the shipped scenes, and with --kinds on fresh
-    validation worlds of the stream's other kinds; the most successful is written as
-    selected.pt / .json with the table in selection.md."""
+    Flies the run's snapshots (every 500 episodes, or those at multiples of --every) and final
+    policy on worlds of the three kinds made with the validation seed (4), never the shipped
+    scenes, and with --kinds on fresh validation worlds of the stream's other kinds (never a kind
+    the run held out of training); the most successful is written as selected.pt / .json with
+    the table in selection.md."""
     import re
 
     from fwcli.errors import UserError
