@@ -126,6 +126,27 @@ def test_evaluate_cli_end_to_end_and_report_from_files(world, tmp_path, cli):
     assert "mpp" in md and "| mpp vs direct | test | 2 |" in md  # paired on the same 2 episodes
 
 
+def test_the_terminal_shows_a_label_with_its_weights_in_brackets(world, tmp_path, cli):
+    """'ppo [ppo-s0/policy]' names the weights flown; read as rich markup it printed as 'ppo ',
+    and two runs of other weights looked like one method twice."""
+    import shutil
+
+    from fwcli.models import POLICY_DIR
+
+    scene, mission = world
+    (tmp_path / "ppo-s0").mkdir()
+    for suffix in (".pt", ".json"):
+        shutil.copy(POLICY_DIR / f"ppo{suffix}", tmp_path / "ppo-s0" / f"policy{suffix}")
+    r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "ppo", "--episodes", "1",
+            "--weights", str(tmp_path / "ppo-s0" / "policy.pt"), "--out", str(tmp_path / "a"))
+    assert r.code == 0, r.err
+    assert "ppo [ppo-s0/policy] on test" in " ".join(r.out.split())
+    assert cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "direct", "--episodes", "1",
+               "--out", str(tmp_path / "b")).code == 0
+    r = cli("report", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "cmp"))
+    assert r.code == 0 and "| ppo [ppo-s0/policy] vs direct | test |" in r.out, r.out
+
+
 @pytest.mark.parametrize(
     ("args", "needle"),
     [

@@ -9,9 +9,16 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-# Progress and messages go to stderr; stdout carries only results (tables, paths).
+# Progress and messages go to stderr; stdout carries only results (tables, paths). Results are
+# never read as rich markup: a run's label names its weights in brackets ('dagger [run/policy]'),
+# which markup would drop.
 err_console = Console(stderr=True)
-out_console = Console()
+out_console = Console(markup=False)
+
+
+def log_line(message: str) -> None:
+    """A progress message on stderr, as written (labels and paths keep their brackets)."""
+    err_console.print(message, markup=False)
 
 
 def progress(*extra_columns: TextColumn) -> Progress:

@@ -7,7 +7,15 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from fwcli.cli.common import WORKERS_HELP, AddressOption, BackendOption, err_console, on_interrupt, out_console
+from fwcli.cli.common import (
+    WORKERS_HELP,
+    AddressOption,
+    BackendOption,
+    err_console,
+    log_line,
+    on_interrupt,
+    out_console,
+)
 from fwcli.methods.registry import method_names, trainable_methods
 
 if TYPE_CHECKING:
@@ -78,8 +86,8 @@ def compare(
     shown = {m: plugins.short(m) if plugins.is_reference(m) else m for m in method_list}  # tables name plug-ins short
     written = []
     if scene_list:
-        runs = fly_methods(c, log=err_console.print)
-        seed_runs = None if training is None else fly_seeds(c, training, runs, log=err_console.print)
+        runs = fly_methods(c, log=log_line)
+        seed_runs = None if training is None else fly_seeds(c, training, runs, log=log_line)
         runs = {(shown[m], s): path for (m, s), path in runs.items()}
         written += write_comparison(runs, list(shown.values()), scene_list, out, seed_runs)
         out_console.print((out / "table2.md").read_text())

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 
 from fwcli.cli.common import err_console, out_console
 
@@ -175,7 +176,7 @@ def import_(
     with err_console.status(f"importing {dem.name}"):
         done = import_scene(dem, name, out, window, resolution, buildings, default_height, agl)
     for line in done.report:
-        err_console.print(f"[dim]{line}[/]")
+        err_console.print(f"[dim]{escape(line)}[/]")
     out_console.print(f"{name}: wrote {done.mesh}, {done.scene_toml}, {done.mission_toml}")
     try:
         load_mission(done.mission_toml)

@@ -7,7 +7,15 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import WORKERS_HELP, AddressOption, BackendOption, err_console, on_interrupt, out_console
+from fwcli.cli.common import (
+    WORKERS_HELP,
+    AddressOption,
+    BackendOption,
+    err_console,
+    log_line,
+    on_interrupt,
+    out_console,
+)
 from fwcli.evaluate.conditions import PARAMETERS
 from fwcli.methods.registry import method_names
 
@@ -58,7 +66,7 @@ def sweep(
     with err_console.status("checking the scene, the methods and every point"):
         s.check()
     on_interrupt(lambda: f"finished runs are kept under {root}; the same command carries on from them: {command()}")
-    runs = fly_sweep(s, log=err_console.print)
+    runs = fly_sweep(s, log=log_line)
     written = write_sweep(s, sweep_table(s, runs))
     out_console.print((root / "sweep.md").read_text())
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
