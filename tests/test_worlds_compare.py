@@ -100,6 +100,24 @@ def test_the_spread_over_training_seeds_is_each_seeds_rate_and_their_mean():
     assert "| R | 3 | 50.0 (25-75) | 50.0 (25-75) |" in text  # 50, 75, 25
 
 
+def test_two_recipes_are_tested_seed_against_seed_and_pooled():
+    """An ablation ('R' with an option, 'Q' without) reads seed s0 against s0, s1 against s1,
+    and every (seed, world) pair pooled."""
+    outcomes = {  # 4 city worlds
+        "R s0": "SSSC", "Q s0": "SCCC",   # only R: worlds 1, 2; only Q: none -> 2 / 0, p = 0.5
+        "R s1": "SCSS", "Q s1": "SSCS",   # only R: world 2; only Q: world 1 -> 1 / 1, p = 1
+        "R s2": "SSSS",                    # Q has no seed 2: not paired
+    }
+    rows = [("city", w, True, m, "success" if o[w] == "S" else "collision") for m, o in outcomes.items()
+            for w in range(4)]
+    text = worlds_table(frame(rows), list(outcomes))
+    assert "| R s0 vs Q s0 | city | 2 | 0 | 0.5 |" in text
+    assert "| R s1 vs Q s1 | city | 1 | 1 | 1 |" in text
+    # Pooled: 3 / 1; two-sided exact binomial p of 3 in 4 = 0.625. No 's2' pair.
+    assert "| R vs Q, 2 seeds pooled | city | 3 | 1 | 0.625 |" in text
+    assert "s2 vs" not in text
+
+
 def training_folder(root, runs: dict[str, bool]) -> None:
     """Training runs named as fwcli train names them, each a copy of the shipped IPO policy;
     ``runs``: {run name: whether `fwcli select` chose a checkpoint}. One unfinished run besides."""

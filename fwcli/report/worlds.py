@@ -51,6 +51,24 @@ def seed_groups(labels: list[str]) -> dict[str, list[str]]:
     return groups
 
 
+def recipe_pairs(groups: dict[str, list[str]]) -> dict[tuple[str, str], list[int]]:
+    """{(recipe A, recipe B): the training seeds both were flown with}, for every two recipes
+    that share a seed: an ablation (one option changed) is read seed against seed."""
+    seeds = {tag: {int(label.rpartition(" s")[2]) for label in labels if label != tag}
+             for tag, labels in groups.items()}
+    tags = list(groups)
+    return {(a, b): sorted(seeds[a] & seeds[b])
+            for i, a in enumerate(tags) for b in tags[i + 1:] if seeds[a] & seeds[b]}
+
+
+def paired_over_seeds(g: pd.DataFrame, a: str, b: str, seeds: list[int]) -> tuple[int, int, float]:
+    """``paired`` over every (seed, world) pair of recipes ``a`` and ``b``."""
+    counts = [paired(g, f"{a} s{seed}", f"{b} s{seed}")[:2] for seed in seeds]
+    only_a, only_b = sum(c[0] for c in counts), sum(c[1] for c in counts)
+    n = only_a + only_b
+    return only_a, only_b, 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
+
+
 def spread(g: pd.DataFrame, labels: list[str]) -> tuple[float, float, float]:
     """Mean, min and max over seeds of the seeds' success % in ``g``."""
     rates = [100 * k / n for k, n in (success(g, label) for label in labels) if n]
@@ -61,8 +79,9 @@ def worlds_table(frame: pd.DataFrame, methods: list[str], sources: dict[str, str
                  altitudes: str = "uniform") -> str:
     """Markdown: worlds drawn and kept per kind, each method's success % (Wilson 95 %) over the
     kept ones, McNemar tests of the first method against each other one, and, for training runs
-    among them ('RECIPE sSEED'), each recipe's mean and range over its seeds (``sources``: the
-    weights each flew; ``altitudes``: how the open and field worlds drew their height)."""
+    among them ('RECIPE sSEED'), each recipe's mean and range over its seeds and McNemar tests of
+    two recipes seed against seed (``sources``: the weights each flew; ``altitudes``: how the
+    open and field worlds drew their height)."""
     md = ["# Validation worlds, by kind", "",
           "Fresh worlds of the validation partition (never trained on), one episode each: kept when the expert "
           "flies the world's first episode, as the training stream keeps its own; every method flies its second. "
@@ -98,6 +117,20 @@ def worlds_table(frame: pd.DataFrame, methods: list[str], sources: dict[str, str
                markdown_table(["recipe", "seeds", *(k for k, _ in kinds)],
                               [[tag, len(labels), *(_fmt_spread(spread(g, labels)) for _, g in kinds)]
                                for tag, labels in groups.items()])]
+    pairs = recipe_pairs(groups)
+    if pairs:
+        tests = []
+        for (a, b), seeds in pairs.items():
+            for k, g in kinds:
+                for seed in seeds:
+                    only_a, only_b, p = paired(g, f"{a} s{seed}", f"{b} s{seed}")
+                    tests.append([f"{a} s{seed} vs {b} s{seed}", k, only_a, only_b, f"{p:.3g}"])
+                if len(seeds) > 1:
+                    only_a, only_b, p = paired_over_seeds(g, a, b, seeds)
+                    tests.append([f"{a} vs {b}, {len(seeds)} seeds pooled", k, only_a, only_b, f"{p:.3g}"])
+        md += ["", "Recipes against each other, seed by seed (the same worlds; seeds pooled: each (seed, world) "
+               "a pair), exact McNemar:", "",
+               markdown_table(["comparison", "kind", "only first", "only second", "p"], tests)]
     if sources:
         md += ["", "Training runs flown (the checkpoint `fwcli select` chose, else the final policy):", "",
                *(f"- {label}: {path}" for label, path in sources.items())]
