@@ -35,7 +35,11 @@ def paired(g: pd.DataFrame, a: str, b: str) -> tuple[int, int, float]:
     """Worlds only ``a`` flew, worlds only ``b`` flew, and the exact McNemar p of the two."""
     wins = g.assign(win=g.outcome == "success").pivot_table(index=["kind", "world"], columns="method",
                                                              values="win", aggfunc="first")
-    only_a, only_b = int((wins[a] & ~wins[b]).sum()), int((~wins[a] & wins[b]).sum())
+    return _exact(int((wins[a] & ~wins[b]).sum()), int((~wins[a] & wins[b]).sum()))
+
+
+def _exact(only_a: int, only_b: int) -> tuple[int, int, float]:
+    """The two discordant counts and their exact (binomial) McNemar p."""
     n = only_a + only_b
     return only_a, only_b, 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
 
@@ -64,9 +68,7 @@ def recipe_pairs(groups: dict[str, list[str]]) -> dict[tuple[str, str], list[int
 def paired_over_seeds(g: pd.DataFrame, a: str, b: str, seeds: list[int]) -> tuple[int, int, float]:
     """``paired`` over every (seed, world) pair of recipes ``a`` and ``b``."""
     counts = [paired(g, f"{a} s{seed}", f"{b} s{seed}")[:2] for seed in seeds]
-    only_a, only_b = sum(c[0] for c in counts), sum(c[1] for c in counts)
-    n = only_a + only_b
-    return only_a, only_b, 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
+    return _exact(sum(c[0] for c in counts), sum(c[1] for c in counts))
 
 
 def spread(g: pd.DataFrame, labels: list[str]) -> tuple[float, float, float]:
