@@ -60,3 +60,18 @@ def test_help_reads_well(cli):
     assert r.code == 0 and "fly" in r.out
     r = cli("fly", "--help")
     assert r.code == 0 and "--waypoints" in r.out and "--plan" in r.out
+
+
+def test_help_paragraphs_wrap_at_the_terminal_not_at_the_source(cli, monkeypatch):
+    # The docstring wraps "Writes log.csv ... reward_curve.png." over two source lines; on a
+    # terminal wide enough for the whole paragraph it must come out on one line.
+    import inspect
+
+    from fwcli.cli.train import train
+
+    paragraph = " ".join(inspect.cleandoc(train.__doc__).split("\n\n")[1].split())
+    assert 90 < len(paragraph) < 180
+    monkeypatch.setenv("COLUMNS", "200")
+    r = cli("train", "--help")
+    assert r.code == 0
+    assert any(line.strip() == paragraph for line in r.out.splitlines()), r.out[:1500]

@@ -6,6 +6,7 @@ code 2; ``main`` is where that happens, so every command gets it.
 
 from __future__ import annotations
 
+import inspect
 import sys
 
 import click
@@ -72,6 +73,7 @@ def run(argv: list[str] | None = None) -> int:
     set_command(["fwcli", *(sys.argv[1:] if argv is None else argv)])
     on_interrupt(None)
     command = typer.main.get_command(app)
+    _unwrap_help(command)
     try:
         result = command.main(args=argv, prog_name="fwcli", standalone_mode=False)
     except click.UsageError as exc:
@@ -92,6 +94,16 @@ def run(argv: list[str] | None = None) -> int:
 
         print(interrupt_message(), file=sys.stderr)
     return result if isinstance(result, int) else 0
+
+
+def _unwrap_help(command: click.Command) -> None:
+    """Join the lines of each paragraph of the commands' help. The docstrings are wrapped for the
+    source; typer's rich help keeps their line breaks and wraps again at the terminal's width, so
+    every paragraph would come out ragged."""
+    if command.help:
+        command.help = "\n\n".join(" ".join(p.split()) for p in inspect.cleandoc(command.help).split("\n\n"))
+    for sub in getattr(command, "commands", {}).values():
+        _unwrap_help(sub)
 
 
 def main() -> None:
