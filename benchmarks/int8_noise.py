@@ -197,8 +197,11 @@ def main() -> None:
         quantize_dynamic(str(tmp / "encoder.onnx"), str(tmp / "dynamic.onnx"), weight_type=QuantType.QInt8,
                          nodes_to_exclude=keep)
         x = frames.numpy()
-        ort = {k: torch.from_numpy(np.concatenate([session(tmp / f"{k}.onnx").run(None, {"depth": x[i:i + 32]})[0]
-                                                   for i in range(0, len(x), 32)])) for k in ("static", "dynamic")}
+        ort = {}
+        for k in ("static", "dynamic"):
+            graph = session(tmp / f"{k}.onnx")  # one session per graph, not one per batch
+            ort[k] = torch.from_numpy(np.concatenate([graph.run(None, {"depth": x[i:i + 32]})[0]
+                                                      for i in range(0, len(x), 32)]))
     finally:
         shutil.rmtree(tmp)
     int8 = ort["static"]
@@ -293,8 +296,7 @@ def main() -> None:
                 optimiser.step()
             z = batched(tail, front)
             print(f"| QAT ({args.qat_loss}) epoch {epoch + 1}, {len(train)} frames of seed-2 worlds | {error(z)} | "
-                  f"{agreement(z)} |",
-                  flush=True)
+                  f"{agreement(z)} |", flush=True)
 
 
 if __name__ == "__main__":
