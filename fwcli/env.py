@@ -97,6 +97,9 @@ class FixedWingAvoidEnv(gym.Env):
         (DAgger's labels; -1 after the episode's end) and its per-action costs in
         ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end), with how far each
         action leaves the course off the target in ``info["expert_facing"]`` (``Expert.first_facing``)
+
+    An encoder with a ``twin`` (``fwcli.deploy.runtime.Int8TwinEncoder``) puts the int8 path's
+    latent of each observation's frame in ``info["int8_latent"]``.
     """
 
     worlds_drawn: int | None = None
@@ -181,7 +184,7 @@ class FixedWingAvoidEnv(gym.Env):
             self._expert.see_scene(self.sim.scene)
             self._expert.reset(self.mission, spec)
             info.update(self._labels(self._obs, None))
-        return self._observation(self._obs), info
+        return self._with_twin(self._observation(self._obs), info)
 
     def step(self, action):
         action = int(action)
@@ -211,7 +214,12 @@ class FixedWingAvoidEnv(gym.Env):
         if self._expert is not None:
             ended = terminated or truncated
             info.update(self._labels(None if ended else obs, self._waypoint))
-        return self._observation(obs), float(sum(terms.values())), terminated, truncated, info
+        state, info = self._with_twin(self._observation(obs), info)
+        return state, float(sum(terms.values())), terminated, truncated, info
+
+    def _with_twin(self, state, info: dict) -> tuple:
+        twin = getattr(self.encoder, "twin", None)  # of the frame just encoded
+        return state, info if twin is None else {**info, "int8_latent": twin}
 
     def _labels(self, obs: Observation | None, waypoint: Waypoint | None) -> dict:
         """The expert's action and per-action costs for ``obs`` (-1 and NaN after the end)."""

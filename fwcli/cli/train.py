@@ -32,6 +32,7 @@ def train(
     label_aim_cap: Annotated[float | None, typer.Option(help="With --label-aim: the most the aim adds to a cost, metres (it saturates smoothly, so every large error costs about the cap); default: no cap.", min=0.01)] = None,
     label_aim_ties: Annotated[float | None, typer.Option(help="With --label-aim: aim only where every clear action's cost is within this many metres of the best (e.g. 1, the soft targets' T), so the aim never reorders actions the expert tells apart; default: everywhere.", min=0.01)] = None,
     teacher: Annotated[str | None, typer.Option(help="dagger: learn this trained policy's choices (a shipped one's name, e.g. dagger-ensemble3, or a policy file) in the privileged expert's place, on hard labels: distillation into one actor. Its state (memory, geometry, encoder) is the student's.")] = None,
+    int8_consistency: Annotated[float, typer.Option(help="dagger: lambda of the int8 term: the student also learns each state with its frame's latent on the int8 path (the deploy extra's onnxruntime, as fwcli export --int8 quantises), plus lambda x the squared difference of its logits on the two, so that its int8 graph chooses as it does (e.g. 100); 0 (default): none.", min=0.0)] = 0.0,
     init: Annotated[str | None, typer.Option(help="ipo, ppo: start from this policy (a shipped one's name, e.g. dagger, or a policy file); the critic learns alone for --critic-warmup updates first.")] = None,
     critic_warmup: Annotated[int, typer.Option(help="With --init: updates in which only the critic learns.", min=0)] = 5,
     imitation: Annotated[str, typer.Option(help="ipo, ppo: the soft imitation term, to actions of our own successful episodes (buffer) or to the expert's labels (expert); none (default).")] = "none",
@@ -138,7 +139,9 @@ def train(
         raise UserError(f"--imitation must be one of {', '.join(IMITATION_MODES)}, got '{imitation}'")
     if encoder_runtime not in ENCODER_RUNTIMES:
         raise UserError(f"--encoder-runtime must be one of {', '.join(ENCODER_RUNTIMES)}, got '{encoder_runtime}'")
-    if encoder_runtime == "onnx":
+    if int8_consistency > 0 and method != "dagger":
+        raise UserError("--int8-consistency applies to --method dagger only")
+    if encoder_runtime == "onnx" or int8_consistency > 0:
         from fwcli.deploy.onnxrt import onnx_libs
 
         onnx_libs()  # not installed: the install hint, in one line, before any work
@@ -149,7 +152,7 @@ def train(
         training_encoder(encoder, teacher_stem, option="--teacher")
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
                   hard_labels=label_temperature == 0, geometry=geometry, distilled=teacher is not None,
-                  aimed=bool(label_aim))
+                  aimed=bool(label_aim), int8=int8_consistency > 0)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     check_output_dir(run, "training run directory")
@@ -158,7 +161,7 @@ def train(
         "method": method, "seed": seed, "envs": envs, "worlds": worlds, "episodes_per_world": episodes_per_world,
         "entropy": entropy, "distance_only": distance_only, "memory": memory, "geometry": geometry,
         "label_temperature": label_temperature, "label_aim": label_aim, "label_aim_cap": label_aim_cap,
-        "label_aim_ties": label_aim_ties,
+        "label_aim_ties": label_aim_ties, "int8_consistency": int8_consistency or None,
         "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
         "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
@@ -187,7 +190,8 @@ def train(
                              episodes_per_world, memory, None if init_stem is None else str(init_stem), imitation,
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
                              encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list, label_aim,
-                             label_aim_cap, label_aim_ties, rollouts=rollouts, without_kinds=held_out)
+                             label_aim_cap, label_aim_ties, rollouts=rollouts, without_kinds=held_out,
+                             int8_consistency=int8_consistency)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

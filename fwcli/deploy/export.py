@@ -131,6 +131,20 @@ def export_encoder(encoder: nn.Module, path: Path) -> Path:
     return write_graph(encoder.eval(), (torch.full((1, 1, px, px), 50.0),), ["depth"], "latent", path)
 
 
+def export_int8_encoder(encoder: nn.Module, path: Path) -> Path:
+    """The encoder alone quantised as ``quantize`` quantises a policy graph (its latent is the one
+    that graph's actor reads): depth -> int8-path latent, written whole or not at all."""
+    fp32 = path.with_name(path.stem + "-fp32.onnx")
+    export_encoder(encoder, fp32)
+    partial = path.with_name(path.name + ".partial")
+    try:
+        quantize(fp32, partial, {"memory": False, "geometry": False})
+        partial.replace(path)
+    finally:
+        fp32.unlink(missing_ok=True)
+    return path
+
+
 def world_frames(n: int, seed: int, sample_seed: int) -> np.ndarray:
     """(n, 1, 224, 224) float32 depth frames from the worlds of generator seed ``seed``."""
     from fwcli.perception.dataset import CollectConfig, collect
@@ -161,7 +175,9 @@ def random_features(n: int, options: dict, rng: np.random.Generator) -> np.ndarr
 
 
 def in_int8_stages(node: str) -> bool:
-    return any(f"/encoder/stages/stages.{s}/" in node for s in INT8_STAGES)
+    """Whether graph node ``node`` is in ``INT8_STAGES``, in the policy graph (under ``/encoder``)
+    or in the encoder's own."""
+    return any(f"/stages/stages.{s}/" in node for s in INT8_STAGES)
 
 
 def quantize(fp32: Path, int8: Path, options: dict, quantized: Callable[[str], bool] = in_int8_stages,
@@ -170,12 +186,16 @@ def quantize(fp32: Path, int8: Path, options: dict, quantized: Callable[[str], b
     calibrated on ``n_frames`` frames of the validation worlds."""
     from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
 
+    (onnx, _) = onnx_libs()
+    graph = onnx.load(str(fp32)).graph
     frames = calibration_frames(n_frames)
     features = random_features(len(frames), options, np.random.default_rng(0))
+    inputs = {i.name for i in graph.input}  # the encoder's graph alone takes no features
 
     class Reader(CalibrationDataReader):
         def __init__(self):
-            self.items = iter([{"depth": frames[i:i + 1], "features": features[i:i + 1]} for i in range(len(frames))])
+            self.items = iter([{"depth": frames[i:i + 1], "features": features[i:i + 1]} if "features" in inputs
+                               else {"depth": frames[i:i + 1]} for i in range(len(frames))])
 
         def get_next(self):
             return next(self.items, None)
@@ -184,8 +204,7 @@ def quantize(fp32: Path, int8: Path, options: dict, quantized: Callable[[str], b
     # percentile calibration, Conv only), operator-format per-tensor agreed with torch most; but
     # quantising the stem's convolution alone costs two thirds of the actions. So int8 stops at
     # the last stages, where the feature maps are small (benchmarks/int8_search.py).
-    (onnx, _) = onnx_libs()
-    names = [n.name for n in onnx.load(str(fp32)).graph.node]
+    names = [n.name for n in graph.node]
     keep = [n for n in names if not quantized(n)]
     if len(keep) == len(names):
         raise UserError(f"{fp32}: no node of the graph to quantise")

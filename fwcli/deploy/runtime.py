@@ -52,6 +52,22 @@ class OnnxLatentEncoder:
         return self._session.run(None, {"depth": x})[0][0]
 
 
+class Int8TwinEncoder:
+    """A training env's encoder that also computes each frame's latent on the int8 path
+    (``fwcli.deploy.export.export_int8_encoder``), kept in ``twin``: what the policy's int8 graph
+    would read of the same frame, for ``fwcli train --int8-consistency``. The latent it returns
+    is ``latent``'s own."""
+
+    def __init__(self, latent, int8_graph: Path):
+        self._latent, self._int8 = latent, OnnxLatentEncoder(int8_graph, latent)
+        self.latent_dim, self.stem = latent.latent_dim, latent.stem
+        self.twin: np.ndarray | None = None
+
+    def __call__(self, depth: np.ndarray) -> np.ndarray:
+        self.twin = self._int8(depth)
+        return self._latent(depth)
+
+
 def check_runtime(runtime: str) -> None:
     if runtime not in RUNTIMES:
         raise UserError(f"--runtime must be one of {', '.join(RUNTIMES)}, got '{runtime}'")

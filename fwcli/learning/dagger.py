@@ -92,6 +92,11 @@ class DaggerConfig:
     never reorders actions that the expert tells apart. None: aim at every decision."""
     normalize: bool = True
     """Standardise the state by the statistics of the first iteration's states."""
+    int8_consistency: float = 0.0
+    """lambda of the int8 term: each state is also learned with its frame's latent on the int8
+    path (its envs' ``info["int8_latent"]``, ``fwcli.deploy.runtime.Int8TwinEncoder``), the same
+    target on both, plus lambda x the mean squared difference of the logits on the two. int8's
+    error in the latent then flips fewer of the student's choices (docs/deploy.md). 0: none."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -99,8 +104,9 @@ class DaggerConfig:
             raise ValueError("episodes >= 1, episodes_per_iteration >= 1, 0 <= beta_decay <= 1")
         cap, ties = self.label_aim_cap_m, self.label_aim_ties_m
         if (self.label_temperature_m < 0 or self.label_aim_m < 0 or (cap is not None and not cap > 0)
-                or (ties is not None and not ties > 0)):
-            raise ValueError("label_temperature_m >= 0, label_aim_m >= 0, label_aim_cap_m > 0, label_aim_ties_m > 0")
+                or (ties is not None and not ties > 0) or self.int8_consistency < 0):
+            raise ValueError("label_temperature_m >= 0, label_aim_m >= 0, label_aim_cap_m > 0, label_aim_ties_m > 0, "
+                             "int8_consistency >= 0")
 
     def beta(self, iteration: int) -> float:
         return self.beta_decay ** iteration
@@ -170,32 +176,39 @@ def teacher_labeller(teacher: nn.Module) -> Labeller:
 
 
 class Aggregate:
-    """Every labelled state so far (state, the expert's action, the target distribution), in
-    arrays that grow by doubling."""
+    """Every labelled state so far (state, the expert's action, the target distribution, and
+    with ``twins`` the state on the int8 path), in arrays that grow by doubling."""
 
-    def __init__(self, state_dim: int, n_actions: int = 8):
+    def __init__(self, state_dim: int, n_actions: int = 8, twins: bool = False):
         self.states = np.zeros((0, state_dim), dtype=np.float32)
         self.labels = np.zeros(0, dtype=np.int64)
         self.targets = np.zeros((0, n_actions), dtype=np.float32)
+        self.twins = np.zeros((0, state_dim), dtype=np.float32) if twins else None
         self.n = 0
 
-    def add(self, states: np.ndarray, labels: np.ndarray, targets: np.ndarray | None = None) -> None:
-        """``targets`` default to the one-hot of ``labels``."""
+    def add(self, states: np.ndarray, labels: np.ndarray, targets: np.ndarray | None = None,
+            twins: np.ndarray | None = None) -> None:
+        """``targets`` default to the one-hot of ``labels``; ``twins`` are due if the aggregate keeps them."""
         if targets is None:
             targets = np.eye(self.targets.shape[1], dtype=np.float32)[labels]
+        if (twins is None) != (self.twins is None):
+            raise ValueError("int8 twins are given for every state of an aggregate that keeps them, or never")
         need = self.n + len(states)
+        names = ("states", "labels", "targets") + (("twins",) if twins is not None else ())
         if need > len(self.states):
             size = max(need, 2 * len(self.states), 1024)
-            self.states, self.labels, self.targets = (
-                np.concatenate([a[:self.n], np.zeros((size - self.n, *a.shape[1:]), dtype=a.dtype)])
-                for a in (self.states, self.labels, self.targets))
-        self.states[self.n:need] = states
-        self.labels[self.n:need] = labels
-        self.targets[self.n:need] = targets
+            for name in names:
+                a = getattr(self, name)
+                setattr(self, name, np.concatenate([a[:self.n], np.zeros((size - self.n, *a.shape[1:]), dtype=a.dtype)]))
+        for name, new in zip(names, (states, labels, targets, twins), strict=False):
+            getattr(self, name)[self.n:need] = new
         self.n = need
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.states[:self.n], self.labels[:self.n], self.targets[:self.n]
+
+    def twin_states(self) -> np.ndarray | None:
+        return None if self.twins is None else self.twins[:self.n]
 
 
 def mixture_actions(student: np.ndarray, expert: np.ndarray, beta: float,
@@ -212,10 +225,14 @@ def student_actions(model: ActorCritic, states: np.ndarray) -> np.ndarray:
 
 
 def fit(model: ActorCritic, opt: torch.optim.Optimizer, states: np.ndarray, labels: np.ndarray,
-        targets: np.ndarray, epochs: int, minibatch: int, generator: torch.Generator) -> tuple[float, float]:
-    """Cross-entropy of the actor to the target distributions, ``epochs`` passes; returns the
-    last pass's mean loss and the accuracy on the expert's actions after it."""
+        targets: np.ndarray, epochs: int, minibatch: int, generator: torch.Generator,
+        twins: np.ndarray | None = None, consistency: float = 0.0) -> tuple[float, float]:
+    """Cross-entropy of the actor to the target distributions, ``epochs`` passes; with ``twins``
+    (each state on the int8 path) the same on them, plus ``consistency`` x the mean squared
+    difference of the logits on the two. Returns the last pass's mean loss and the accuracy on
+    the expert's actions after it."""
     x, y, p = torch.from_numpy(states), torch.from_numpy(labels), torch.from_numpy(targets)
+    x8 = None if twins is None else torch.from_numpy(twins)
     loss_fn = nn.CrossEntropyLoss()  # with class probabilities as the target
     mean = 0.0
     for _ in range(epochs):
@@ -223,7 +240,11 @@ def fit(model: ActorCritic, opt: torch.optim.Optimizer, states: np.ndarray, labe
         total = 0.0
         for start in range(0, len(y), minibatch):
             idx = order[start:start + minibatch]
-            loss = loss_fn(model.pi(x[idx]), p[idx])
+            logits = model.pi(x[idx])
+            loss = loss_fn(logits, p[idx])
+            if x8 is not None:
+                logits8 = model.pi(x8[idx])
+                loss = loss + loss_fn(logits8, p[idx]) + consistency * ((logits - logits8) ** 2).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -242,6 +263,8 @@ class Rollouts:
     """The target distribution at each state (its label's one-hot, or the expert's soft one)."""
     student: np.ndarray
     """The student's own choice at each state (before this iteration's training)."""
+    twins: np.ndarray | None
+    """Each state with its frame's int8-path latent (None: the envs give none)."""
     episodes: int
     successes: int
     expert_share: float
@@ -254,7 +277,7 @@ def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, in
     """Step every env under the mixture until ``episodes`` episodes have ended. Returns the
     labelled states and the envs' current observations and info (episodes carry on into the
     next iteration, as a vector env does)."""
-    states, taught, targets, chosen = [], [], [], []
+    states, taught, targets, chosen, twins = [], [], [], [], []
     done_count = successes = expert_steps = steps = 0
     returns: list[float] = []
     while done_count < episodes:
@@ -262,6 +285,9 @@ def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, in
         student = student_actions(model, obs)
         action, from_expert = mixture_actions(student, labels, beta, rng)
         states.append(obs.copy())
+        if "int8_latent" in info:  # the latent comes first in the state
+            latent = np.asarray(info["int8_latent"], dtype=np.float32)
+            twins.append(np.concatenate([latent, obs[:, latent.shape[1]:]], axis=1))
         taught.append(labels)
         targets.append(target)
         chosen.append(student)
@@ -274,8 +300,10 @@ def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, in
             successes += info["final_info"]["outcome"][i] == "success"
             returns.append(float(ep_return[i]))
             ep_return[i] = 0.0
+    if twins and len(twins) != len(states):
+        raise ValueError("some envs' info lacked the int8 latent")
     out = Rollouts(np.concatenate(states), np.concatenate(taught), np.concatenate(targets), np.concatenate(chosen),
-                   done_count, successes, expert_steps / max(steps, 1), float(np.mean(returns)) if returns else 0.0)
+                   np.concatenate(twins) if twins else None, done_count, successes, expert_steps / max(steps, 1), float(np.mean(returns)) if returns else 0.0)
     return out, obs, info
 
 
@@ -296,7 +324,7 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     opt = torch.optim.AdamW(model.pi.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     generator = torch.Generator().manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    data = Aggregate(state_dim, n_actions)
+    data = Aggregate(state_dim, n_actions, twins=config.int8_consistency > 0)
     iteration = episodes_done = steps = 0
     wall = 0.0
     data_path = out / "aggregate.npz"
@@ -311,7 +339,7 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
         with np.load(data_path) as saved:  # written before the checkpoint: it may hold more
             n = int(state["samples"])
             targets = saved["targets"][:n] if "targets" in saved else None  # a run from before soft targets
-            data.add(saved["states"][:n], saved["labels"][:n], targets)
+            data.add(saved["states"][:n], saved["labels"][:n], targets, saved["twins"][:n] if "twins" in saved else None)
         go_on_from(envs, state)
     run.resume("iteration", iteration)
     # A resumed run starts its envs' episodes afresh (their seeds move on with the iteration),
@@ -329,8 +357,11 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
         agreement = float((got.student == got.labels).mean())
         if config.normalize and data.n == 0:
             model.pi[0].fit(got.states)
-        data.add(got.states, got.labels, got.targets)
-        loss, accuracy = fit(model, opt, *data.arrays(), config.epochs, config.minibatch, generator)
+        if data.twins is not None and got.twins is None:
+            raise ValueError("int8_consistency needs envs whose encoder has an int8 twin")
+        data.add(got.states, got.labels, got.targets, got.twins if data.twins is not None else None)
+        loss, accuracy = fit(model, opt, *data.arrays(), config.epochs, config.minibatch, generator,
+                             data.twin_states(), config.int8_consistency)
         iteration += 1
         episodes_done += got.episodes
         steps += len(got.labels)
@@ -358,4 +389,5 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
 
 def _save_aggregate(run: TrainingRun, data: Aggregate, path: Path) -> None:
     states, labels, targets = data.arrays()
-    run.checkpoint(lambda fh: np.savez(fh, states=states, labels=labels, targets=targets), path)
+    twins = {} if data.twins is None else {"twins": data.twin_states()}
+    run.checkpoint(lambda fh: np.savez(fh, states=states, labels=labels, targets=targets, **twins), path)

@@ -49,14 +49,17 @@ ENCODER_RUNTIMES = ("torch", "onnx")
 """Where a training env runs its frozen encoder (``fwcli train --encoder-runtime``)."""
 
 
-def training_graph(encoder: Path, out: Path) -> Path:
-    """The run's encoder exported once into its folder, named by the weights' hash (a resumed run
-    finds it there)."""
-    from fwcli.deploy.export import export_encoder
+def training_graph(encoder: Path, out: Path, int8: bool = False) -> Path:
+    """The run's encoder exported once into its folder (with ``int8``: quantised as a policy's
+    int8 graph is), named by the weights' hash (a resumed run finds it there)."""
+    from fwcli.deploy.export import export_encoder, export_int8_encoder
     from fwcli.perception.models import encoder_record, load_encoder
 
-    path = out / f"encoder-{encoder_record(encoder)['weights_sha256'][:12]}.onnx"
-    return path if path.is_file() else export_encoder(load_encoder(encoder).encoder, path)
+    path = out / f"encoder-{encoder_record(encoder)['weights_sha256'][:12]}{'-int8' if int8 else ''}.onnx"
+    if path.is_file():
+        return path
+    out.mkdir(parents=True, exist_ok=True)
+    return (export_int8_encoder if int8 else export_encoder)(load_encoder(encoder).encoder, path)
 
 
 def training_encoder(encoder: str | None, init: Path | None, option: str = "--init") -> Path:
@@ -87,7 +90,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  near_starts: float = 0.0, near_kinds: tuple[str, ...] | None = None,
                  label_aim_m: float | None = None, label_aim_cap_m: float | None = None,
                  label_aim_ties_m: float | None = None, rollouts: str = "lockstep",
-                 without_kinds: tuple[str, ...] = ()) -> Path:
+                 without_kinds: tuple[str, ...] = (), int8_consistency: float = 0.0) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -109,7 +112,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     into ``out``); the policy is the same torch policy either way. ``teacher`` (dagger): a trained
     policy (name or weights stem) whose actions are the labels in the expert's place; the state
     (memory, geometry, encoder) is the teacher's. ``rollouts`` (ipo, ppo): how the envs collect a
-    batch (``fwcli.learning.rollouts``)."""
+    batch (``fwcli.learning.rollouts``). ``int8_consistency`` (dagger): ``DaggerConfig``'s, the envs'
+    encoder twinned with its int8 path (exported once into ``out``)."""
     from dataclasses import replace
 
     from fwcli.env import RewardConfig
@@ -148,6 +152,11 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
                 "encoder": encoder_record(enc), "encoder_runtime": encoder_runtime}
     graph = None if encoder_runtime == "torch" else training_graph(enc, out)
+    if int8_consistency > 0 and method != "dagger":
+        raise ValueError("int8_consistency is dagger's")
+    int8_graph = training_graph(enc, out, int8=True) if int8_consistency > 0 else None
+    if int8_graph is not None:
+        manifest["int8_twin"] = {"graph": int8_graph.name, "quantised": "as fwcli export --int8 quantises the policy"}
     if rollouts != "lockstep" and method not in ("ipo", "ppo"):
         raise ValueError(f"rollouts '{rollouts}' collect ipo's and ppo's batches only")
     if method == "dagger":
@@ -159,10 +168,11 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
             label_temperature_m = 0.0  # the teacher's choice, one-hot
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
-                            near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds)
+                            near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds,
+                            int8_graph=int8_graph)
                    for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry,
-                              episodes_per_world=episodes_per_world, seed=seed)
+                              episodes_per_world=episodes_per_world, seed=seed, int8_consistency=int8_consistency)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
         if label_aim_m is not None:

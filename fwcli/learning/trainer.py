@@ -41,7 +41,7 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
              encoder_graph: Path | None = None, geometry: bool = False,
              altitudes: str = "uniform", near_starts: float = 0.0,
              near_kinds: tuple[str, ...] | None = None,
-             without_kinds: tuple[str, ...] = ()) -> Callable[[], gym.Env]:
+             without_kinds: tuple[str, ...] = (), int8_graph: Path | None = None) -> Callable[[], gym.Env]:
     """A thunk for training env process ``index``, the encoder at ``encoder`` (None: the shipped
     one) in it: a stream (its own stream of fresh worlds, from the run's seed; ``stream-hard``
     adds the hard tier's kinds; each world in air drawn within ``air``, a ``DrawnAir``, its height
@@ -50,7 +50,8 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
     fixed nine worlds, or the three shipped scenes (``shipped``);
     ``memory``, ``geometry`` and ``labels`` as ``FixedWingAvoidEnv`` takes them;
     ``encoder_graph``: that encoder exported to ONNX, run on onnxruntime instead of torch (the same
-    latent, cheaper)."""
+    latent, cheaper); ``int8_graph``: the encoder on its int8 path, run beside it for each frame
+    (``fwcli.deploy.runtime.Int8TwinEncoder``: ``info["int8_latent"]``)."""
     def thunk() -> gym.Env:
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
         from fwcli.env import MultiWorldEnv, RewardConfig, StreamEnv
@@ -63,6 +64,10 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
             from fwcli.deploy.runtime import OnnxLatentEncoder
 
             latent = OnnxLatentEncoder(encoder_graph, latent)
+        if int8_graph is not None:
+            from fwcli.deploy.runtime import Int8TwinEncoder
+
+            latent = Int8TwinEncoder(latent, int8_graph)
         if worlds == "shipped":
             return MultiWorldEnv(shipped_worlds(), reward=reward_config, encoder=latent, memory=memory, labels=labels,
                                  geometry=geometry)
