@@ -170,30 +170,14 @@ def main() -> None:
 
     # 1. onnxruntime's int8 latent, its error scaled.
     onnx, _ = onnx_libs()
-    from onnxruntime.quantization import (
-        CalibrationDataReader,
-        QuantFormat,
-        QuantType,
-        quantize_dynamic,
-        quantize_static,
-    )
-    calibration = ex.calibration_frames(ex.CALIBRATION_FRAMES)
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+
+    calibration = ex.calibration_frames(ex.CALIBRATION_FRAMES)  # for the torch model below
     tmp = Path(tempfile.mkdtemp())
     try:
+        ex.export_int8_encoder(encoder, tmp / "static.onnx")  # as the export quantises the policy
         ex.export_encoder(encoder, tmp / "encoder.onnx")
-        names = [n.name for n in onnx.load(str(tmp / "encoder.onnx")).graph.node]
-        keep = [n for n in names if not any(f"/stages/stages.{s}/" in n for s in ex.INT8_STAGES)]
-
-        class Reader(CalibrationDataReader):
-            def __init__(self):
-                self.items = iter([{"depth": calibration[i:i + 1]} for i in range(len(calibration))])
-
-            def get_next(self):
-                return next(self.items, None)
-
-        quantize_static(str(tmp / "encoder.onnx"), str(tmp / "static.onnx"), Reader(),
-                        quant_format=QuantFormat.QOperator, activation_type=QuantType.QUInt8,
-                        weight_type=QuantType.QInt8, nodes_to_exclude=keep)
+        keep = [n.name for n in onnx.load(str(tmp / "encoder.onnx")).graph.node if not ex.in_int8_stages(n.name)]
         quantize_dynamic(str(tmp / "encoder.onnx"), str(tmp / "dynamic.onnx"), weight_type=QuantType.QInt8,
                          nodes_to_exclude=keep)
         x = frames.numpy()

@@ -321,3 +321,58 @@ def test_a_student_distils_a_teacher_from_its_choices_alone(tmp_path):
     assert np.array_equal(labels, Corridor.expert(states))
     # Hard labels whatever the config's temperature: the teacher's choice is the label itself.
     assert np.array_equal(targets, np.eye(8, dtype=np.float32)[labels])
+
+
+class TwinCorridor(Corridor):
+    """The corridor whose 'encoder' has an int8 twin: its latent (the whole state here) on the
+    int8 path is the state plus a fixed step, as ``FixedWingAvoidEnv`` puts it in the info."""
+
+    STEP = 0.25
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        return obs, {**info, "int8_latent": obs + self.STEP}
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        return obs, reward, terminated, truncated, {**info, "int8_latent": obs + self.STEP}
+
+
+def test_the_int8_term_keeps_each_states_twin_beside_it_through_a_resume(tmp_path):
+    """Every state of the aggregate has its own frame's twin (across the envs' autoresets and a
+    resume); envs without twins are refused when the term asks for them."""
+    config = DaggerConfig(episodes=60, episodes_per_iteration=20, epochs=2, hidden=16, minibatch=64, seed=1,
+                          int8_consistency=10.0)
+    train_dagger(DaggerConfig(**{**config.to_dict(), "episodes": 40}), tmp_path, [TwinCorridor, TwinCorridor])
+    train_dagger(config, tmp_path, [TwinCorridor, TwinCorridor])
+    with np.load(tmp_path / "aggregate.npz") as saved:
+        states, twins, labels = saved["states"], saved["twins"], saved["labels"]
+    assert len(twins) == len(states) == len(labels) > 0
+    np.testing.assert_array_equal(twins, states + np.float32(TwinCorridor.STEP))
+    with pytest.raises(ValueError, match="int8 twin"):
+        train_dagger(config, tmp_path / "plain", [Corridor])
+
+
+def test_the_int8_term_makes_the_logits_agree_on_a_state_and_its_twin():
+    """Labels flip at x0 = 0, and each twin is its state with noise of its own: on new states the
+    term leaves the logits on a state and its twin a tenth as far apart, and the choices right."""
+    rng = np.random.default_rng(0)
+
+    def data(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x = rng.normal(size=(n, 4)).astype(np.float32)
+        return x, (x + rng.normal(scale=0.3, size=x.shape)).astype(np.float32), (x[:, 0] < 0).astype(np.int64)
+
+    (x, x8, y), (tx, tx8, _) = data(4000), data(4000)
+    result = {}
+    for lam in (0.0, 100.0):
+        torch.manual_seed(0)
+        model = ActorCritic(4, 8, 32)
+        opt = torch.optim.Adam(model.pi.parameters(), lr=3e-3)
+        fit(model, opt, x, y, np.eye(8, dtype=np.float32)[y], 20, 256, torch.Generator().manual_seed(0),
+            twins=x8, consistency=lam)
+        with torch.no_grad():
+            a, b = model.pi(torch.from_numpy(tx)), model.pi(torch.from_numpy(tx8))
+        right = float((a.argmax(1).numpy() == (tx[:, 0] < 0)).mean())
+        result[lam] = (float(((a - b) ** 2).mean()), right)
+    (mse0, right0), (mse1, right1) = result[0.0], result[100.0]
+    assert mse1 < 0.1 * mse0 and min(right0, right1) > 0.98

@@ -38,14 +38,24 @@ def test_the_exported_graphs_match_torch_on_2000_states(tmp_path):
     assert result["fp32_max_abs_logit_diff"] < 1e-4 and result["fp32_action_agreement"] >= 0.999
 
 
-def test_int8_keeps_every_action_its_error_cannot_flip(tmp_path, monkeypatch):
+@pytest.fixture(scope="module")
+def int8_export(tmp_path_factory):
+    """``dagger`` exported with its int8 graph (calibrated on 30 frames, not 150: a test's time)."""
+    folder = tmp_path_factory.mktemp("int8")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(ex, "CALIBRATION_FRAMES", 30)
+        ex.export("dagger", folder, int8=True)
+        ex.export_int8_encoder(ex.policy_parts("dagger")[0], folder / "encoder-int8.onnx")
+    return folder
+
+
+def test_int8_keeps_every_action_its_error_cannot_flip(int8_export):
     """Where torch's two best logits are further apart than twice int8's largest logit error,
     int8 must choose as torch does; and that error is small enough for most states to be such
     (quantising the stem too made it larger than most margins: 33 % of actions kept)."""
     from fwcli.deploy.onnxrt import session
 
-    monkeypatch.setattr(ex, "CALIBRATION_FRAMES", 30)
-    ex.export("dagger", tmp_path, int8=True)
+    tmp_path = int8_export
     frames = valley_frames(60)
     features = ex.random_features(len(frames), {"memory": True, "geometry": False}, np.random.default_rng(3))
     fp32 = session(tmp_path / "policy.onnx").run(None, {"depth": frames, "features": features})[0]
@@ -55,6 +65,83 @@ def test_int8_keeps_every_action_its_error_cannot_flip(tmp_path, monkeypatch):
     safe = top2[:, 1] - top2[:, 0] > 2 * err
     assert np.array_equal(int8[safe].argmax(1), fp32[safe].argmax(1))
     assert safe.mean() >= 0.8 and np.mean(int8.argmax(1) == fp32.argmax(1)) >= 0.97
+
+
+def test_the_int8_twin_reads_the_latent_that_the_int8_graphs_actor_reads(int8_export):
+    """``fwcli train --int8-consistency`` teaches on the latent of ``export_int8_encoder``: the
+    actor on it must give the int8 policy graph's logits, and the twin encoder the fp32 latent."""
+    import torch
+
+    from fwcli.deploy.onnxrt import session
+    from fwcli.deploy.runtime import Int8TwinEncoder
+    from fwcli.methods.registry import make_method
+
+    _, actor, _, _, options = ex.policy_parts("dagger")
+    frames = valley_frames(8)
+    features = ex.random_features(len(frames), options, np.random.default_rng(4))
+    graph = session(int8_export / "policy-int8.onnx").run(None, {"depth": frames, "features": features})[0]
+    fp32 = make_method("dagger").encoder
+    twin = Int8TwinEncoder(fp32, int8_export / "encoder-int8.onnx")
+    latents, twins = [], []
+    for frame in frames[:, 0]:
+        latents.append(twin(frame))
+        twins.append(twin.twin)
+    latents, twins = np.stack(latents), np.stack(twins)
+    np.testing.assert_array_equal(latents, np.stack([fp32(f) for f in frames[:, 0]]))
+    assert np.sqrt(np.mean((twins - latents) ** 2)) > 1e-4  # the int8 path's own latent, not a copy
+    with torch.no_grad():
+        logits = actor(torch.cat([torch.from_numpy(twins), torch.from_numpy(features)], 1)).numpy()
+    np.testing.assert_allclose(logits, graph, atol=1e-4)
+
+
+class FlightRecorder:
+    """Flies a policy unchanged and keeps each decision's depth frame and state features."""
+
+    reads_depth, decision_period_s, stat_names = True, None, ()
+
+    def __init__(self, policy):
+        self.policy, self.depth, self.features = policy, [], []
+
+    def reset(self, mission, spec) -> None:
+        self.policy.reset(mission, spec)
+
+    def act(self, obs):
+        from fwcli.mdp import state_features
+
+        p = self.policy
+        self.depth.append(np.asarray(obs.depth, dtype=np.float32))
+        self.features.append(state_features(obs, p._previous, p.memory, p.geometry).astype(np.float32))
+        return p.act(obs)
+
+    def episode_stats(self) -> dict[str, float]:
+        return {}
+
+
+def test_the_int8_student_keeps_its_choices_on_recorded_flight_states(tmp_path):
+    """``dagger-int8`` (trained with the int8 term) flies one episode in a city and one over a
+    power line of training worlds, every decision recorded; its int8 graph, quantised as the export
+    ships it, must choose torch's action wherever torch's two best logits are further apart than
+    twice int8's largest error there (most of them), and at 97 % of all states (98.55 % of 2,067
+    such states in docs/deploy.md, where the default, an ensemble that ties, keeps 93.9 %)."""
+    from fwcli.deploy.onnxrt import session
+    from fwcli.evaluate.episode import run_episode
+    from fwcli.learning.worlds import make_world
+    from fwcli.methods.registry import make_method
+    from fwcli.simulation import Simulation, episode_spec
+
+    recorder = FlightRecorder(make_method("dagger-int8"))
+    for kind in ("city", "line-cruising"):
+        scene, mission = make_world(kind, 1)
+        run_episode(Simulation(scene, mission), recorder, episode_spec(mission, 0, 1), 1)
+    depth, features = np.stack(recorder.depth)[:, None], np.stack(recorder.features)
+    ex.export("dagger-int8", tmp_path, int8=True)
+    fp32, int8 = (session(tmp_path / g).run(None, {"depth": depth, "features": features})[0]
+                  for g in ("policy.onnx", "policy-int8.onnx"))
+    top2 = np.sort(fp32, axis=1)[:, -2:]
+    safe = top2[:, 1] - top2[:, 0] > 2 * np.abs(int8 - fp32).max()
+    assert len(depth) >= 50 and safe.mean() >= 0.7
+    assert np.array_equal(int8[safe].argmax(1), fp32[safe].argmax(1))
+    assert np.mean(int8.argmax(1) == fp32.argmax(1)) >= 0.97
 
 
 def test_runtime_onnx_flies_the_same_episodes_as_torch(cli, tmp_path, monkeypatch):

@@ -115,6 +115,8 @@ def test_bad_fine_tuning_options_are_one_line_errors(cli, tmp_path):
                        (("--method", "dagger", "--teacher", "dagger", "--label-aim", "10"),
                         "a --teacher's choice is the label itself"),
                        (("--method", "ipo", "--teacher", "dagger"), "--teacher applies to --method dagger only"),
+                       (("--method", "ppo", "--int8-consistency", "100"),
+                        "--int8-consistency applies to --method dagger only"),
                        (("--method", "dagger", "--teacher", "dagger", "--label-temperature", "2"),
                         "a --teacher's choice is the label itself"),
                        (("--method", "dagger", "--teacher", "ipo", "--memory"), "reads a state without it"),

@@ -194,14 +194,15 @@ class Aggregate:
         if (twins is None) != (self.twins is None):
             raise ValueError("int8 twins are given for every state of an aggregate that keeps them, or never")
         need = self.n + len(states)
-        names = ("states", "labels", "targets") + (("twins",) if twins is not None else ())
+        new = {"states": states, "labels": labels, "targets": targets, **({} if twins is None else {"twins": twins})}
         if need > len(self.states):
             size = max(need, 2 * len(self.states), 1024)
-            for name in names:
+            for name in new:
                 a = getattr(self, name)
-                setattr(self, name, np.concatenate([a[:self.n], np.zeros((size - self.n, *a.shape[1:]), dtype=a.dtype)]))
-        for name, new in zip(names, (states, labels, targets, twins), strict=False):
-            getattr(self, name)[self.n:need] = new
+                grown = np.zeros((size - self.n, *a.shape[1:]), dtype=a.dtype)
+                setattr(self, name, np.concatenate([a[:self.n], grown]))
+        for name, values in new.items():
+            getattr(self, name)[self.n:need] = values
         self.n = need
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -303,7 +304,8 @@ def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, in
     if twins and len(twins) != len(states):
         raise ValueError("some envs' info lacked the int8 latent")
     out = Rollouts(np.concatenate(states), np.concatenate(taught), np.concatenate(targets), np.concatenate(chosen),
-                   np.concatenate(twins) if twins else None, done_count, successes, expert_steps / max(steps, 1), float(np.mean(returns)) if returns else 0.0)
+                   np.concatenate(twins) if twins else None, done_count, successes, expert_steps / max(steps, 1),
+                   float(np.mean(returns)) if returns else 0.0)
     return out, obs, info
 
 
@@ -339,7 +341,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
         with np.load(data_path) as saved:  # written before the checkpoint: it may hold more
             n = int(state["samples"])
             targets = saved["targets"][:n] if "targets" in saved else None  # a run from before soft targets
-            data.add(saved["states"][:n], saved["labels"][:n], targets, saved["twins"][:n] if "twins" in saved else None)
+            twins = saved["twins"][:n] if "twins" in saved else None
+            data.add(saved["states"][:n], saved["labels"][:n], targets, twins)
         go_on_from(envs, state)
     run.resume("iteration", iteration)
     # A resumed run starts its envs' episodes afresh (their seeds move on with the iteration),
