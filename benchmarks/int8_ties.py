@@ -25,39 +25,10 @@ import torch
 from fwcli.deploy import export as ex
 from fwcli.deploy.onnxrt import session
 from fwcli.deploy.runtime import export_dir
-from fwcli.evaluate.episode import run_episode
-from fwcli.learning.worlds import make_world
-from fwcli.mdp import extra_features, policy_state
 from fwcli.methods.registry import make_method
-from fwcli.simulation import Simulation, episode_spec
 
 MARGINS = (0.001, 0.01, 0.05, 0.1)
 ACTIONS = ("straight", "+30", "-30", "+45", "-45", "+60", "-60", "keep")
-
-
-class Recorder:
-    """Flies ``policy`` unchanged and keeps each decision's (depth, features)."""
-
-    reads_depth = True
-    decision_period_s = None
-    stat_names = ()
-
-    def __init__(self, policy):
-        self.policy, self.depth, self.features = policy, [], []
-
-    def reset(self, mission, spec) -> None:
-        self.policy.reset(mission, spec)
-
-    def act(self, obs):
-        p = self.policy
-        latent = p.encoder(obs.depth)
-        state = policy_state(latent, obs, extra_features(obs, p._previous, p.memory, p.geometry))
-        self.depth.append(np.asarray(obs.depth, dtype=np.float32))
-        self.features.append(state[len(latent):].astype(np.float32))
-        return p.act(obs)
-
-    def episode_stats(self) -> dict[str, float]:
-        return {}
 
 
 def onnx_logits(path, depth: np.ndarray, features: np.ndarray) -> np.ndarray:
@@ -74,14 +45,8 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     options = {} if args.weights is None else {"weights": args.weights}
-    recorder = Recorder(make_method(args.method, options=options))
-    t0, outcomes = time.perf_counter(), Counter()
-    for kind in ("city", "line-cruising", "valley"):
-        scene, mission = make_world(kind, 1)
-        sim = Simulation(scene, mission)
-        for i in range(args.episodes):
-            outcomes[run_episode(sim, recorder, episode_spec(mission, i, 1), 1).row["outcome"]] += 1
-    depth, features = np.stack(recorder.depth)[:, None], np.stack(recorder.features)
+    t0 = time.perf_counter()
+    depth, features, outcomes = ex.recorded_states(make_method(args.method, options=options), episodes=args.episodes)
     print(f"{args.method}: {len(depth)} recorded states from {sum(outcomes.values())} episodes "
           f"({dict(outcomes)}), {time.perf_counter() - t0:.0f} s\n")
 

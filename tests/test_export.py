@@ -94,29 +94,6 @@ def test_the_int8_twin_reads_the_latent_that_the_int8_graphs_actor_reads(int8_ex
     np.testing.assert_allclose(logits, graph, atol=1e-4)
 
 
-class FlightRecorder:
-    """Flies a policy unchanged and keeps each decision's depth frame and state features."""
-
-    reads_depth, decision_period_s, stat_names = True, None, ()
-
-    def __init__(self, policy):
-        self.policy, self.depth, self.features = policy, [], []
-
-    def reset(self, mission, spec) -> None:
-        self.policy.reset(mission, spec)
-
-    def act(self, obs):
-        from fwcli.mdp import state_features
-
-        p = self.policy
-        self.depth.append(np.asarray(obs.depth, dtype=np.float32))
-        self.features.append(state_features(obs, p._previous, p.memory, p.geometry).astype(np.float32))
-        return p.act(obs)
-
-    def episode_stats(self) -> dict[str, float]:
-        return {}
-
-
 def test_the_int8_student_keeps_its_choices_on_recorded_flight_states(tmp_path):
     """``dagger-int8`` (trained with the int8 term) flies one episode in a city and one over a
     power line of training worlds, every decision recorded; its int8 graph, quantised as the export
@@ -124,16 +101,9 @@ def test_the_int8_student_keeps_its_choices_on_recorded_flight_states(tmp_path):
     twice int8's largest error there (most of them), and at 97 % of all states (98.55 % of 2,067
     such states in docs/deploy.md, where the default, an ensemble that ties, keeps 93.9 %)."""
     from fwcli.deploy.onnxrt import session
-    from fwcli.evaluate.episode import run_episode
-    from fwcli.learning.worlds import make_world
     from fwcli.methods.registry import make_method
-    from fwcli.simulation import Simulation, episode_spec
 
-    recorder = FlightRecorder(make_method("dagger-int8"))
-    for kind in ("city", "line-cruising"):
-        scene, mission = make_world(kind, 1)
-        run_episode(Simulation(scene, mission), recorder, episode_spec(mission, 0, 1), 1)
-    depth, features = np.stack(recorder.depth)[:, None], np.stack(recorder.features)
+    depth, features, _ = ex.recorded_states(make_method("dagger-int8"), ("city", "line-cruising"), episodes=1)
     ex.export("dagger-int8", tmp_path, int8=True)
     fp32, int8 = (session(tmp_path / g).run(None, {"depth": depth, "features": features})[0]
                   for g in ("policy.onnx", "policy-int8.onnx"))

@@ -212,6 +212,48 @@ def quantize(fp32: Path, int8: Path, options: dict, quantized: Callable[[str], b
                     activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8, nodes_to_exclude=keep)
 
 
+class _StateRecorder:
+    """Flies ``policy`` unchanged and keeps each decision's depth frame and state features."""
+
+    reads_depth, decision_period_s, stat_names = True, None, ()
+
+    def __init__(self, policy):
+        self.policy, self.depth, self.features = policy, [], []
+
+    def reset(self, mission, spec) -> None:
+        self.policy.reset(mission, spec)
+
+    def act(self, obs: Observation):
+        p = self.policy
+        self.depth.append(np.asarray(obs.depth, dtype=np.float32))
+        self.features.append(state_features(obs, p._previous, p.memory, p.geometry).astype(np.float32))
+        return p.act(obs)
+
+    def episode_stats(self) -> dict[str, float]:
+        return {}
+
+
+def recorded_states(policy, kinds: tuple[str, ...] = ("city", "line-cruising", "valley"),
+                    episodes: int = 6) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+    """The states a policy (a ``fwcli.methods.policy.PolicyMethod``) meets in flight: it flies
+    ``episodes`` episodes in the training world (generator seed 1) of each of ``kinds`` in torch,
+    and every decision's depth frame (N, 1, H, W) and state features (N, E) are kept, with how
+    the episodes ended."""
+    from collections import Counter
+
+    from fwcli.evaluate.episode import run_episode
+    from fwcli.learning.worlds import make_world
+    from fwcli.simulation import Simulation, episode_spec
+
+    recorder, outcomes = _StateRecorder(policy), Counter()
+    for kind in kinds:
+        scene, mission = make_world(kind, 1)
+        sim = Simulation(scene, mission)
+        for i in range(episodes):
+            outcomes[run_episode(sim, recorder, episode_spec(mission, i, 1), 1).row["outcome"]] += 1
+    return np.stack(recorder.depth)[:, None], np.stack(recorder.features), dict(outcomes)
+
+
 def check_frames(n: int) -> np.ndarray:
     """Frames of training worlds (seed 1): not the ones the int8 graph was calibrated on."""
     return world_frames(n, 1, sample_seed=2)
