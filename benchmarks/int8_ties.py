@@ -2,19 +2,21 @@
 
     python benchmarks/int8_ties.py --method dagger-ensemble --episodes 6
     python benchmarks/int8_ties.py --method dagger --weights runs/train/RUN/selected.pt
+    python benchmarks/int8_ties.py --method dagger-int8 --episodes 17 --world-seeds 2,3
 
-Flies the policy (torch) on training worlds (generator seed 1, the paper's three kinds,
-``--episodes`` each) and records every decision's depth frame and state features. On those
-recorded states it compares torch's action with: the exported fp32 and int8 graphs
-(onnxruntime), and torch's own actor in float16 and bfloat16 on torch's fp32 latent (the encoder
-untouched, so only the small actor's arithmetic is coarser). Then the share of states whose two
-best logits are within a margin, the agreement above each margin, and which action pairs the
-int8 graph swaps.
+Flies the policy (torch) on training worlds (generator seed 1, or those of ``--world-seeds``;
+the paper's three kinds, ``--episodes`` each) and records every decision's depth frame and state
+features. On those recorded states it compares torch's action with: the exported fp32 and int8
+graphs (onnxruntime; int8 in the policy's own stages, ``fwcli.deploy.export.int8_stages``), and
+torch's own actor in float16 and bfloat16 on torch's fp32 latent (the encoder untouched, so only
+the small actor's arithmetic is coarser). Then the share of states whose two best logits are
+within a margin, the agreement above each margin, and which action pairs the int8 graph swaps.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from collections import Counter
 from pathlib import Path
@@ -23,7 +25,6 @@ import numpy as np
 import torch
 
 from fwcli.deploy import export as ex
-from fwcli.deploy.onnxrt import session
 from fwcli.deploy.runtime import export_dir
 from fwcli.methods.registry import make_method
 
@@ -31,22 +32,18 @@ MARGINS = (0.001, 0.01, 0.05, 0.1)
 ACTIONS = ("straight", "+30", "-30", "+45", "-45", "+60", "-60", "keep")
 
 
-def onnx_logits(path, depth: np.ndarray, features: np.ndarray) -> np.ndarray:
-    s = session(path)
-    return np.concatenate([s.run(None, {"depth": depth[i:i + 128], "features": features[i:i + 128]})[0]
-                           for i in range(0, len(depth), 128)])
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--method", default="dagger-ensemble")
     ap.add_argument("--weights", default=None, help="a policy file of the method's instead of the shipped one")
     ap.add_argument("--episodes", type=int, default=6, help="episodes per world")
+    ap.add_argument("--world-seeds", default="1", help="training-world generator seeds to fly, e.g. 2,3")
     args = ap.parse_args()
     torch.set_num_threads(1)
     options = {} if args.weights is None else {"weights": args.weights}
     t0 = time.perf_counter()
-    depth, features, outcomes = ex.recorded_states(make_method(args.method, options=options), episodes=args.episodes)
+    depth, features, outcomes = ex.recorded_states(make_method(args.method, options=options), episodes=args.episodes,
+                                                 seeds=tuple(int(s) for s in args.world_seeds.split(",")))
     print(f"{args.method}: {len(depth)} recorded states from {sum(outcomes.values())} episodes "
           f"({dict(outcomes)}), {time.perf_counter() - t0:.0f} s\n")
 
@@ -60,9 +57,10 @@ def main() -> None:
                   for dtype in (torch.float16, torch.bfloat16)}
         actor.float()
     folder = export_dir(args.method, args.weights, int8=True)
-    int8 = onnx_logits(folder / "policy-int8.onnx", depth, features)
-    rows = {"onnxruntime fp32": onnx_logits(folder / "policy.onnx", depth, features),
-            "onnxruntime int8": int8,
+    int8 = ex.graph_logits(folder / "policy-int8.onnx", depth, features)
+    stages = ", ".join(map(str, json.loads((folder / "export.json").read_text())["int8"]["stages"]))
+    rows = {"onnxruntime fp32": ex.graph_logits(folder / "policy.onnx", depth, features),
+            f"onnxruntime int8 (encoder stages {stages})": int8,
             "torch actor in float16 (fp32 latent)": coarse[torch.float16],
             "torch actor in bfloat16 (fp32 latent)": coarse[torch.bfloat16]}
     action = reference.argmax(1)

@@ -94,24 +94,29 @@ def test_the_int8_twin_reads_the_latent_that_the_int8_graphs_actor_reads(int8_ex
     np.testing.assert_allclose(logits, graph, atol=1e-4)
 
 
-def test_the_int8_student_keeps_its_choices_on_recorded_flight_states(tmp_path):
-    """``dagger-int8`` (trained with the int8 term) flies one episode in a city and one over a
-    power line of training worlds, every decision recorded; its int8 graph, quantised as the export
-    ships it, must choose torch's action wherever torch's two best logits are further apart than
-    twice int8's largest error there (most of them), and at 97 % of all states (98.55 % of 2,067
-    such states in docs/deploy.md, where the default, an ensemble that ties, keeps 93.9 %)."""
-    from fwcli.deploy.onnxrt import session
+def test_the_int8_student_keeps_99_percent_of_its_choices_on_2000_recorded_flight_states(tmp_path):
+    """``dagger-int8`` (trained with the int8 term) flies 17 episodes in each of a city, a power
+    line and a valley of training worlds, every decision recorded (2,067 states); its int8 graph,
+    quantised as the export ships it, must choose torch's action wherever torch's two best logits
+    are further apart than twice int8's largest error there (most of them), and on 99 % of all
+    states (99.32 % in docs/deploy.md, where the default, an ensemble that ties, keeps 93.9 %).
+    The export quantises the stage the policy's manifest names, stage 2, and nothing else."""
+    import onnx
+
     from fwcli.methods.registry import make_method
 
-    depth, features, _ = ex.recorded_states(make_method("dagger-int8"), ("city", "line-cruising"), episodes=1)
-    ex.export("dagger-int8", tmp_path, int8=True)
-    fp32, int8 = (session(tmp_path / g).run(None, {"depth": depth, "features": features})[0]
-                  for g in ("policy.onnx", "policy-int8.onnx"))
+    depth, features, _ = ex.recorded_states(make_method("dagger-int8"), episodes=17)
+    assert ex.int8_stages("dagger-int8") == (2,) and ex.int8_stages("dagger") == ex.INT8_STAGES
+    manifest = ex.export("dagger-int8", tmp_path, int8=True)
+    assert manifest["int8"]["stages"] == [2]
+    quantized = [n.name for n in onnx.load(str(tmp_path / "policy-int8.onnx")).graph.node if n.op_type == "QLinearConv"]
+    assert quantized and all("/stages/stages.2/" in n for n in quantized)
+    fp32, int8 = (ex.graph_logits(tmp_path / g, depth, features) for g in ("policy.onnx", "policy-int8.onnx"))
     top2 = np.sort(fp32, axis=1)[:, -2:]
     safe = top2[:, 1] - top2[:, 0] > 2 * np.abs(int8 - fp32).max()
-    assert len(depth) >= 50 and safe.mean() >= 0.7
+    assert len(depth) >= 2000 and safe.mean() >= 0.7
     assert np.array_equal(int8[safe].argmax(1), fp32[safe].argmax(1))
-    assert np.mean(int8.argmax(1) == fp32.argmax(1)) >= 0.97
+    assert np.mean(int8.argmax(1) == fp32.argmax(1)) >= 0.99
 
 
 def test_runtime_onnx_flies_the_same_episodes_as_torch(cli, tmp_path, monkeypatch):
@@ -136,6 +141,12 @@ def test_what_cannot_export_is_refused_in_one_line(cli, tmp_path, monkeypatch):
     assert r.code == 2 and "--runtime must be one of torch, onnx, onnx-int8" in r.err
     r = cli("export", "--method", "dagger", "--format", "rknn", "--out", str(tmp_path / "w"), "--check", "0")
     assert r.code == 2 and "onnx only" in r.err and not (tmp_path / "w").exists()
+    for stages, message in (("5", "the encoder's stages are 0-3"), ("2;3", "comma-separated stage numbers")):
+        r = cli("export", "--method", "dagger", "--int8", "--int8-stages", stages, "--out", str(tmp_path / "s"))
+        assert r.code == 2 and message in r.err and len(r.err.strip().splitlines()) == 1
+        assert not (tmp_path / "s").exists()
+    r = cli("export", "--method", "dagger", "--int8-stages", "2", "--out", str(tmp_path / "s"))
+    assert r.code == 2 and "add --int8" in r.err
     r = cli("export", "--method", "dagger", "--format", "onnx", "--out", str(tmp_path / "ok"), "--check", "0")
     assert r.code == 0 and (tmp_path / "ok" / "policy.onnx").is_file(), r.err
     monkeypatch.setitem(sys.modules, "onnxruntime", None)

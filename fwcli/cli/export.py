@@ -15,6 +15,7 @@ def export(
     weights: Annotated[Path | None, typer.Option(help="A training run's policy file to export instead of the shipped one.", dir_okay=False)] = None,
     graph_format: Annotated[str, typer.Option("--format", help="The graph format: onnx (opset 17; the one there is today).")] = "onnx",
     int8: Annotated[bool, typer.Option(help="Also an int8 graph, onnxruntime's static quantisation calibrated on validation-world frames.")] = False,
+    int8_stages: Annotated[str | None, typer.Option(help="The encoder stages (0-3) the int8 graph quantises, comma-separated, e.g. 2 or 2,3 (default: the policy's own choice in its manifest, else 2,3); the rest stays fp32.")] = None,
     check: Annotated[int, typer.Option(help="Depth frames (of training worlds, x10 random states each) to check the graphs against torch on; 0: none.", min=0)] = 200,
     out: Annotated[Path | None, typer.Option(help="Directory for the graphs and export.json (default runs/export/METHOD).", file_okay=False)] = None,
 ) -> None:
@@ -30,14 +31,21 @@ def export(
     if graph_format != "onnx":
         raise UserError(f"--format {graph_format}: fwcli exports onnx only (RKNN, TensorRT and the like convert from it)")
 
+    try:
+        stages = None if int8_stages is None else tuple(int(s) for s in int8_stages.split(","))
+    except ValueError:
+        raise UserError(f"--int8-stages {int8_stages}: comma-separated stage numbers, e.g. 2,3") from None
+    if stages is not None and not int8:
+        raise UserError("--int8-stages shapes the int8 graph: add --int8")
     folder = out or Path("runs/export") / method
     weights_stem = None if weights is None else weights.with_suffix("")
     with err_console.status(f"exporting {method}") as status:
-        manifest = run_export(method, folder, int8, weights_stem, on_step=status.update)
+        manifest = run_export(method, folder, int8, weights_stem, on_step=status.update, stages=stages)
         if check:
             status.update(f"checking against torch on {check} frames of training worlds")
         result = parity(method, folder, check_frames(check), weights=weights_stem) if check else None
-    out_console.print(f"wrote {', '.join(manifest['graphs'])} and export.json in {folder}")
+    quantized = f" (int8: {manifest['int8']['quantized']})" if manifest["int8"] else ""
+    out_console.print(f"wrote {', '.join(manifest['graphs'])} and export.json in {folder}{quantized}")
     if result:
         line = f"against torch on {result['states']} states: fp32 max |logit diff| {result['fp32_max_abs_logit_diff']:.2e}, " \
                f"actions agree {100 * result['fp32_action_agreement']:.2f} %"

@@ -3,8 +3,9 @@
 Three graphs per policy, at a fixed opset: ``policy.onnx``, depth and the rest of the state to
 the 8 action logits in one graph (what flies); ``encoder.onnx``, depth to the latent; and
 ``actor.onnx``, the state (``fwcli.mdp.policy_state``) to the logits. ``policy-int8.onnx`` is
-onnxruntime's static quantisation of the first's last two encoder stages (``INT8_STAGES``),
-calibrated on depth frames from the validation worlds (seed 4), never the shipped scenes.
+onnxruntime's static quantisation of the first's later encoder stages (``INT8_STAGES``, or the
+ones the policy's manifest names in ``int8_stages``), calibrated on depth frames from the
+validation worlds (seed 4), never the shipped scenes.
 ``export.json`` says what goes in and out, with units, and which weights made them (their
 SHA-256).
 """
@@ -26,12 +27,13 @@ from fwcli.mdp import BANK_SCALE_RAD, D_MAX_M, Observation, extra_dim, feature_n
 
 OPSET = 17
 CALIBRATION_FRAMES = 150
-EXPORT_VERSION = 3
+EXPORT_VERSION = 4
 """Bumped when the graphs an export writes change (2: int8 in the last encoder stages only; 3: no
-full-size constant frames, one NaN pass), so that cached exports (``fwcli.deploy.runtime``) are
-written again."""
+full-size constant frames, one NaN pass; 4: a policy's own int8 stages), so that cached exports
+(``fwcli.deploy.runtime``) are written again."""
 INT8_STAGES = (2, 3)
-"""The encoder stages quantised to int8: the last two, at 1/16 and 1/32 of the frame."""
+"""The encoder stages quantised to int8 unless a policy names its own: the last two, at 1/16 and
+1/32 of the frame."""
 
 
 class PolicyGraph(nn.Module):
@@ -65,13 +67,34 @@ def policy_parts(name: str, weights: Path | None = None):
             {"memory": method.memory, "geometry": method.geometry})
 
 
+def int8_stages(name: str, weights: Path | None = None) -> tuple[int, ...]:
+    """The encoder stages policy ``name``'s int8 graph quantises: those its manifest names in
+    ``int8_stages`` (chosen on its own flight states, docs/deploy.md), else ``INT8_STAGES``."""
+    from fwcli.methods.policy import POLICY_DIR
+    from fwcli.perception.weights import beside
+
+    manifest = beside(weights or POLICY_DIR / name, ".json")
+    chosen = json.loads(manifest.read_text()).get("int8_stages") if manifest.is_file() else None
+    return tuple(chosen) if chosen else INT8_STAGES
+
+
+def check_stages(stages: tuple[int, ...], encoder: nn.Module) -> tuple[int, ...]:
+    n = len(encoder.stages)
+    if not stages or any(not 0 <= s < n for s in stages):
+        raise UserError(f"--int8-stages {','.join(map(str, stages))}: the encoder's stages are 0-{n - 1}; "
+                        "name some of them")
+    return tuple(sorted(set(stages)))
+
+
 def export(name: str, out: Path, int8: bool = False, weights: Path | None = None,
-           on_step=lambda _: None) -> dict:
-    """Write the graphs and export.json for policy ``name`` into ``out``; returns the manifest."""
+           on_step=lambda _: None, stages: tuple[int, ...] | None = None) -> dict:
+    """Write the graphs and export.json for policy ``name`` into ``out``; returns the manifest.
+    ``stages``: the encoder stages of the int8 graph (default: ``int8_stages``)."""
     onnx_libs()  # not installed: the install hint, before any work
     from fwcli.provenance import provenance
 
     encoder, actor, policy, encoder_manifest, options = policy_parts(name, weights)
+    stages = check_stages(stages or int8_stages(name, weights), encoder)
     encoder, actor = encoder.eval(), actor.eval()
     cfg = encoder.config
     h = w = cfg.image_px
@@ -88,7 +111,8 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
         write_graph(module, args, inputs, "latent" if file == "encoder.onnx" else "logits", out / file)
     if int8:
         on_step("calibrating int8 on validation-world frames")
-        quantize(out / "policy.onnx", out / "policy-int8.onnx", options)
+        quantize(out / "policy.onnx", out / "policy-int8.onnx", options,
+                 lambda node: in_int8_stages(node, stages))
     manifest = {
         **provenance(),
         "method": name, "opset": OPSET, "export_version": EXPORT_VERSION,
@@ -106,7 +130,8 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
                    "encoder_weights_sha256": encoder_manifest["weights_sha256"]},
         "int8": {"calibration": f"{CALIBRATION_FRAMES} depth frames of the validation worlds (seed 4)",
                  "format": "operator format, per-tensor int8 weights, uint8 activations",
-                 "quantized": f"encoder stages {', '.join(map(str, INT8_STAGES))}; the rest fp32"} if int8 else None,
+                 "stages": list(stages), "quantized": f"encoder stages {', '.join(map(str, stages))}; the rest fp32"}
+        if int8 else None,
     }
     (out / "export.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest
@@ -174,10 +199,10 @@ def random_features(n: int, options: dict, rng: np.random.Generator) -> np.ndarr
     return np.array(rows, dtype=np.float32).reshape(n, 2 + extra_dim(**options))
 
 
-def in_int8_stages(node: str) -> bool:
-    """Whether graph node ``node`` is in ``INT8_STAGES``, in the policy graph (under ``/encoder``)
-    or in the encoder's own."""
-    return any(f"/stages/stages.{s}/" in node for s in INT8_STAGES)
+def in_int8_stages(node: str, stages: tuple[int, ...] = INT8_STAGES) -> bool:
+    """Whether graph node ``node`` is in encoder stages ``stages``, in the policy graph (under
+    ``/encoder``) or in the encoder's own."""
+    return any(f"/stages/stages.{s}/" in node for s in stages)
 
 
 def quantize(fp32: Path, int8: Path, options: dict, quantized: Callable[[str], bool] = in_int8_stages,
@@ -234,24 +259,42 @@ class _StateRecorder:
 
 
 def recorded_states(policy, kinds: tuple[str, ...] = ("city", "line-cruising", "valley"),
-                    episodes: int = 6) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+                    episodes: int = 6, seeds: tuple[int, ...] = (1,)) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
     """The states a policy (a ``fwcli.methods.policy.PolicyMethod``) meets in flight: it flies
-    ``episodes`` episodes in the training world (generator seed 1) of each of ``kinds`` in torch,
-    and every decision's depth frame (N, 1, H, W) and state features (N, E) are kept, with how
-    the episodes ended."""
+    ``episodes`` episodes in the training world (of each generator seed of ``seeds``) of each of
+    ``kinds`` in torch, and every decision's depth frame (N, 1, H, W) and state features (N, E)
+    are kept, with how the episodes ended."""
     from collections import Counter
 
     from fwcli.evaluate.episode import run_episode
-    from fwcli.learning.worlds import make_world
+    from fwcli.learning.worlds import make_world, partition
     from fwcli.simulation import Simulation, episode_spec
 
     recorder, outcomes = _StateRecorder(policy), Counter()
-    for kind in kinds:
-        scene, mission = make_world(kind, 1)
-        sim = Simulation(scene, mission)
-        for i in range(episodes):
-            outcomes[run_episode(sim, recorder, episode_spec(mission, i, 1), 1).row["outcome"]] += 1
+    for seed in seeds:
+        if partition(seed) != "training":
+            raise UserError(f"world seed {seed}: states are recorded in training worlds, not {partition(seed)} ones")
+        for kind in kinds:
+            scene, mission = make_world(kind, seed)
+            sim = Simulation(scene, mission)
+            for i in range(episodes):
+                outcomes[run_episode(sim, recorder, episode_spec(mission, i, seed), seed).row["outcome"]] += 1
     return np.stack(recorder.depth)[:, None], np.stack(recorder.features), dict(outcomes)
+
+
+def torch_logits(encoder: nn.Module, actor: nn.Module, depth: np.ndarray, features: np.ndarray) -> np.ndarray:
+    """Torch's (N, 8) logits on (N, 1, H, W) depth frames and (N, E) state features."""
+    with torch.no_grad():
+        latent = torch.cat([encoder.eval()(torch.from_numpy(np.nan_to_num(depth[i:i + 32], nan=0.0)))
+                            for i in range(0, len(depth), 32)])
+        return actor.eval()(torch.cat([latent, torch.from_numpy(features)], dim=1)).numpy()
+
+
+def graph_logits(graph: Path, depth: np.ndarray, features: np.ndarray) -> np.ndarray:
+    """A policy graph's (N, 8) logits on onnxruntime, in batches."""
+    s = session(graph)
+    return np.concatenate([s.run(None, {"depth": depth[i:i + 256], "features": features[i:i + 256]})[0]
+                           for i in range(0, len(depth), 256)])
 
 
 def check_frames(n: int) -> np.ndarray:
@@ -277,9 +320,7 @@ def parity(name: str, folder: Path, frames: np.ndarray, per_frame: int = 10, wei
     for file in ("policy.onnx", "policy-int8.onnx"):
         if not (folder / file).is_file():
             continue
-        s = session(folder / file)
-        logits = np.concatenate([s.run(None, {"depth": frames[i:i + 256], "features": features[i:i + 256]})[0]
-                                 for i in range(0, len(frames), 256)])
+        logits = graph_logits(folder / file, frames, features)
         key = "int8" if "int8" in file else "fp32"
         out[f"{key}_max_abs_logit_diff"] = float(np.abs(logits - reference).max())
         out[f"{key}_action_agreement"] = float(np.mean(logits.argmax(1) == reference.argmax(1)))

@@ -75,22 +75,26 @@ def check_runtime(runtime: str) -> None:
 
 def export_dir(name: str, weights: str | None, int8: bool, on_step=lambda _: None) -> Path:
     """The folder of the policy's exported graphs, exporting them first when they are missing."""
-    from fwcli.deploy.export import export, policy_parts
+    from fwcli.deploy.export import export, int8_stages, policy_parts
 
-    _, _, provenance, encoder_manifest, _ = policy_parts(name, None if weights is None else Path(weights))
+    stem = None if weights is None else Path(weights)
+    _, _, provenance, encoder_manifest, _ = policy_parts(name, stem)
     # Keyed by both weights: one actor over another encoder is another graph.
     folder = EXPORT_ROOT / f"{name}-{provenance['weights_sha256'][:8]}-{encoder_manifest['weights_sha256'][:8]}"
     need = "policy-int8.onnx" if int8 else "policy.onnx"
-    if not (folder / need).is_file() or not _current(folder / "export.json"):
-        export(name, folder, int8=int8 or (folder / "policy-int8.onnx").is_file(),
-               weights=None if weights is None else Path(weights), on_step=on_step)
+    if not (folder / need).is_file() or not _current(folder / "export.json", int8_stages(name, stem)):
+        export(name, folder, int8=int8 or (folder / "policy-int8.onnx").is_file(), weights=stem, on_step=on_step)
     return folder.resolve()
 
 
-def _current(manifest: Path) -> bool:
+def _current(manifest: Path, stages: tuple[int, ...]) -> bool:
+    """Whether the cached export is of this version, and its int8 graph (if any) of ``stages``."""
     from fwcli.deploy.export import EXPORT_VERSION
 
-    return manifest.is_file() and json.loads(manifest.read_text()).get("export_version") == EXPORT_VERSION
+    if not manifest.is_file():
+        return False
+    m = json.loads(manifest.read_text())
+    return m.get("export_version") == EXPORT_VERSION and (m["int8"] is None or tuple(m["int8"]["stages"]) == stages)
 
 
 def onnx_method(name: str, weights: str | None, int8: bool) -> OnnxPolicy:
