@@ -2,7 +2,7 @@
 
     python benchmarks/int8_ties.py --method dagger-ensemble --episodes 6
     python benchmarks/int8_ties.py --method dagger --weights runs/train/RUN/selected.pt
-    python benchmarks/int8_ties.py --method dagger-int8 --episodes 17 --world-seeds 2,3
+    python benchmarks/int8_ties.py --method dagger-int8 --episodes 17 --world-seeds 2,3 [--int8-stages 2,3]
 
 Flies the policy (torch) on training worlds (generator seed 1, or those of ``--world-seeds``;
 the paper's three kinds, ``--episodes`` each) and records every decision's depth frame and state
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 import time
 from collections import Counter
 from pathlib import Path
@@ -38,6 +39,7 @@ def main() -> None:
     ap.add_argument("--weights", default=None, help="a policy file of the method's instead of the shipped one")
     ap.add_argument("--episodes", type=int, default=6, help="episodes per world")
     ap.add_argument("--world-seeds", default="1", help="training-world generator seeds to fly, e.g. 2,3")
+    ap.add_argument("--int8-stages", default=None, help="the encoder stages of the int8 graph (default: the policy's)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     options = {} if args.weights is None else {"weights": args.weights}
@@ -56,10 +58,17 @@ def main() -> None:
         coarse = {dtype: actor.to(dtype)(state.to(dtype)).float().numpy()
                   for dtype in (torch.float16, torch.bfloat16)}
         actor.float()
-    folder = export_dir(args.method, args.weights, int8=True)
-    int8 = ex.graph_logits(folder / "policy-int8.onnx", depth, features)
-    stages = ", ".join(map(str, json.loads((folder / "export.json").read_text())["int8"]["stages"]))
-    rows = {"onnxruntime fp32": ex.graph_logits(folder / "policy.onnx", depth, features),
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.int8_stages is None:
+            folder = export_dir(args.method, args.weights, int8=True)
+        else:  # other stages than the policy's own: an export of their own, not the cached one
+            folder = Path(tmp)
+            ex.export(args.method, folder, int8=True, weights=None if args.weights is None else Path(args.weights),
+                      stages=tuple(int(s) for s in args.int8_stages.split(",")))
+        int8 = ex.graph_logits(folder / "policy-int8.onnx", depth, features)
+        fp32 = ex.graph_logits(folder / "policy.onnx", depth, features)
+        stages = ", ".join(map(str, json.loads((folder / "export.json").read_text())["int8"]["stages"]))
+    rows = {"onnxruntime fp32": fp32,
             f"onnxruntime int8 (encoder stages {stages})": int8,
             "torch actor in float16 (fp32 latent)": coarse[torch.float16],
             "torch actor in bfloat16 (fp32 latent)": coarse[torch.bfloat16]}

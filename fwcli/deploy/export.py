@@ -73,7 +73,10 @@ def int8_stages(name: str, weights: Path | None = None) -> tuple[int, ...]:
     from fwcli.methods.policy import POLICY_DIR
     from fwcli.perception.weights import beside
 
-    manifest = beside(weights or POLICY_DIR / name, ".json")
+    stem = POLICY_DIR / name if weights is None else weights
+    if stem.suffix in (".pt", ".json"):  # the policy file, not its stem
+        stem = stem.with_suffix("")
+    manifest = beside(stem, ".json")
     chosen = json.loads(manifest.read_text()).get("int8_stages") if manifest.is_file() else None
     return tuple(chosen) if chosen else INT8_STAGES
 
