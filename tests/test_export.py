@@ -119,6 +119,19 @@ def test_the_int8_student_keeps_99_percent_of_its_choices_on_2000_recorded_fligh
     assert np.mean(int8.argmax(1) == fp32.argmax(1)) >= 0.99
 
 
+def test_a_cached_export_of_other_int8_stages_is_written_again(tmp_path):
+    """``--runtime onnx-int8`` flies the policy's own stages: a cached export of other stages (or
+    of an older version) is stale; one without an int8 graph is current for fp32."""
+    from fwcli.deploy.runtime import _current
+
+    manifest = tmp_path / "export.json"
+    cases = (({"int8": {"stages": [2, 3]}}, (2,), False), ({"int8": {"stages": [2]}}, (2,), True),
+             ({"int8": None}, (2,), True), ({"int8": None, "export_version": 3}, (2, 3), False))
+    for written, stages, current in cases:
+        manifest.write_text(json.dumps({"export_version": ex.EXPORT_VERSION, **written}))
+        assert _current(manifest, stages) is current, written
+
+
 def test_runtime_onnx_flies_the_same_episodes_as_torch(cli, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # the graphs are exported into ./runs/onnx
     for runtime in ("torch", "onnx"):

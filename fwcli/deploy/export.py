@@ -82,6 +82,7 @@ def int8_stages(name: str, weights: Path | None = None) -> tuple[int, ...]:
 
 
 def check_stages(stages: tuple[int, ...], encoder: nn.Module) -> tuple[int, ...]:
+    """``stages`` sorted, or a one-line error if they are not stages of ``encoder``."""
     n = len(encoder.stages)
     if not stages or any(not 0 <= s < n for s in stages):
         raise UserError(f"--int8-stages {','.join(map(str, stages))}: the encoder's stages are 0-{n - 1}; "
