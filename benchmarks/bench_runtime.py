@@ -11,7 +11,9 @@ decision through ``fwcli serve``'s protocol over loopback, on onnxruntime fp32: 
 in this process (the two share one interpreter's lock), and ``fwcli serve`` as a process of its
 own, as the edge board is. Both share this machine's cores, as a simulator and a board beside
 it would not. "of which link" is each process round trip less the server's own time to decide
-(the answer's ``decide_ms``): what ZeroMQ, msgpack and loopback add.
+(the answer's ``decide_ms``): what ZeroMQ, msgpack and loopback add. "bare ZeroMQ echo" sends the
+same bytes to a process that only answers two bytes: the floor of any protocol over this
+loopback, between decisions as far apart (on a virtual machine, mostly waking an idle process).
 """
 
 from __future__ import annotations
@@ -57,8 +59,9 @@ def main() -> None:
     features = random_features(args.frames, options, rng)
     remote = _remote(runs["onnx fp32"], 2 + extra_dim(**options))
     server, remote_process = _server_process(args.method, args.weights)
+    echo, echo_process = _echo_process()
     times: dict[str, list[float]] = {"torch eager": [], **{k: [] for k in runs}, "loopback, thread": [],
-                                     "loopback, process": [], "  of which link": []}
+                                     "loopback, process": [], "  of which link": [], "bare ZeroMQ echo": []}
     for i, depth in enumerate(frames):
         f = features[i:i + 1]
         t0 = time.perf_counter()
@@ -75,7 +78,11 @@ def main() -> None:
             times[name].append(time.perf_counter() - t0)
         # What the link and the protocol add: the round trip less the server's own decision.
         times["  of which link"].append(times["loopback, process"][-1] - 1e-3 * reply["decide_ms"])
+        t0 = time.perf_counter()
+        echo(depth[0, 0], f[0])
+        times["bare ZeroMQ echo"].append(time.perf_counter() - t0)
     server.terminate()
+    echo_process.terminate()
     base = np.median(times["torch eager"])
     print(f"{args.method}: one decision (depth -> action), 1 thread, {args.frames} Valley frames")
     for name, t in times.items():
@@ -129,18 +136,55 @@ def _server_process(method: str, weights: str | None):
     return server, _asker(endpoint)
 
 
+ECHO = """
+import sys, zmq
+s = zmq.Context().socket(zmq.REP)
+s.bind(sys.argv[1])
+while True:
+    s.recv()
+    s.send(b"ok")
+"""
+
+
+def _echo_process():
+    """A process that answers every message with two bytes, and a function sending it a decision's
+    request (the bytes ``fwcli serve`` would get)."""
+    import subprocess
+    import sys
+
+    import zmq
+
+    endpoint = _free_endpoint()
+    process = subprocess.Popen([sys.executable, "-c", ECHO, endpoint])
+    client = zmq.Context.instance().socket(zmq.REQ)
+    client.connect(endpoint)  # ZeroMQ queues the first request until the echo has bound
+
+    def ask(depth, features):
+        client.send(_request(depth, features))
+        return client.recv()
+
+    return ask, process
+
+
+def _request(depth: np.ndarray, features: np.ndarray) -> bytes:
+    """One decision's request as ``fwcli serve`` reads it."""
+    import msgpack
+
+    from fwcli.deploy.serve import VERSION
+
+    return msgpack.packb({"v": VERSION, "depth": depth.astype("<f4").tobytes(), "shape": list(depth.shape),
+                          "features": [float(v) for v in features]})
+
+
 def _asker(endpoint: str):
     import msgpack
     import zmq
-
-    from fwcli.deploy.serve import VERSION
 
     client = zmq.Context.instance().socket(zmq.REQ)
     client.connect(endpoint)
 
     def ask(depth, features):
-        client.send(msgpack.packb({"v": VERSION, "depth": depth.astype("<f4").tobytes(), "shape": list(depth.shape),
-                                   "features": [float(v) for v in features]}))
+        client.send(_request(depth, features))
         return msgpack.unpackb(client.recv(), raw=False)
 
     return ask
