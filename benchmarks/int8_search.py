@@ -58,9 +58,8 @@ def main() -> None:
     frames = np.concatenate([ex.world_frames(args.frames // len(seeds), s, sample_seed=2) for s in seeds])
     head = f"| quantised | int8 largest logit difference | actions equal to torch's ({len(frames) * 10} states) |"
     if args.flight_episodes:
-        depth, features, _ = ex.recorded_states(make_method(args.method, options={} if weights is None else
-                                                            {"weights": args.weights}),
-                                                episodes=args.flight_episodes, seeds=seeds)
+        policy = make_method(args.method, options={} if weights is None else {"weights": args.weights})
+        depth, features, _ = ex.recorded_states(policy, episodes=args.flight_episodes, seeds=seeds)
         reference = ex.torch_logits(encoder, actor, depth, features).argmax(1)
         head += f" actions equal on {len(depth)} flight states |"
     print(head)
