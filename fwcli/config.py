@@ -148,6 +148,9 @@ AIRSPEED_RANGE_MPS = (12.0, 32.0)
 """The X8's envelope in our model: it stalls below 12 m/s; above ~32 m/s Gryte's thrust law
 cannot hold level flight. Flight plans, missions and the aircraft all check against this."""
 
+GUIDANCE_PERIOD_MS = 50.0
+"""The autopilot's guidance period (20 Hz): a decision latency is flown in whole periods of it."""
+
 
 @dataclass(frozen=True)
 class FlightPlan:

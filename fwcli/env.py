@@ -20,6 +20,7 @@ from gymnasium import spaces
 from fwcli import ENV_ID  # noqa: F401  (registered on import of fwcli)
 from fwcli.mdp import (
     D_MAX_M,
+    KEEP_WAYPOINT,
     MAX_DISTANCE_FEATURE,
     N_ACTIONS,
     EpisodeSpec,
@@ -93,6 +94,7 @@ class FixedWingAvoidEnv(gym.Env):
         learned methods' state, ``fwcli.mdp.policy_state`` (K + 2,), instead of the depth dict
     memory : with an encoder, append ``fwcli.mdp.memory_features`` (bank, previous action)
     geometry : with an encoder, append ``fwcli.mdp.geometry_features`` (the target in turn radii)
+    wind : with an encoder, append ``fwcli.mdp.wind_features`` (the wind estimate, course frame)
     labels : put the privileged expert's action for every observation in ``info["expert_action"]``
         (DAgger's labels; -1 after the episode's end) and its per-action costs in
         ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end), with how far each
@@ -104,6 +106,9 @@ class FixedWingAvoidEnv(gym.Env):
 
     worlds_drawn: int | None = None
     """A stream's position (``StreamEnv``); None: the env flies fixed worlds."""
+
+    latency_s: float = 0.0
+    """How long after its frame each action is flown (``StreamEnv`` draws it per world)."""
 
     metadata = {"render_modes": []}
 
@@ -118,10 +123,11 @@ class FixedWingAvoidEnv(gym.Env):
         memory: bool = False,
         labels: bool = False,
         geometry: bool = False,
+        wind: bool = False,
     ):
         super().__init__()
-        if (memory or geometry) and encoder is None:
-            raise ValueError("memory and geometry features extend the encoder's state: pass an encoder")
+        if (memory or geometry or wind) and encoder is None:
+            raise ValueError("memory, geometry and wind features extend the encoder's state: pass an encoder")
         the_scene = scene if isinstance(scene, Scene) else load_scene(scene)
         if isinstance(mission, Mission):
             the_mission = mission
@@ -138,10 +144,12 @@ class FixedWingAvoidEnv(gym.Env):
             self.observation_space = spaces.Dict({"depth": image, "target": target_space})
         else:
             # The learned methods' state, as one vector (fwcli.mdp.policy_state).
-            self.observation_space = spaces.Box(*state_bounds(encoder.latent_dim, memory, geometry), dtype=np.float32)
+            bounds = state_bounds(encoder.latent_dim, memory, geometry, wind)
+            self.observation_space = spaces.Box(*bounds, dtype=np.float32)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.memory = memory
         self.geometry = geometry
+        self.wind = wind
         self._previous: int | None = None
         self._expert = None
         if labels:
@@ -157,7 +165,7 @@ class FixedWingAvoidEnv(gym.Env):
         if self.encoder is None:
             # Pixels without an estimate (NaN, from the noisy source) read 0.
             return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target_features(obs)}
-        extra = extra_features(obs, self._previous, self.memory, self.geometry)
+        extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
         return policy_state(self.encoder(obs.depth), obs, extra)
 
     def _distance(self, obs: Observation) -> float:
@@ -192,9 +200,14 @@ class FixedWingAvoidEnv(gym.Env):
             raise ValueError(f"action must be in 0..{N_ACTIONS - 1}, got {action}")
         c = self.reward_config
         before = self._obs
+        # With a latency, the UAV flies on under the last command (at first, on its course) meanwhile.
+        flown = self._waypoint or action_to_waypoint(KEEP_WAYPOINT, before, None, 1e4)
         self._waypoint = action_to_waypoint(action, before, self._waypoint, self.mission.waypoint_distance_m)
         self._previous = action
-        outcome = self.sim.advance(self.mission.decision_period_s, self._waypoint)
+        late = min(self.latency_s, self.mission.decision_period_s)
+        outcome = self.sim.advance(late, flown) if late > 0 else None
+        if outcome is None and self.mission.decision_period_s - late > 1e-9:
+            outcome = self.sim.advance(self.mission.decision_period_s - late, self._waypoint)
         self._decisions += 1
         obs = self._obs = self.sim.observe() if outcome != "sim_error" else before
         ox, oy = self._origin
@@ -240,11 +253,11 @@ class MultiWorldEnv(FixedWingAvoidEnv):
 
     def __init__(self, worlds, reward: RewardConfig = RewardConfig(), camera: CameraConfig = CameraConfig(),
                  encoder=None, depth_source: str = "oracle", memory: bool = False, labels: bool = False,
-                 geometry: bool = False):
+                 geometry: bool = False, wind: bool = False):
         if not worlds:
             raise ValueError("MultiWorldEnv needs at least one (scene, mission)")
         scene, mission = worlds[0]
-        super().__init__(scene, mission, reward, camera, encoder, depth_source, memory, labels, geometry)
+        super().__init__(scene, mission, reward, camera, encoder, depth_source, memory, labels, geometry, wind)
         self._sims = [self.sim] + [Simulation(s, m, camera, depth_source=depth_source) for s, m in worlds[1:]]
         self._missions = [mission] + [m for _, m in worlds[1:]]
 
@@ -271,7 +284,7 @@ class StreamEnv(FixedWingAvoidEnv):
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
                  memory: bool = False, labels: bool = False, air=None, geometry: bool = False,
                  altitudes: str = "uniform", near_starts: float = 0.0,
-                 near_kinds: tuple[str, ...] | None = None):
+                 near_kinds: tuple[str, ...] | None = None, wind: bool = False):
         from fwcli.learning.worlds import WorldStream
         from fwcli.world.stream import BASE_KINDS, CALM
 
@@ -286,7 +299,7 @@ class StreamEnv(FixedWingAvoidEnv):
                                   air=air or CALM, altitudes=altitudes)
         self.world, sim = next(self.worlds)
         super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels,
-                         geometry)
+                         geometry, wind)
         self.sim = sim  # the stream's, already set up (the one super() built is dropped)
         self.worlds.expert = self._expert  # checks the next worlds with the labeller's cached maps
         self.episodes_per_world = episodes_per_world
@@ -316,6 +329,7 @@ class StreamEnv(FixedWingAvoidEnv):
             self.mission = self.world.mission
             self._on_world = 0
         self._on_world += 1
+        self.latency_s = float(self.world.params.get("latency_ms", 0.0)) / 1e3
         options = dict(options or {})
         options.setdefault("episode", int(self.np_random.integers(2**31)))
         # Drawn only when asked for, so a stream without near starts flies the episodes it flew before.

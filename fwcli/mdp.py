@@ -72,6 +72,8 @@ class Observation:
     airspeed_mps: float
     target_xy: tuple[float, float]
     goal_radius_m: float
+    ground_speed_mps: float | None = None
+    """Speed over the ground (GPS); None: an observation made without it, taken as the airspeed."""
 
     @property
     def distance_m(self) -> float:
@@ -152,41 +154,68 @@ def geometry_features(obs: Observation) -> np.ndarray:
     return np.array([min(max(x, -c), c), min(max(y, -c), c), min(e_left, 4.0), min(e_right, 4.0)], dtype=np.float32)
 
 
-def extra_features(obs: Observation, previous_action: int | None, memory: bool, geometry: bool) -> np.ndarray | None:
+WIND_DIM = 2
+"""Length of ``wind_features``."""
+WIND_SCALE_MPS = 10.0
+WIND_CLIP = 2.0
+
+
+def wind_features(obs: Observation) -> np.ndarray:
+    """(2,) float32: the wind in the course frame, [along the course (a tailwind positive),
+    from the right to the left], in units of 10 m/s (clipped to +-2): the ground velocity (GPS)
+    less the air velocity (airspeed along the heading), the estimate an autopilot has without
+    a wind vane. A crosswind turns the camera, which looks along the heading, off the course
+    the actions turn from; one depth frame cannot say by how much or which way."""
+    crab = obs.heading_rad - obs.course_rad
+    ground = obs.airspeed_mps if obs.ground_speed_mps is None else obs.ground_speed_mps
+    along = ground - obs.airspeed_mps * math.cos(crab)
+    left = -obs.airspeed_mps * math.sin(crab)
+    c = WIND_CLIP
+    return np.array([min(max(along / WIND_SCALE_MPS, -c), c), min(max(left / WIND_SCALE_MPS, -c), c)],
+                    dtype=np.float32)
+
+
+def extra_features(obs: Observation, previous_action: int | None, memory: bool, geometry: bool,
+                   wind: bool = False) -> np.ndarray | None:
     """What the state options add after the target features: ``memory_features``, then
-    ``geometry_features``; None with neither."""
-    parts = ([memory_features(obs.bank_rad, previous_action)] if memory else []) + (
-        [geometry_features(obs)] if geometry else [])
+    ``geometry_features``, then ``wind_features``; None with none of them."""
+    parts = (([memory_features(obs.bank_rad, previous_action)] if memory else [])
+             + ([geometry_features(obs)] if geometry else []) + ([wind_features(obs)] if wind else []))
     return np.concatenate(parts) if parts else None
 
 
-def extra_dim(memory: bool, geometry: bool) -> int:
-    return MEMORY_DIM * memory + GEOMETRY_DIM * geometry
+def extra_dim(memory: bool, geometry: bool, wind: bool = False) -> int:
+    return MEMORY_DIM * memory + GEOMETRY_DIM * geometry + WIND_DIM * wind
 
 
-def state_features(obs: Observation, previous_action: int | None, memory: bool, geometry: bool) -> np.ndarray:
+def state_features(obs: Observation, previous_action: int | None, memory: bool, geometry: bool,
+                   wind: bool = False) -> np.ndarray:
     """Everything of ``policy_state`` but the latent: the target features and the options' ones
     (what an exported graph or a policy server takes beside the depth frame)."""
-    extra = extra_features(obs, previous_action, memory, geometry)
+    extra = extra_features(obs, previous_action, memory, geometry, wind)
     return target_features(obs) if extra is None else np.concatenate([target_features(obs), extra])
 
 
-def feature_names(memory: bool, geometry: bool) -> list[str]:
+def feature_names(memory: bool, geometry: bool, wind: bool = False) -> list[str]:
     """``state_features``' entries, in order, with their units (for export manifests)."""
     return (["d / 1300 m (capped at 4)", "bearing of the target / pi (CCW positive)"]
             + (["bank / 45 deg (clipped to +-2)", "one-hot of the previous action (8; all 0 at the start)"]
                if memory else [])
             + (["target ahead / R (R = 109 m; clipped to +-8)", "target to the left / R (clipped to +-8)",
                 "distance from the left turn circle's centre / R - 1 (capped at 4)",
-                "distance from the right turn circle's centre / R - 1 (capped at 4)"] if geometry else []))
+                "distance from the right turn circle's centre / R - 1 (capped at 4)"] if geometry else [])
+            + (["wind along the course / 10 m/s (tailwind positive; clipped to +-2)",
+                "wind to the left of the course / 10 m/s (clipped to +-2)"] if wind else []))
 
 
-def state_bounds(latent_dim: int, memory: bool = False, geometry: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def state_bounds(latent_dim: int, memory: bool = False, geometry: bool = False,
+                 wind: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of ``policy_state`` (unbounded latent, bounded target features),
-    with ``memory_features`` after it when ``memory`` and ``geometry_features`` when ``geometry``."""
-    c = GEOMETRY_CLIP
+    with ``memory_features`` after it when ``memory``, ``geometry_features`` when ``geometry``
+    and ``wind_features`` when ``wind``."""
+    c, w = GEOMETRY_CLIP, WIND_CLIP
     lo = ([np.full(latent_dim, -np.inf), [0.0, -1.0]] + ([[-2.0], np.zeros(N_ACTIONS)] if memory else [])
-          + ([[-c, -c, -1.0, -1.0]] if geometry else []))
+          + ([[-c, -c, -1.0, -1.0]] if geometry else []) + ([[-w, -w]] if wind else []))
     hi = ([np.full(latent_dim, np.inf), [MAX_DISTANCE_FEATURE, 1.0]] + ([[2.0], np.ones(N_ACTIONS)] if memory else [])
-          + ([[c, c, 4.0, 4.0]] if geometry else []))
+          + ([[c, c, 4.0, 4.0]] if geometry else []) + ([[w, w]] if wind else []))
     return np.concatenate(lo).astype(np.float32), np.concatenate(hi).astype(np.float32)

@@ -149,7 +149,7 @@ class Simulation:
             depth=depth, t_s=s.t_s, position=s.position, course_rad=s.course_rad,
             heading_rad=s.heading_rad, bank_rad=s.roll_rad,
             pitch_rad=s.pitch_rad, airspeed_mps=s.airspeed_mps, target_xy=self.spec.target_xy,
-            goal_radius_m=self.mission.goal_radius_m,
+            goal_radius_m=self.mission.goal_radius_m, ground_speed_mps=math.hypot(s.v_east_mps, s.v_north_mps),
         )
 
     def _rgb(self, pose) -> np.ndarray:

@@ -10,7 +10,7 @@ import pytest
 
 import fwcli.env as fenv
 from fwcli.env import FixedWingAvoidEnv, RewardConfig
-from fwcli.mdp import EpisodeSpec, Waypoint, action_to_waypoint
+from fwcli.mdp import KEEP_WAYPOINT, EpisodeSpec, Waypoint, action_to_waypoint
 from tests.worlds import write_world
 
 
@@ -275,3 +275,37 @@ def test_the_geometry_state_is_what_the_flying_policy_builds(world):
     method.act(obs)
     np.testing.assert_array_equal(recorder.seen[0], state)
     np.testing.assert_array_equal(recorder.seen[0], policy_state(PooledDepth()(obs.depth), obs, state[-13:]))
+
+
+def test_wind_features_by_hand_in_a_crosswind_and_a_headwind():
+    """Ground velocity = air velocity + wind. Course east at 30 m/s airspeed: a 10 m/s wind
+    blowing north makes the UAV crab right by asin(1/3) at sqrt(800) m/s over the ground; the
+    feature reads the wind as 10 m/s leftward and none along. A 10 m/s headwind: -1 along."""
+    from fwcli.mdp import Observation, wind_features
+
+    def at(heading, ground):
+        return Observation(None, 0.0, (0.0, 0.0, 50.0), 0.0, heading, 0.0, 0.0, 30.0, (1e3, 0.0), 30.0, ground)
+
+    np.testing.assert_allclose(wind_features(at(-math.asin(1 / 3), math.sqrt(800.0))), [0.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(wind_features(at(math.asin(1 / 3), math.sqrt(800.0))), [0.0, -1.0], atol=1e-6)
+    np.testing.assert_allclose(wind_features(at(0.0, 20.0)), [-1.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(wind_features(at(0.0, None)), [0.0, 0.0], atol=1e-6)  # no GPS: calm
+    np.testing.assert_allclose(wind_features(at(0.0, 90.0)), [2.0, 0.0], atol=1e-6)  # clipped
+
+
+def test_a_latency_flies_the_last_command_first(world):
+    """With a latency of the whole decision period, a step flies only the command before it:
+    the first step of a hard turn then goes where a step straight ahead goes without latency."""
+    scene, mission = world
+    spec = EpisodeSpec(index=0, path="a", start_xy=(40.0, 0.0), heading_rad=0.0, target_xy=(400.0, 0.0))
+    late, prompt = FixedWingAvoidEnv(str(scene), str(mission)), FixedWingAvoidEnv(str(scene), str(mission))
+    late.latency_s = late.mission.decision_period_s
+    for env in (late, prompt):
+        env.reset(options={"spec": spec})
+    late.step(5)  # 60 deg left
+    prompt.step(KEEP_WAYPOINT)
+    np.testing.assert_allclose(late.sim.state.position, prompt.sim.state.position, atol=0.5)
+    for _ in range(2):  # now the hard turn is flown
+        late.step(KEEP_WAYPOINT)
+        prompt.step(KEEP_WAYPOINT)
+    assert late.sim.state.position[1] > prompt.sim.state.position[1] + 5.0  # to the left (+y)

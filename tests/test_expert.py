@@ -87,6 +87,30 @@ def test_the_heading_field_counts_lattice_moves_exactly():
     assert (field.cost[i[1], j[1]] == 0.0).all()
 
 
+def test_in_a_steady_wind_the_field_costs_air_metres_and_turns_drift_downwind():
+    """Empty scene, every metre weighing 1, a 10 m/s wind along x. Facing the goal 1000 m away,
+    the cost is the air metres flown: the ground distance times V / (V + w) with the wind
+    behind, V / (V - w) into it (30 / 40 and 30 / 20), within the lattice's rounding (a move's
+    ground run is rounded to whole 4 m cells: 38.4 m to 40 behind, 19.2 m to 20 into it). Facing
+    away, the turn drifts downwind: with the wind behind the goal, the half turn carries the X8
+    towards it, so turning back costs less than the still-air half turn; into it, more."""
+    empty = box_scene(centre=(0.0, 0.0, -50.0), size=(10.0, 10.0, 10.0))
+    cm = ClearanceMap.build(empty, *BOUNDS, altitude_m=40.0, cell_m=4.0)
+    radius, w, v = 110.0, 10.0, 30.0
+    goal, start = (1400.0, 0.0), np.array([[400.0, 0.0]])
+    fields = {wx: heading_cost_to_go(cm, goal, 30.0, 12.0, 50.0, 0.0, radius, wind_en=(wx, 0.0), airspeed_mps=v)
+              for wx in (-w, 0.0, w)}
+    ahead = {wx: float(f.at(cm, start, np.array([0.0]))[0]) for wx, f in fields.items()}
+    behind = {wx: float(f.at(cm, start, np.array([math.pi]))[0]) for wx, f in fields.items()}
+    assert ahead[w] == pytest.approx(ahead[0.0] * v / (v + w), rel=0.08)
+    assert ahead[-w] == pytest.approx(ahead[0.0] * v / (v - w), rel=0.08)
+    # The turn back: in still air about pi R on top of the run; with the wind behind the goal
+    # it drifts the circle (pi R / V s of it) w pi R / V metres goalwards, so it costs less.
+    turn = {wx: behind[wx] - ahead[wx] for wx in fields}
+    assert turn[w] < turn[0.0] < turn[-w]
+    assert behind[w] < behind[0.0] < behind[-w]
+
+
 def test_the_expert_is_registered_as_privileged():
     e = entry("expert")
     assert e.kind == "privileged" and not e.trainable

@@ -257,6 +257,27 @@ def test_a_windy_stream_draws_each_worlds_wind_from_its_seed():
         assert a.scene.name == b.scene.name + "-log" and a.params["heading_deg"] == b.params["heading_deg"]
 
 
+def test_gusts_and_latency_are_drawn_after_the_steady_wind_which_stays_as_it_was():
+    from fwcli.world.stream import DrawnAir, windy
+
+    worlds = [stream_world("open", seed) for seed in range(40)]
+    steady = [windy(w, DrawnAir(8.0, "light")) for w in worlds]
+    gusty = [windy(w, DrawnAir(8.0, "light", gust_mps=5.0, latency_ms=200.0)) for w in worlds]
+    for a, b in zip(steady, gusty, strict=True):
+        assert (a.mission.wind.speed_mps, a.mission.wind.from_deg, a.mission.wind.turbulence) == (
+            b.mission.wind.speed_mps, b.mission.wind.from_deg, b.mission.wind.turbulence)
+        assert a.mission.wind.gust_mps == 0.0 and 0.0 <= b.mission.wind.gust_mps <= 5.0
+        assert b.params["latency_ms"] in (0.0, 50.0, 100.0, 150.0, 200.0)
+    gusts = [w.params for w in gusty if "gust_mps" in w.params]
+    assert 10 <= len(gusts) <= 30  # about half the worlds
+    assert all(2.0 <= g["gust_at_s"] <= 20.0 and 0.0 <= g["gust_from_deg"] < 360.0 for g in gusts)
+    assert len({w.params["latency_ms"] for w in gusty}) == 5
+    assert windy(worlds[3], DrawnAir(latency_ms=100.0)).params == windy(stream_world("open", 3),
+                                                                        DrawnAir(latency_ms=100.0)).params
+    assert DrawnAir(latency_ms=100.0).record() == {"wind_mps_max": 0.0, "turbulence_max": "none",
+                                                   "latency_ms_max": 100.0}
+
+
 def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
     for args in (("--worlds", "fixed", "--wind-mps", "5"), ("--wind-mps", "20"), ("--turbulence", "gale"),
                  ("--worlds", "fixed", "--turbulence", "light"), ("--encoder-runtime", "tensorrt"),

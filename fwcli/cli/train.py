@@ -27,6 +27,7 @@ def train(
     episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream or stream-hard: episodes flown in each world before the next.", min=1)] = 4,
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
     geometry: Annotated[bool, typer.Option(help="dagger: add the target in turn radii (x, y ahead and to the left, and its distance from either minimum-radius turn circle) to the state.")] = False,
+    wind_state: Annotated[bool, typer.Option(help="dagger: add the wind estimate (ground velocity less air velocity, in the course frame, as an autopilot's estimator gives it) to the state.")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
     label_aim: Annotated[float | None, typer.Option(help="dagger: metres added to an action's cost in the labels per radian the course is off the target after it (e.g. 10): over open ground, where the expert's costs tie, the labels then aim at the target; default: none.", min=0.0)] = None,
     label_aim_cap: Annotated[float | None, typer.Option(help="With --label-aim: the most the aim adds to a cost, metres (it saturates smoothly, so every large error costs about the cap); default: no cap.", min=0.01)] = None,
@@ -39,6 +40,8 @@ def train(
     imitation_weight: Annotated[float, typer.Option(help="The imitation term's weight at the first update (it decays by 0.97 an update).", min=0.0)] = 0.1,
     wind_mps: Annotated[float, typer.Option(help="With a stream: each world's steady wind is drawn from 0 to this (m/s, from any direction); 0: calm air, as before.", min=0.0, max=15.0)] = 0.0,
     turbulence: Annotated[str, typer.Option(help="With a stream: each world's turbulence is drawn from none up to this severity (none, light, moderate, severe), each equally likely.")] = "none",
+    gust_mps: Annotated[float, typer.Option(help="With a stream: half the worlds get one 1 - cos gust of up to this peak (m/s, from any direction, 2-20 s into the flight); 0: none.", min=0.0, max=15.0)] = 0.0,
+    latency_ms: Annotated[float, typer.Option(help="With a stream: each world's decision latency is drawn in whole 50 ms guidance periods from 0 to this (ms; the UAV flies on under its last command meanwhile); 0: none.", min=0.0, max=500.0)] = 0.0,
     altitudes: Annotated[str, typer.Option(help="With a stream: how the open and field worlds draw their height above the ground, 20-120 m: uniform (as before), or log (log-uniform, each doubling as often: 20-30 m in 23 % of them, not 10 %).")] = "uniform",
     near_starts: Annotated[float, typer.Option(help="With a stream: this share of the episodes start late on their path, 0.5-3 turn radii of it before the target and heading up to 60 deg off it: the approach's last seconds, where a student that just misses the goal disc orbits it; 0 (default): every episode from the path's start.", min=0.0, max=1.0)] = 0.0,
     near_kinds: Annotated[str | None, typer.Option(help="With --near-starts: only the worlds of these stream kinds (comma-separated, e.g. open,field) start episodes late; default: every kind.")] = None,
@@ -72,9 +75,10 @@ def train(
 
     if turbulence not in TURBULENCE:
         raise UserError(f"--turbulence must be one of {', '.join(TURBULENCE)}, got '{turbulence}'")
-    air = DrawnAir(wind_mps, turbulence)
+    air = DrawnAir(wind_mps, turbulence, gust_mps, latency_ms)
     if not air.calm and worlds in ("fixed", "shipped"):
-        raise UserError(f"--wind-mps and --turbulence draw each stream world's air; the {worlds} worlds stay as built")
+        raise UserError(f"--wind-mps, --turbulence, --gust-mps and --latency-ms draw each stream world's air; the {worlds} worlds "
+                        "stay as built")
     if altitudes not in ALTITUDE_DRAWS:
         raise UserError(f"--altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
     if altitudes != "uniform" and worlds in ("fixed", "shipped"):
@@ -107,8 +111,9 @@ def train(
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (label_aim_cap is not None or label_aim_ties is not None) and not label_aim:
         raise UserError("--label-aim-cap and --label-aim-ties shape --label-aim; give --label-aim too")
-    if (memory or geometry or label_temperature is not None or label_aim is not None) and method != "dagger":
-        raise UserError("--memory, --geometry, --label-temperature and --label-aim apply to --method dagger only")
+    if (memory or geometry or wind_state or label_temperature is not None or label_aim is not None) and method != "dagger":
+        raise UserError("--memory, --geometry, --wind-state, --label-temperature and --label-aim apply to --method "
+                        "dagger only")
     if teacher is not None:
         if method != "dagger":
             raise UserError("--teacher applies to --method dagger only")
@@ -119,10 +124,12 @@ def train(
         teacher_config = read_manifest(teacher_stem)["config"]
         if "sb3" in teacher_config:
             raise UserError(f"--teacher {teacher}: only our actor-critic students (dagger, ipo, ppo, their ensembles) teach")
-        for flag, wanted in (("memory", memory), ("geometry", geometry)):
-            if wanted and not teacher_config.get(flag):
+        for flag, key, wanted in (("memory", "memory", memory), ("geometry", "geometry", geometry),
+                                  ("wind-state", "wind", wind_state)):
+            if wanted and not teacher_config.get(key):
                 raise UserError(f"--{flag}: the --teacher {teacher} reads a state without it; the student reads its teacher's")
         memory, geometry = bool(teacher_config.get("memory")), bool(teacher_config.get("geometry"))
+        wind_state = bool(teacher_config.get("wind"))
     if (init is not None or imitation != "none") and method not in ("ipo", "ppo"):
         raise UserError("--init and --imitation apply to --method ipo or ppo only")
     where = Backend(backend, address)
@@ -152,7 +159,7 @@ def train(
         training_encoder(encoder, teacher_stem, option="--teacher")
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
                   hard_labels=label_temperature == 0, geometry=geometry, distilled=teacher is not None,
-                  aimed=bool(label_aim), int8=int8_consistency > 0)
+                  aimed=bool(label_aim), int8=int8_consistency > 0, wind=wind_state)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     check_output_dir(run, "training run directory")
@@ -164,6 +171,8 @@ def train(
         "label_aim_ties": label_aim_ties, "int8_consistency": int8_consistency or None,
         "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
         "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
+        **({"gust_mps": gust_mps} if gust_mps > 0 else {}), **({"latency_ms": latency_ms} if latency_ms > 0 else {}),
+        **({"wind_state": True} if wind_state else {}),
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
         "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder,
         "without_kinds": list(held_out) or None,
@@ -191,7 +200,7 @@ def train(
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
                              encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list, label_aim,
                              label_aim_cap, label_aim_ties, rollouts=rollouts, without_kinds=held_out,
-                             int8_consistency=int8_consistency)
+                             int8_consistency=int8_consistency, wind_state=wind_state)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

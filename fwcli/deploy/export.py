@@ -54,7 +54,8 @@ class PolicyGraph(nn.Module):
 
 def policy_parts(name: str, weights: Path | None = None):
     """(encoder module, actor module, the policy's provenance, the encoder's manifest, its state
-    options ``{"memory": bool, "geometry": bool}``) of a shipped policy or of the weights at ``weights``."""
+    options ``{"memory": bool, "geometry": bool}``, with ``"wind": True`` when its state has the
+    wind estimate) of a shipped policy or of the weights at ``weights``."""
     from fwcli.methods.policy import PolicyMethod
     from fwcli.methods.registry import make_method
     from fwcli.perception.weights import read_manifest
@@ -64,7 +65,7 @@ def policy_parts(name: str, weights: Path | None = None):
         raise UserError(f"--method {name}: only our actor-critic policies (ipo, ppo, dagger and their variants) "
                         "export; this one is not")
     return (method.encoder.encoder, method.model.pi, method.provenance, read_manifest(method.encoder.stem),
-            {"memory": method.memory, "geometry": method.geometry})
+            {"memory": method.memory, "geometry": method.geometry, **({"wind": True} if method.wind else {})})
 
 
 def int8_stages(name: str, weights: Path | None = None) -> tuple[int, ...]:
@@ -255,7 +256,7 @@ class _StateRecorder:
     def act(self, obs: Observation):
         p = self.policy
         self.depth.append(np.asarray(obs.depth, dtype=np.float32))
-        self.features.append(state_features(obs, p._previous, p.memory, p.geometry).astype(np.float32))
+        self.features.append(state_features(obs, p._previous, p.memory, p.geometry, p.wind).astype(np.float32))
         return p.act(obs)
 
     def episode_stats(self) -> dict[str, float]:

@@ -23,13 +23,13 @@ EXPORT_ROOT = Path("runs/onnx")
 class OnnxPolicy(LearnedMethod):
     """An exported policy graph: depth and the state features in, the most probable action out."""
 
-    def __init__(self, name: str, graph: Path, memory: bool, geometry: bool = False):
-        super().__init__(name, encoder=None, memory=memory, geometry=geometry)
+    def __init__(self, name: str, graph: Path, memory: bool, geometry: bool = False, wind: bool = False):
+        super().__init__(name, encoder=None, memory=memory, geometry=geometry, wind=wind)
         self.graph = graph
         self._session = session(graph)
 
     def act(self, obs: Observation) -> Command:
-        features = state_features(obs, self._previous, self.memory, self.geometry)
+        features = state_features(obs, self._previous, self.memory, self.geometry, self.wind)
         logits = self._session.run(None, {"depth": obs.depth[None, None].astype(np.float32),
                                           "features": features[None].astype(np.float32)})[0]
         action = int(np.argmax(logits[0]))

@@ -181,7 +181,7 @@ class RemotePolicy(LearnedMethod):
         return reply
 
     def act(self, obs: Observation) -> Command:
-        features = state_features(obs, self._previous, self.memory, self.geometry)
+        features = state_features(obs, self._previous, self.memory, self.geometry, self.wind)
         t0 = time.perf_counter()
         reply = self._ask({"v": VERSION, "depth": np.ascontiguousarray(obs.depth, dtype="<f4").tobytes(),
                            "shape": list(obs.depth.shape), "features": [float(v) for v in features]})

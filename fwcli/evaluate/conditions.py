@@ -11,15 +11,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from fwcli.config import AIRSPEED_RANGE_MPS
+from fwcli.config import AIRSPEED_RANGE_MPS, GUIDANCE_PERIOD_MS
 from fwcli.errors import UserError
 from fwcli.flight.wind import TURBULENCE
 from fwcli.perception.noise import NoiseConfig
 from fwcli.world.camera import CameraConfig
 from fwcli.world.mission import Mission
-
-GUIDANCE_PERIOD_MS = 50.0
-"""Latency is flown in whole guidance periods (20 Hz)."""
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,8 @@ class DaggerConfig:
     """Add the bank and the previous action to the state (``fwcli.mdp.memory_features``)."""
     geometry: bool = False
     """Add the target in turn radii to the state (``fwcli.mdp.geometry_features``)."""
+    wind: bool = False
+    """Add the wind estimate to the state (``fwcli.mdp.wind_features``)."""
     epochs: int = 4
     """Passes over the aggregated labels after each iteration."""
     lr: float = 1e-3
@@ -322,7 +324,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     n_actions = int(envs.single_action_space.n)
     model = ActorCritic(state_dim, n_actions, config.hidden, config.normalize)
     policy_config = {"state_dim": state_dim, "n_actions": n_actions, "hidden": model.hidden,
-                     "memory": config.memory, "geometry": config.geometry, "normalize": config.normalize}
+                     "memory": config.memory, "geometry": config.geometry, "normalize": config.normalize,
+                     **({"wind": True} if config.wind else {})}
     opt = torch.optim.AdamW(model.pi.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     generator = torch.Generator().manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)

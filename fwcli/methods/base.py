@@ -60,13 +60,15 @@ class LearnedMethod:
     decision_period_s: float | None = None
     stat_names: tuple[str, ...] = ()
 
-    def __init__(self, name: str, encoder, memory: bool = False, geometry: bool = False):
+    def __init__(self, name: str, encoder, memory: bool = False, geometry: bool = False, wind: bool = False):
         self.name = name
         self.encoder = encoder
         self.memory = memory
         """The state has ``memory_features`` (bank, previous action), as the policy was trained."""
         self.geometry = geometry
-        """The state ends with ``geometry_features`` (the target in turn radii)."""
+        """The state has ``geometry_features`` (the target in turn radii)."""
+        self.wind = wind
+        """The state ends with ``wind_features`` (the wind estimate in the course frame)."""
         self.provenance: dict = {}
         """Which weights fly (path, hash, the command and seed that trained them), for manifests."""
 
@@ -76,7 +78,7 @@ class LearnedMethod:
         self._distance = mission.waypoint_distance_m
 
     def act(self, obs: Observation) -> Command:
-        extra = extra_features(obs, self._previous, self.memory, self.geometry)
+        extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
         action = self.action(policy_state(self.encoder(obs.depth), obs, extra))
         self._previous = action
         self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)

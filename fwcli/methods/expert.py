@@ -69,6 +69,11 @@ class ExpertConfig:
     """Fly the model in the mission's steady wind (privileged, like the scene): the autopilot
     holds the ground course, so in wind the X8 crabs and its ground speed changes with the
     course. Turbulence and gusts are not modelled. False: the still-air model."""
+    field_in_wind: bool = True
+    """With ``knows_wind``, the cost-to-go too is solved in the steady wind (arcs through the
+    air mass, drifting with it: ``heading_cost_to_go``'s ``wind_en``), so a sequence that ends
+    upwind of a wall it must turn away from costs the wider downwind turn. False: the still-air
+    field under the wind-aware look-ahead (the expert until 2026-12-23)."""
 
     @property
     def turn_radius_m(self) -> float:
@@ -116,16 +121,18 @@ class Expert:
         self._map = self._maps[altitude]
         # Aim inside the goal disc: the kinematic model is a few metres off.
         self._aim_radius = 0.6 * mission.goal_radius_m
-        key = (altitude, spec.target_xy, mission.goal_radius_m)
+        self._wind = mission.wind.velocity_en() if c.knows_wind else (0.0, 0.0)
+        self._field_wind = self._wind if c.field_in_wind else (0.0, 0.0)
+        key = (altitude, spec.target_xy, mission.goal_radius_m, self._field_wind)
         if key not in self._fields:
             self._fields[key] = heading_cost_to_go(
                 self._map, spec.target_xy, mission.goal_radius_m, c.field_clearance_m, c.desired_clearance_m,
-                c.clearance_weight, c.turn_radius_m, c.n_headings, EDGE_CLEARANCE_M)
+                c.clearance_weight, c.turn_radius_m, c.n_headings, EDGE_CLEARANCE_M,
+                self._field_wind, mission.airspeed_mps)
         self._field = self._fields[key]
         finite = self._field.cost[np.isfinite(self._field.cost)]
         self._unreachable = 10.0 * float(finite.max(initial=1000.0))
         self._goal = np.asarray(spec.target_xy, dtype=np.float64)
-        self._wind = mission.wind.velocity_en() if c.knows_wind else (0.0, 0.0)
         self._distance = mission.waypoint_distance_m
         self._period = mission.decision_period_s
         self._waypoint: Waypoint | None = None
@@ -242,8 +249,9 @@ class Expert:
             if level == 0:
                 off = np.arctan2(self._goal[1] - y, self._goal[0] - x) - (psi if calm else course(psi, speed, we, wn))
                 self._first_facing = np.abs(np.arctan2(np.sin(off), np.cos(off)))
-        # From here on psi is the ground course (the field's arcs and the straight run-in below
-        # are over the ground).
+        # The field's heading is through the air when it was solved in the wind; from here on
+        # psi is the ground course (the straight run-in below is over the ground).
+        field_heading = psi
         ground = speed
         if not calm:
             ve, vn = speed * np.cos(psi) + we, speed * np.sin(psi) + wn
@@ -258,7 +266,8 @@ class Expert:
         arrival = np.where(ahead, t + along / ground, arrival)
         reached |= ahead
         self._ends = np.column_stack([x, y])
-        togo = self._field.at(self._map, self._ends, psi)
+        windy_field = self._field_wind != (0.0, 0.0)
+        togo = self._field.at(self._map, self._ends, field_heading if windy_field else psi)
         # Where the lattice has no way on (too near the goal or a wall for its arcs), still prefer
         # the end nearer the goal and facing it: distance plus the turn to face it, in metres.
         facing = np.abs(np.arctan2(np.sin(np.arctan2(gy, gx) - psi), np.cos(np.arctan2(gy, gx) - psi)))

@@ -24,8 +24,8 @@ class PolicyMethod(LearnedMethod):
     """Flies a trained actor: the most probable action at each decision (deterministic)."""
 
     def __init__(self, name: str, model: ActorCritic | Ensemble, encoder, memory: bool = False,
-                 geometry: bool = False):
-        super().__init__(name, encoder, memory, geometry)
+                 geometry: bool = False, wind: bool = False):
+        super().__init__(name, encoder, memory, geometry, wind)
         self.model = model.eval()
 
     def action(self, state: np.ndarray) -> int:
@@ -81,7 +81,7 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
         load_weights(model, stem, manifest)
         # The latent must come from the encoder the policy was trained on.
         method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)),
-                              bool(cfg.get("geometry", False)))
+                              bool(cfg.get("geometry", False)), bool(cfg.get("wind", False)))
     method.provenance = {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
                          **{k: manifest.get(k) for k in PROVENANCE_KEYS}}
     return method

@@ -135,7 +135,9 @@ class ClearanceMap:
 class HeadingField:
     """Cost-to-go over position and heading: the length of the shortest path to the goal made
     of arcs that turn no tighter than ``radius_m`` (a Dubins-like lattice), so that facing the
-    wrong way, or a wall too close to turn before, costs what it costs to fly."""
+    wrong way, or a wall too close to turn before, costs what it costs to fly. In a steady wind
+    the heading is the one through the air and the cost is metres flown through the air (time
+    times airspeed): the arcs are circles in the air mass, trochoids over the ground."""
 
     cost: np.ndarray
     """(ny, nx, n_headings), metres; inf where the goal cannot be reached."""
@@ -156,13 +158,19 @@ class HeadingField:
 
 def heading_cost_to_go(cm: ClearanceMap, goal_xy: tuple[float, float], goal_radius_m: float,
                        min_clearance_m: float, desired_clearance_m: float, clearance_weight: float,
-                       radius_m: float, n_headings: int = 24, edge_clearance_m: float = 3.0) -> HeadingField:
+                       radius_m: float, n_headings: int = 24, edge_clearance_m: float = 3.0,
+                       wind_en: tuple[float, float] = (0.0, 0.0), airspeed_mps: float = 30.0) -> HeadingField:
     """Shortest paths to the goal disc over a lattice of (cell, heading bin): from each state,
     three moves, an arc turning one bin left, one right (each of radius ``radius_m``), or a
     straight segment of the same length; a move is allowed when every cell it sweeps is at
     least ``min_clearance_m`` clear of surfaces and ``edge_clearance_m`` inside the scene (a
     start may stand near its edge). Each metre weighs 1 + w (c_des - c) / c_des where the
-    clearance c (to a surface or the edge, whichever is nearer) is below c_des."""
+    clearance c (to a surface or the edge, whichever is nearer) is below c_des.
+
+    ``wind_en``: a steady wind (east, north, m/s). The moves are then flown through the air at
+    ``airspeed_mps`` and drift with it: a move's ground track is its still-air shape plus the
+    wind times the time along it, so the downwind side of a turn is wider. A steady uniform wind
+    keeps the lattice the same from every cell, so it stays one shift per move."""
     ny, nx = cm.shape
     c = cm.obstacle_m
     free = (c >= min_clearance_m) & (cm.edge_m >= edge_clearance_m)
@@ -193,6 +201,7 @@ def heading_cost_to_go(cm: ClearanceMap, goal_xy: tuple[float, float], goal_radi
                 a = s / radius_m * turn
                 px = radius_m * turn * (np.sin(psi + a) - math.sin(psi))
                 py = -radius_m * turn * (np.cos(psi + a) - math.cos(psi))
+            px, py = px + wind_en[0] * s / airspeed_mps, py + wind_en[1] * s / airspeed_mps
             di = np.round(py / cell).astype(int)
             dj = np.round(px / cell).astype(int)
             ok = free.copy()

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from fwcli.config import GUIDANCE_PERIOD_MS
 from fwcli.flight.wind import TURBULENCE
 from fwcli.world import geometry as geo
 from fwcli.world.build import GEO, BuiltScene, base_kind, mission_from, write_world
@@ -109,14 +110,25 @@ def stream_world(kind: str, seed: int, altitudes: str = "uniform") -> StreamWorl
 @dataclass(frozen=True)
 class DrawnAir:
     """The most a training world's air may do: a steady wind up to ``wind_mps`` from any
-    direction, and turbulence up to ``turbulence`` (each severity up to it equally likely)."""
+    direction, turbulence up to ``turbulence`` (each severity up to it equally likely), and in
+    half the worlds one 1 - cos gust of up to ``gust_mps`` from any direction, 2-20 s in. With
+    it, the decision latency the world's episodes fly with: a whole number of guidance periods
+    up to ``latency_ms``, each equally likely (what a real airframe's camera-to-servo path adds)."""
 
     wind_mps: float = 0.0
     turbulence: str = "none"
+    gust_mps: float = 0.0
+    latency_ms: float = 0.0
 
     @property
     def calm(self) -> bool:
-        return self.wind_mps <= 0 and self.turbulence == "none"
+        return self.wind_mps <= 0 and self.turbulence == "none" and self.gust_mps <= 0 and self.latency_ms <= 0
+
+    def record(self) -> dict:
+        """The manifest's ``air``."""
+        return {"wind_mps_max": self.wind_mps, "turbulence_max": self.turbulence,
+                **({"gust_mps_max": self.gust_mps} if self.gust_mps > 0 else {}),
+                **({"latency_ms_max": self.latency_ms} if self.latency_ms > 0 else {})}
 
 
 CALM = DrawnAir()
@@ -131,10 +143,16 @@ def windy(world: StreamWorld, air: DrawnAir) -> StreamWorld:
     speed, from_deg = float(np.round(rng.uniform(0.0, air.wind_mps), 2)), float(np.round(rng.uniform(0.0, 360.0), 1))
     severities = list(TURBULENCE)[:list(TURBULENCE).index(air.turbulence) + 1]
     turbulence = severities[int(rng.integers(len(severities)))]
-    mission = replace(world.mission, wind=replace(world.mission.wind, speed_mps=speed, from_deg=from_deg,
-                                                  turbulence=turbulence))
-    return replace(world, mission=mission, params={**world.params, "wind_mps": speed, "wind_from_deg": from_deg,
-                                                   "turbulence": turbulence})
+    wind = replace(world.mission.wind, speed_mps=speed, from_deg=from_deg, turbulence=turbulence)
+    params = {**world.params, "wind_mps": speed, "wind_from_deg": from_deg, "turbulence": turbulence}
+    if air.gust_mps > 0 and rng.uniform() < 0.5:  # drawn after the rest: the air without gusts stays as it was
+        gust = {"gust_mps": float(np.round(rng.uniform(0.0, air.gust_mps), 2)),
+                "gust_from_deg": float(np.round(rng.uniform(0.0, 360.0), 1)),
+                "gust_at_s": float(np.round(rng.uniform(2.0, 20.0), 1))}
+        wind, params = replace(wind, **gust), {**params, **gust}
+    if air.latency_ms > 0:
+        params["latency_ms"] = GUIDANCE_PERIOD_MS * int(rng.integers(int(air.latency_ms // GUIDANCE_PERIOD_MS) + 1))
+    return replace(world, mission=replace(world.mission, wind=wind), params=params)
 
 
 def _paper_kind(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
