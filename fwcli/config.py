@@ -127,6 +127,33 @@ def check_output_dir(path: Path, what: str = "output directory") -> None:
             return
 
 
+_claimed: dict[Path, int] = {}  # directory -> the open descriptor this process holds it by
+
+
+def claim_output_dir(path: Path, what: str = "output directory") -> None:
+    """Make ``path`` this process's to write until it ends: ``check_output_dir``, then an OS lock
+    on the directory itself (released by the OS however the process ends, so a killed writer
+    never leaves it stale, and no file is left behind). A directory another process holds is
+    refused in one line, before anything is written. Claiming it twice in one process is a no-op."""
+    check_output_dir(path, what)
+    key = path.resolve()
+    if key in _claimed:
+        return
+    path.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # Windows: no flock; one writer is then the user's to keep
+        return
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise UserError(f"{what} {path} is being written by another fwcli process; wait for it to end, "
+                        "or pick another directory") from None
+    _claimed[key] = fd
+
+
 def _unit(unit: str) -> str:
     return f" ({unit})" if unit else ""
 

@@ -68,8 +68,10 @@ _register()
 def run(argv: list[str] | None = None) -> int:
     """Run the CLI on ``argv`` and return the exit code (the console script's body)."""
     from fwcli.cli.common import on_interrupt
+    from fwcli.processes import terminate_on_sigterm, was_terminated
     from fwcli.provenance import set_command
 
+    terminate_on_sigterm()
     set_command(["fwcli", *(sys.argv[1:] if argv is None else argv)])
     on_interrupt(None)
     command = typer.main.get_command(app)
@@ -89,10 +91,11 @@ def run(argv: list[str] | None = None) -> int:
     except click.exceptions.Abort:  # EOF at a prompt
         print("fwcli: aborted", file=sys.stderr)
         return 1
-    if result == 130:  # typer's answer to Ctrl-C (KeyboardInterrupt becomes Exit(130))
+    if result == 130:  # typer's answer to Ctrl-C and SIGTERM (KeyboardInterrupt becomes Exit(130))
         from fwcli.cli.common import interrupt_message
 
         print(interrupt_message(), file=sys.stderr)
+        return 143 if was_terminated() else 130  # 128 + the signal, as a shell reports it
     return result if isinstance(result, int) else 0
 
 

@@ -53,7 +53,9 @@ def on_interrupt(hint: Callable[[], str] | None) -> None:
 
 
 def interrupt_message() -> str:
-    return "fwcli: interrupted" + (f"; {_interrupt_hint()}" if _interrupt_hint is not None else "")
+    from fwcli.processes import was_terminated
+
+    return ("fwcli: terminated" if was_terminated() else "fwcli: interrupted") + (f"; {_interrupt_hint()}" if _interrupt_hint is not None else "")
 
 
 def outcome_table(df, title: str):

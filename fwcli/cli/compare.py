@@ -48,7 +48,7 @@ def compare(
     resumed, so adding a method or a seed flies only what is new."""
     from fwcli.cli.common import parse_kinds, progress
     from fwcli.cluster import Backend
-    from fwcli.config import check_output_dir
+    from fwcli.config import claim_output_dir
     from fwcli.errors import UserError
     from fwcli.evaluate.compare import Comparison, fly_methods
     from fwcli.learning.seeds import fly_seeds
@@ -71,7 +71,7 @@ def compare(
         raise UserError("--training flies every seed on the --scenes or --worlds; give one of them")
     if len(set(method_list)) < len(method_list) or len(set(scene_list)) < len(scene_list):
         raise UserError("--scenes and --methods must not name the same one twice")
-    check_output_dir(out, "--out")
+    claim_output_dir(out, "--out")
     if worlds:
         from fwcli.learning.validation_worlds import run_settings, settings_conflict
 

@@ -83,6 +83,8 @@ def evaluate(
                                      runtime or "torch")
         run_dir = out or default_run_dir(config, the_scene)
     run = RunDir(run_dir)
+    if resume is None or run.manifest_path.is_file():
+        run.claim()  # before the bar: a directory another fwcli writes is refused in one line
     kept = read_run(run_dir)[1].outcome if resume is not None and run.header() is not None else ()
     counts = {"done": len(kept), "success": sum(o == "success" for o in kept)}
     on_interrupt(lambda: f"kept {len(run.done())} finished episodes in {run_dir}; "

@@ -117,12 +117,12 @@ def survey(
     import pandas as pd
 
     from fwcli.cli.common import parse_kinds, progress
-    from fwcli.config import check_output_dir
+    from fwcli.config import claim_output_dir
     from fwcli.learning.worlds import survey_stream
     from fwcli.report.survey import survey_table
 
     chosen = parse_kinds(kinds)
-    check_output_dir(out, "survey directory")
+    claim_output_dir(out, "survey directory")
     with progress() as bar:
         task = bar.add_task("surveying the stream", total=worlds * len(chosen))
         rows = survey_stream(chosen, worlds, workers, on_world=lambda _r: bar.advance(task))

@@ -56,7 +56,7 @@ def train(
     Writes log.csv (every update), a checkpoint to resume from, policy snapshots every 500
     episodes (for fwcli select), the final weights and reward_curve.png."""
     from fwcli.cluster import Backend
-    from fwcli.config import check_output_dir
+    from fwcli.config import claim_output_dir
     from fwcli.errors import UserError
     from fwcli.learning.runs import SNAPSHOT_EVERY_EPISODES, check_recipe, method_of, run_tag
     from fwcli.learning.train import ENCODER_RUNTIMES, policy_stem, train_method, training_encoder
@@ -162,7 +162,7 @@ def train(
                   aimed=bool(label_aim), int8=int8_consistency > 0, wind=wind_state)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
-    check_output_dir(run, "training run directory")
+    claim_output_dir(run, "training run directory")
     # What decides a run's episodes and updates: resuming with other values would mix two runs.
     check_recipe(run, {
         "method": method, "seed": seed, "envs": envs, "worlds": worlds, "episodes_per_world": episodes_per_world,

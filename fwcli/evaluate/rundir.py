@@ -16,11 +16,22 @@ from pathlib import Path
 
 import pandas as pd
 
-from fwcli.config import check_output_dir
+from fwcli.config import check_output_dir, claim_output_dir
+from fwcli.errors import UserError
 from fwcli.evaluate.episode import EpisodeRecord
 
 EPISODES_CSV = "episodes.csv"
 MANIFEST = "manifest.json"
+
+
+def refuse_repeats(csv_path: Path, episodes: pd.Series) -> None:
+    """An episode index recorded twice means two runs wrote one file: counting it twice would
+    be a wrong result, so it is refused, naming the first."""
+    repeated = episodes[episodes.duplicated()]
+    if len(repeated):
+        raise UserError(f"{csv_path}: episode {int(repeated.iloc[0])} is recorded more than once "
+                        f"({repeated.nunique()} indices repeated): two runs wrote this file; fly it again "
+                        "into a new --out")
 
 
 class RunDir:
@@ -34,6 +45,10 @@ class RunDir:
     def check(self) -> None:
         """Refuse a path that cannot become a run directory, before any work is done."""
         check_output_dir(self.path, "run directory")
+
+    def claim(self) -> None:
+        """Make the directory this process's to write (``claim_output_dir``): one writer a run."""
+        claim_output_dir(self.path, "run directory")
 
     def create(self) -> None:
         self.trajectories.mkdir(parents=True, exist_ok=True)
@@ -64,7 +79,9 @@ class RunDir:
         self._repair()
         if not self.episodes_csv.exists() or self.episodes_csv.stat().st_size == 0:
             return set()
-        return set(pd.read_csv(self.episodes_csv, usecols=["episode"])["episode"].astype(int))
+        episodes = pd.read_csv(self.episodes_csv, usecols=["episode"])["episode"].astype(int)
+        refuse_repeats(self.episodes_csv, episodes)
+        return set(episodes)
 
     def header(self) -> list[str] | None:
         if not self.episodes_csv.exists() or self.episodes_csv.stat().st_size == 0:

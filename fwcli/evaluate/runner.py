@@ -23,6 +23,7 @@ from fwcli.evaluate.rundir import RunDir
 from fwcli.methods.base import Method
 from fwcli.methods.registry import make_method
 from fwcli.models import POLICY_DIR
+from fwcli.processes import tie_to_parent
 from fwcli.provenance import file_sha256, provenance
 from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.mission import Mission, load_mission, parse_mission, resolve_mission, scene_for
@@ -155,6 +156,7 @@ def build_worker(config: RunConfig) -> tuple[Simulation, Method, str]:
 
 
 def _worker_init(config: RunConfig) -> None:
+    tie_to_parent()
     _WORKER["sim"], _WORKER["method"], _ = build_worker(config)
     _WORKER["config"] = config
 
@@ -236,9 +238,10 @@ def run_evaluation(
     ``backend``: where the episodes fly (``workers`` processes here, or Ray actors)."""
     run = RunDir(out)
     run.check()
+    if resume and not run.manifest_path.is_file():
+        raise UserError(f"{out}: not a run directory (no manifest.json) to resume")
+    run.claim()
     if resume:
-        if not run.manifest_path.is_file():
-            raise UserError(f"{out}: not a run directory (no manifest.json) to resume")
         m = run.read_manifest()
         config = RunConfig.from_dict(m["config"])
         if extend_to is not None and extend_to != config.episodes:

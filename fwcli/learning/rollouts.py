@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from fwcli.methods.ipo import ActorCritic, Batch, IPOConfig, gae
+from fwcli.processes import tie_to_parent
 
 ROLLOUT_MODES = ("lockstep", "workers")
 """``fwcli train --rollouts``: how ipo's and ppo's envs collect a batch."""
@@ -247,6 +248,7 @@ def _work(index: int, env_fn, pipe: Connection, parent: Connection) -> None:
     """A worker: its env, a copy of the policy, and the state between batches, until the learner
     says close or is gone."""
     parent.close()
+    tie_to_parent()
     # Ctrl-C is the learner's to handle (it keeps the last checkpoint and says how to go on); the
     # workers, daemons, end with it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -21,6 +21,7 @@ from fwcli.cluster import LOCAL, Backend
 from fwcli.learning.rollouts import Lockstep, RolloutWorkers
 from fwcli.learning.runs import PPO_DEFAULT_ENTROPY, TrainingRun
 from fwcli.methods.ipo import ActorCritic, IPOConfig, update
+from fwcli.processes import tie_to_parent
 
 LOG_FIELDS = ["update", "episodes", "steps", "successes", "batch_episodes", "success_rate", "mean_return",
               "entropy_weight", "entropy", "value", "clip", "sigma_mean", "imitation_weight", "imitation", "wall_s"]
@@ -54,6 +55,7 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
     latent, cheaper); ``int8_graph``: the encoder on its int8 path, run beside it for each frame
     (``fwcli.deploy.runtime.Int8TwinEncoder``: ``info["int8_latent"]``)."""
     def thunk() -> gym.Env:
+        tie_to_parent()  # in a worker process: it ends with the learner
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
         from fwcli.env import MultiWorldEnv, RewardConfig, StreamEnv
         from fwcli.learning.worlds import TRAIN_SEEDS, shipped_worlds, stream_kinds, training_worlds

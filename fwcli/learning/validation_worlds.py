@@ -28,6 +28,7 @@ import pandas as pd
 
 from fwcli.learning.worlds import VALIDATION_RANGE
 from fwcli.methods.base import Method
+from fwcli.processes import tie_to_parent
 from fwcli.world.stream import STREAM_KINDS
 
 WORLDS_PER_KIND = 100
@@ -183,7 +184,7 @@ def fly_worlds(kinds: list[str], count: int, methods: list[str | Flier], seed: i
         for t in tasks:
             record(_task(t))
     else:
-        with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=tie_to_parent) as pool:
             for rows in pool.map(_task, tasks, chunksize=1):
                 record(rows)
     asked = pd.DataFrame([(k, n, f.label) for k in kinds for n in range(count) for f in _fliers(methods)],

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fwcli.processes import tie_to_parent
 from fwcli.world.build import GEO, SHIPPED_SEED, generate, mission_from, scene_name
 from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.mission import Mission
@@ -233,7 +234,7 @@ def survey_stream(kinds: tuple[str, ...], count: int, workers: int = 1, on_world
             if on_world:
                 on_world(rows[-1])
         return rows
-    with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+    with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=tie_to_parent) as pool:
         rows = []
         for row in pool.map(_survey_task, tasks, chunksize=1):
             rows.append(row)

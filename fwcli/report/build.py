@@ -9,6 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from fwcli.errors import UserError
+from fwcli.evaluate.rundir import refuse_repeats
 from fwcli.report.run_plots import plot_trajectories, plot_xy_trend
 from fwcli.report.tables import (
     comparison,
@@ -29,6 +30,7 @@ def read_run(run_dir: Path) -> tuple[dict, pd.DataFrame]:
     df = pd.read_csv(csv_path)
     if df.empty:
         raise UserError(f"{run_dir}: episodes.csv has no episodes yet")
+    refuse_repeats(csv_path, df["episode"])
     return json.loads(manifest_path.read_text()), df.sort_values("episode", kind="stable")
 
 

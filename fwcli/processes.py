@@ -1,0 +1,80 @@
+"""Worker processes that end with their parent, however it ends.
+
+A run's workers (the evaluation pool, training rollouts, the stream's survey) are spawned
+processes. Ctrl-C reaches them with their parent (one process group), but a SIGTERM from a
+batch scheduler or ``timeout`` reaches the parent alone, and a SIGKILL or a crash of the parent
+leaves them orphaned, computing for nobody. ``tie_to_parent`` is the first thing a worker does.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+import time
+
+POLL_S = 0.5
+
+
+def tie_to_parent() -> None:
+    """End this process when its parent does: on Linux the kernel sends SIGKILL the moment the
+    parent dies (``PR_SET_PDEATHSIG``); everywhere a daemon thread checks the parent every
+    ``POLL_S`` and exits when it is gone (reparented). A no-op outside a multiprocessing child,
+    so that env thunks may call it wherever they are built."""
+    import multiprocessing as mp
+
+    if mp.parent_process() is None:
+        return
+    parent = os.getppid()
+    if sys.platform == "linux":
+        import ctypes
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass  # no prctl in this libc: the thread below still ends the worker
+    if os.getppid() != parent:  # the parent died before the kernel was told
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="fwcli-parent-watch", daemon=True).start()
+
+
+_terminated = False
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the main thread is: handled as Ctrl-C is (what was kept, the resume
+    command), and the exit status is then 143."""
+
+
+def terminate_on_sigterm() -> None:
+    """Turn SIGTERM into ``Terminated`` in the main thread, after ending this process's
+    multiprocessing children (SIGTERM reaches the parent alone)."""
+
+    def handler(signum, frame) -> None:
+        global _terminated
+        _terminated = True
+        end_children()
+        raise Terminated()
+
+    if threading.current_thread() is threading.main_thread():  # signals are the main thread's
+        signal.signal(signal.SIGTERM, handler)
+
+
+def was_terminated() -> bool:
+    """Whether this process has had a SIGTERM (its exit status is then 143)."""
+    return _terminated
+
+
+def end_children() -> None:
+    """SIGTERM every live multiprocessing child of this process (pool workers, rollout workers)."""
+    import multiprocessing as mp
+
+    for child in mp.active_children():
+        child.terminate()
