@@ -15,6 +15,8 @@ from fwcli.methods.mpp import (
     DepthFrame,
     MotionPrimitivePlanner,
     MPPConfig,
+    drift,
+    ground_course,
     heading_rate,
     rollout,
 )
@@ -134,3 +136,52 @@ def test_at_low_altitude_a_wall_across_the_path_is_still_avoided(tmp_path):
     records = fly(tmp_path, wall, target=(1000.0, 0.0), episodes=2, altitude=20.0)
     assert all(rec.row["outcome"] == "success" for rec in records), [r.row["outcome"] for r in records]
     assert all(rec.trajectory[(rec.trajectory.x_m - 500).abs() < 5].y_m.abs().min() > 40.0 for rec in records)
+
+
+def test_a_full_turn_in_wind_ends_downwind_by_the_wind_times_its_time():
+    """A constant bank is a constant turn rate through the air: after one full turn the air
+    track closes, so over the ground the primitive ends exactly wind x time downwind."""
+    omega = abs(heading_rate(math.radians(30.0), 30.0))
+    period = 2 * math.pi / omega
+    points = rollout(0.0, 0.0, 0.3, 30.0, np.array([[math.radians(30.0)]]), (period,), 0.05)
+    drifted = drift(points, 30.0, (4.0, -7.0))
+    np.testing.assert_allclose(points[0, -1, :2], [0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(drifted[0, -1, :2], [4.0 * period, -7.0 * period], atol=1e-6)
+    assert ground_course(0.0, 30.0, (0.0, 10.0)) == pytest.approx(math.atan2(10.0, 30.0))
+
+
+def test_in_wind_the_planners_primitives_move_as_the_x8_flown_in_jsbsim_moves(tmp_path):
+    """A 30 deg bank primitive flown in JSBSim in calm air and in a 10 m/s wind from the north:
+    the wind moves the flown end point by what the wind-aware prediction moves (within 2 m; the
+    roll-in lag both share cancels), and not by what the still-air arcs from the ground course
+    move (off by metres)."""
+    import dataclasses
+
+    from fwcli.mdp import Bank
+
+    scene_toml, mission_toml = write_world(tmp_path, [], target=(1400.0, 0.0),
+                                           bounds=((0, -800, -5), (1600, 800, 300)), episodes=1)
+    calm, scene = load_mission(mission_toml)
+    windy = dataclasses.replace(calm, wind=dataclasses.replace(calm.wind, speed_mps=10.0, from_deg=0.0))
+    bank = -math.radians(30.0)
+    flown, predicted = {}, {}
+    for name, mission in (("calm", calm), ("windy", windy)):
+        spec = episode_spec(mission, 0, 0)
+        for knows in (True, False):
+            sim = Simulation(scene, mission)
+            obs = sim.reset(spec)
+            planner = MotionPrimitivePlanner(MPPConfig(knows_wind=knows), CameraConfig())
+            planner.reset(mission, spec)
+            banks, points = planner._candidates(obs, 0.05)
+            k = int(np.flatnonzero(np.isclose(banks, bank))[0])  # the first: the bank held to the end
+            predicted[name, knows] = points[k, -1, :2]
+        t_delay, t_end = planner.config.t_delay_s, points[k, -1, 3]
+        sim.reset(spec)
+        sim.advance(t_delay, Bank(0.0))
+        sim.advance(t_end - t_delay, Bank(bank))
+        flown[name] = np.array(sim.state.position[:2])
+    shift = flown["windy"] - flown["calm"]
+    assert np.linalg.norm(shift - (0.0, -10.0 * t_end)) < 2.0  # the wind's own drift, south
+    aware = np.linalg.norm(predicted["windy", True] - predicted["calm", True] - shift)
+    still = np.linalg.norm(predicted["windy", False] - predicted["calm", False] - shift)
+    assert aware < 2.0 and still > 5.0, (aware, still)

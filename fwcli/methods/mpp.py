@@ -57,6 +57,14 @@ class MPPConfig:
     """Past depth frames also consulted for points unknown in the newest (0: off)."""
     escape_check: bool = False
     """Require a max-bank turn-around from the committed segment's end to be known-free."""
+    knows_wind: bool = True
+    """Plan in the mission's steady wind, as an autopilot's estimator gives it: a constant bank
+    is a constant turn rate through the air, so each primitive is its arc in the air mass
+    drifting with the wind (a trochoid over the ground, wider on the downwind side). False: the
+    still-air arcs from the ground course (the planner until 2026-12-23)."""
+    wind_error_mps: float = 0.0
+    """The estimate's error: a steady vector of this size added to the wind, its direction drawn
+    per episode from the episode's index."""
     level_margin_m: float = 10.0
     """Surfaces more than this below flight level are not obstacles: every primitive is flown
     level at the current altitude. Without it the ground itself blocks low flight (at 20 m, a
@@ -70,6 +78,8 @@ class MPPConfig:
             raise ValueError("bank_limit_deg must be in (0, 80)")
         if not 0 < self.sample_step_m <= self.r_safe_m / 2:
             raise ValueError("sample_step_m must be in (0, r_safe_m / 2]")
+        if self.wind_error_mps < 0:
+            raise ValueError("wind_error_mps must be >= 0")
 
 
 # -- primitives: pure geometry ---------------------------------------------------------------
@@ -128,6 +138,21 @@ def rollout(x0: float, y0: float, heading0: float, speed: float, banks: np.ndarr
         xs, ys, hs = arc(xs, ys, hs, speed, omega, duration)
         start += duration
     return out
+
+
+def drift(points: np.ndarray, speed: float, wind_en: tuple[float, float]) -> np.ndarray:
+    """``rollout``'s points flown through air moving at ``wind_en`` (east, north, m/s): each
+    point moves downwind by the wind times its time; the heading column stays the heading
+    through the air. Returns a new array."""
+    out = points.copy()
+    out[..., 0] += wind_en[0] * points[..., 3]
+    out[..., 1] += wind_en[1] * points[..., 3]
+    return out
+
+
+def ground_course(heading, speed: float, wind_en: tuple[float, float]):
+    """The ground course of air heading ``heading`` at airspeed ``speed`` in the wind."""
+    return np.arctan2(speed * np.sin(heading) + wind_en[1], speed * np.cos(heading) + wind_en[0])
 
 
 # -- checking points against a depth image ------------------------------------------------------
@@ -204,6 +229,7 @@ class MotionPrimitivePlanner:
         self.banks = np.linspace(-limit, limit, c.n_banks)
         self._rays_body = camera.pixel_rays_body()
         self._frames: list[DepthFrame] = []
+        self._wind = (0.0, 0.0)  # what it knows of the steady wind (east, north), m/s
 
     # -- Method protocol --------------------------------------------------------------------
 
@@ -216,6 +242,12 @@ class MotionPrimitivePlanner:
         self.emergencies = 0
         self.plans = 0
         self._emergency: float | None = None  # the latched emergency bank, while one lasts
+        c = self.config
+        we, wn = mission.wind.velocity_en() if c.knows_wind and mission is not None else (0.0, 0.0)
+        if c.knows_wind and c.wind_error_mps > 0:
+            off = np.random.default_rng([spec.index, 0x3D]).uniform(0.0, 2 * math.pi)
+            we, wn = we + c.wind_error_mps * math.cos(off), wn + c.wind_error_mps * math.sin(off)
+        self._wind = (float(we), float(wn))
 
     def episode_stats(self) -> dict[str, float]:
         return {"mpp_fallbacks": float(self.fallbacks), "mpp_emergency_turns": float(self.emergencies)}
@@ -249,24 +281,37 @@ class MotionPrimitivePlanner:
 
     # -- planning -----------------------------------------------------------------------------
 
+    @property
+    def _windy(self) -> bool:
+        return self._wind != (0.0, 0.0)
+
+    def _rollout(self, x: float, y: float, heading: float, speed: float, banks: np.ndarray,
+                 durations: tuple[float, ...], step_s: float) -> np.ndarray:
+        """``rollout`` in the wind the planner knows (heading: through the air)."""
+        points = rollout(x, y, heading, speed, banks, durations, step_s)
+        return drift(points, speed, self._wind) if self._windy else points
+
     def _candidates(self, obs: Observation, step_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Banks (K,) and sampled points (K, N, 4) of every candidate primitive."""
         c = self.config
         x, y, _ = obs.position
         speed = max(obs.airspeed_mps, 1.0)
+        # In still air the aircraft's heading is its course; in wind the arcs start from the
+        # heading through the air and drift.
+        heading = obs.heading_rad if self._windy else obs.course_rad
         k = len(self.banks)
         prev = np.full(k, self._bank_prev)
         # Every candidate: the delay on the bank already commanded, then its own bank ...
         banks = [self.banks]
-        points = [rollout(x, y, obs.course_rad, speed, np.stack([prev, self.banks, self.banks]),
-                          (c.t_delay_s, c.horizon_s / 2, c.horizon_s / 2), step_s)]
+        points = [self._rollout(x, y, heading, speed, np.stack([prev, self.banks, self.banks]),
+                                (c.t_delay_s, c.horizon_s / 2, c.horizon_s / 2), step_s)]
         if c.wings_level_variants:
             # ... or that bank for half the horizon, then wings level.
             turning = self.banks[self.banks != 0.0]
             banks.append(turning)
-            points.append(rollout(x, y, obs.course_rad, speed,
-                                  np.stack([prev[: len(turning)], turning, np.zeros_like(turning)]),
-                                  (c.t_delay_s, c.horizon_s / 2, c.horizon_s / 2), step_s))
+            points.append(self._rollout(x, y, heading, speed,
+                                        np.stack([prev[: len(turning)], turning, np.zeros_like(turning)]),
+                                        (c.t_delay_s, c.horizon_s / 2, c.horizon_s / 2), step_s))
         return np.concatenate(banks), np.concatenate(points)
 
     def _status(self, points: np.ndarray, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
@@ -314,7 +359,8 @@ class MotionPrimitivePlanner:
             length = speed * pts[-1, 3]
             to_goal = self._goal - end[:2]
             psi_goal = math.atan2(to_goal[1], to_goal[0])
-            dpsi = abs(math.atan2(math.sin(psi_goal - end[2]), math.cos(psi_goal - end[2])))
+            course = float(ground_course(end[2], speed, self._wind)) if self._windy else end[2]
+            dpsi = abs(math.atan2(math.sin(psi_goal - course), math.cos(psi_goal - course)))
             c_min = np.nanmin(clearance) if np.isfinite(clearance).any() else c.c_des_m
             cost = (c.w_goal * (float(np.linalg.norm(to_goal)) - d0) / length
                     + c.w_heading * dpsi / math.pi
@@ -340,7 +386,7 @@ class MotionPrimitivePlanner:
         x, y, h = pts[i, 0], pts[i, 1], pts[i, 2]
         limit = math.radians(c.bank_limit_deg)
         turn_s = math.pi / abs(heading_rate(limit, speed))
-        turns = rollout(x, y, h, speed, np.array([[limit, -limit]]), (turn_s,), step)
+        turns = self._rollout(x, y, h, speed, np.array([[limit, -limit]]), (turn_s,), step)
         return any(self._all_free(turn, obs) for turn in turns)
 
     def _emergency_bank(self, obs: Observation) -> float:

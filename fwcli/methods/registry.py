@@ -241,7 +241,10 @@ for _name, _help in (
     register(_name, _learned(_name), _help, kind="learned", trainable=True)
 register("dagger", _learned("dagger"), "the DAgger student: the paper's state and actions, taught by the expert "
          "on the world stream", kind="learned", trainable=True)
-register("mpp", _planner, "the sampling-based motion-primitive planner (Paranjape et al. 2015)", kind="planner")
+register("mpp", _planner, "the sampling-based motion-primitive planner (Paranjape et al. 2015), its primitives "
+         "drifting with the mission's steady wind", kind="planner")
+register("mpp-still", lambda options, camera: _planner({"knows_wind": False, **options}, camera),
+         "the planner with still-air primitives (wind unknown to it): mpp's before, for wind sweeps", kind="planner")
 register("expert", _expert, "privileged: sees the whole scene and flies the 8 actions by look-ahead over a "
          "cost-to-go map (a teacher and a ceiling, not a competitor)", kind="privileged")
 def _remote(options: dict[str, Any], camera: CameraConfig) -> Method:
