@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from fwcli.config import AIRSPEED_RANGE_MPS, GUIDANCE_PERIOD_MS
 from fwcli.errors import UserError
 from fwcli.flight.wind import TURBULENCE
-from fwcli.perception.noise import NoiseConfig
-from fwcli.world.camera import CameraConfig
-from fwcli.world.mission import Mission
+
+if TYPE_CHECKING:  # the CLI's help reads PARAMETERS: the camera's and the mission's imports (trimesh) wait
+    from fwcli.perception.noise import NoiseConfig
+    from fwcli.world.camera import CameraConfig
+    from fwcli.world.mission import Mission
 
 
 @dataclass(frozen=True)
@@ -95,6 +98,8 @@ def apply_to_mission(mission: Mission, conditions: dict) -> Mission:
 
 
 def camera(conditions: dict) -> CameraConfig:
+    from fwcli.world.camera import CameraConfig
+
     if "camera.fov_deg" in conditions:
         return CameraConfig(fov_deg=float(conditions["camera.fov_deg"]))
     return CameraConfig()
@@ -109,6 +114,8 @@ def noise(conditions: dict, depth_source: str) -> NoiseConfig | None:
         return None
     if depth_source not in ("oracle", "noisy"):
         raise UserError(f"depth.* conditions apply over the oracle or noisy depth, not '{depth_source}'")
+    from fwcli.perception.noise import NoiseConfig
+
     base = NoiseConfig() if depth_source == "noisy" else NoiseConfig(scale_sigma=0.0, blur_px=0.0, dropout=0.0)
     return dataclasses.replace(base, **depth)
 

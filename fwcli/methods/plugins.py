@@ -12,6 +12,7 @@ constructor with a ``camera`` parameter also gets the run's ``CameraConfig``.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -51,7 +52,14 @@ def slug(name: str) -> str:
 
 def entry_point_methods() -> dict[str, str]:
     """{name: 'module:Class'} of the installed packages' ``fwcli.methods`` entry points."""
-    return {ep.name: ep.value for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+    return dict(_entry_points(tuple(sys.path)))
+
+
+@functools.lru_cache(maxsize=4)
+def _entry_points(search_path: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    # Scanning every installed distribution takes ~10 ms, and the CLI's help asks for the method
+    # list dozens of times; what is installed changes only with the search path.
+    return tuple((ep.name, ep.value) for ep in metadata.entry_points(group=ENTRY_POINT_GROUP))
 
 
 def load_class(ref: str) -> type:

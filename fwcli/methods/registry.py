@@ -7,6 +7,7 @@ which fly as methods of their own) all come from this table.
 
 from __future__ import annotations
 
+import functools
 import json
 import shlex
 from collections import Counter
@@ -218,6 +219,13 @@ def recipe_flags(command: str) -> str:
 def _variant_help(name: str) -> str:
     """A shipped variant's line in ``fwcli methods``: its recipe, read from its manifest (an
     ensemble's from its members' commands)."""
+    path = POLICY_DIR / f"{name}.json"
+    return _recipe_help(name, path.stat().st_mtime_ns if path.is_file() else None)
+
+
+@functools.lru_cache(maxsize=256)
+def _recipe_help(name: str, mtime_ns: int | None) -> str:
+    # Cached by the manifest's time: the CLI's help asks for every variant's line dozens of times.
     base, manifest = name.split("-")[0], policy_manifest(name) or {}
     if base not in _TABLE:
         return "a shipped policy"
