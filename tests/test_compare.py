@@ -310,7 +310,10 @@ def test_select_on_stream_kinds_flies_fresh_validation_worlds_none_compared_on(c
     assert not (tmp_path / "worlds" / "scenes").exists()  # no paper-kind world was asked for
     # Bad kinds and too many episodes for the pool: one line, exit 2.
     for args, says in ((("--kinds", "moon"), "--kinds: moon not among"),
-                       (("--kinds", "field", "--episodes", "26"), "has 25 validation worlds")):
+                       (("--kinds", "field", "--episodes", "26"), "has 25 validation worlds"),
+                       (("--kinds", "open", "--episodes", "2", "--set", "wind.speed_mps=8"),
+                        "--set applies over the validation worlds"),
+                       (("--set", "wind.speed_mps=80"), "wind.speed_mps = 80 is outside")):
         bad = cli("select", str(run), *args)
         assert bad.code == 2 and says in bad.err, bad.err
 

@@ -44,7 +44,7 @@ def evaluate(
     from fwcli.cluster import Backend
     from fwcli.config import check_output_dir
     from fwcli.errors import UserError
-    from fwcli.evaluate.conditions import parse_assignment
+    from fwcli.evaluate.conditions import parse_settings
     from fwcli.evaluate.rundir import RunDir
     from fwcli.evaluate.runner import default_run_dir, plan_run, run_evaluation
     from fwcli.methods.registry import default_method, method_options
@@ -72,12 +72,7 @@ def evaluate(
             options["weights"] = str(weights.resolve())
         if out is not None:
             check_output_dir(out, "run directory")
-        conditions = {}
-        for text in set_ or []:
-            name, values = parse_assignment(text)
-            if len(values) != 1 or name in conditions:
-                raise UserError(f"--set {text}: one value per condition, each condition once (a sweep takes several)")
-            conditions[name] = values[0]
+        conditions = parse_settings(set_)
         config, the_scene = plan_run(scene, str(mission) if mission else None, method or default_method(),
                                      episodes, seed or 0, options, depth_source or "oracle", conditions,
                                      runtime or "torch")

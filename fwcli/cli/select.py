@@ -17,6 +17,7 @@ def select(
     every: Annotated[int, typer.Option(help="Fly the snapshots at multiples of this many episodes (a multiple of 500), and the final policy: fewer candidates for a long run.")] = 500,
     workers: Annotated[int, typer.Option(help="Worker processes (the same episodes for any number).", min=1)] = 1,
     worlds: Annotated[Path, typer.Option(help="Where the validation worlds are generated (once).", file_okay=False)] = Path("runs/validation"),
+    set_: Annotated[list[str] | None, typer.Option("--set", help="A flight condition NAME=VALUE over the validation worlds of the paper's three kinds, repeatable (as evaluate's --set, e.g. wind.speed_mps=8): to choose a student trained in wind in wind.")] = None,
     ship: Annotated[bool, typer.Option(help="Ship the selected policy (fwcli/models/policies/NAME) with its manifest.")] = False,
     ship_as: Annotated[str | None, typer.Option(help="The name to ship it as (default: the run's method or variant, e.g. dagger-memory).")] = None,
 ) -> None:
@@ -30,6 +31,7 @@ def select(
     import re
 
     from fwcli.errors import UserError
+    from fwcli.evaluate.conditions import parse_settings
     from fwcli.learning.runs import held_out_kinds, method_of, run_method
     from fwcli.learning.select import KINDS, candidates, select_checkpoint
     from fwcli.learning.validation_worlds import SELECTION_PER_KIND
@@ -46,6 +48,9 @@ def select(
                         "validation worlds to choose on")
     if ship_as is not None and not re.fullmatch(r"[a-z0-9][a-z0-9.-]*", ship_as):
         raise UserError(f"--ship-as {ship_as!r}: a method name is lowercase letters, digits, '.' and '-'")
+    conditions = parse_settings(set_)
+    if conditions and any(k not in KINDS for k in chosen_kinds):
+        raise UserError(f"--set applies over the validation worlds of {', '.join(KINDS)}; drop the other --kinds")
     tag = run.name.rpartition("-s")[0] or run.name
     base = run_method(run)
     held_out = [k for k in chosen_kinds if k in held_out_kinds(run)]
@@ -56,7 +61,7 @@ def select(
     with progress() as bar:
         task = bar.add_task(f"validating {run.name}", total=n)
         table = select_checkpoint(run, base, episodes, worlds, workers, on_episode=lambda _row: bar.advance(task),
-                                  kinds=chosen_kinds, every=every)
+                                  kinds=chosen_kinds, every=every, conditions=conditions)
     out_console.print((run / "selection.md").read_text())
     chosen = table[table.selected].iloc[0]
     out_console.print(f"selected {chosen.checkpoint}: wrote {run / 'selected.pt'}, {run / 'selected.json'}")

@@ -78,6 +78,17 @@ def parse_assignment(text: str) -> tuple[str, list[float | str]]:
     return name, parsed
 
 
+def parse_settings(texts: list[str] | None) -> dict[str, float | str]:
+    """``--set`` options ('wind.speed_mps=10', ...) as conditions: one value each, each once."""
+    conditions: dict[str, float | str] = {}
+    for text in texts or []:
+        name, values = parse_assignment(text)
+        if len(values) != 1 or name in conditions:
+            raise UserError(f"--set {text}: one value per condition, each condition once (a sweep takes several)")
+        conditions[name] = values[0]
+    return conditions
+
+
 def check(conditions: dict, mission: Mission) -> None:
     """Refuse what only the mission can tell is wrong: a latency not under its decision period."""
     for name, value in conditions.items():

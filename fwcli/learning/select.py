@@ -77,11 +77,20 @@ def validation_worlds(root: Path, seed: int = VALIDATION_SEED,
 
 def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, workers: int = 1,
                       seed: int = VALIDATION_SEED, on_episode: Callable[[dict], None] | None = None,
-                      kinds: tuple[str, ...] = KINDS, every: int = SNAPSHOT_EVERY_EPISODES) -> pd.DataFrame:
+                      kinds: tuple[str, ...] = KINDS, every: int = SNAPSHOT_EVERY_EPISODES,
+                      conditions: dict | None = None) -> pd.DataFrame:
     """Fly every candidate on the validation worlds of ``kinds`` (``episodes`` episodes on the
     paper kinds' world each, ``episodes`` worlds of each other kind); writes selection.csv / .md
-    and selected.pt / .json in ``run``; returns the table (one row per candidate)."""
+    and selected.pt / .json in ``run``; returns the table (one row per candidate).
+    ``conditions``: flight conditions over the paper kinds' worlds (``fwcli.evaluate.conditions``,
+    e.g. a wind for a student trained in wind)."""
+    from fwcli.evaluate import conditions as cond
     from fwcli.evaluate.runner import RunConfig, run_evaluation
+
+    conditions = conditions or {}
+    if conditions and any(k not in KINDS for k in kinds):
+        raise ValueError(f"conditions apply over the validation worlds of {', '.join(KINDS)} only")
+    where = f"-{cond.label(conditions)}" if conditions else ""
 
     rows = []
     worlds = validation_worlds(worlds_root, seed, kinds)
@@ -94,9 +103,9 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
         row = {"checkpoint": cand.label, "training_episodes": cand.episodes}
         counted = 0
         for kind, scene_toml, mission_toml in worlds:
-            out = run / "selection" / f"{cand.label}-{tag}-{kind}"
+            out = run / "selection" / f"{cand.label}-{tag}-{kind}{where}"
             config = RunConfig(scene=str(scene_toml), mission=str(mission_toml), method=method, episodes=episodes,
-                               seed=0, method_options={"weights": str(cand.stem.resolve())})
+                               seed=0, method_options={"weights": str(cand.stem.resolve())}, conditions=conditions)
             done = (out / "manifest.json").is_file()
             # A selection asked again with more episodes extends the runs it flew before; with
             # fewer, it counts their first episodes (the same episodes as a fresh run's).
@@ -118,13 +127,14 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
     table["selected"] = table.index == best
     table.to_csv(run / "selection.csv", index=False)
     kept = {k: len(f) // len(cands) for k, f in streamed.items()}
-    _write_markdown(table, run / "selection.md", episodes, seed, kinds, kept)
+    _write_markdown(table, run / "selection.md", episodes, seed, kinds, kept, conditions)
     chosen = cands[best]
     final = read_manifest(run / "policy")
     shutil.copy(beside(chosen.stem, ".pt"), run / "selected.pt")
     selected = {**final, "weights_file": "selected.pt", "weights_sha256": sha256(run / "selected.pt"),
                 "selected_checkpoint": chosen.label, "selected_at_episodes": chosen.episodes,
                 "validation": {"worlds_seed": seed, "episodes_per_world": episodes, "kinds": list(kinds),
+                               **({"conditions": conditions} if conditions else {}),
                                "snapshots_every": every,
                                **({"stream_worlds_kept": kept} if kept else {}),
                                "successes": {r["checkpoint"]: int(r["successes"]) for r in rows}}}
@@ -149,10 +159,13 @@ def _fly_stream_kinds(run: Path, method: str, cands: list[Candidate], tags: list
 
 
 def _write_markdown(table: pd.DataFrame, path: Path, episodes: int, seed: int, kinds: tuple[str, ...],
-                    kept: dict[str, int]) -> None:
+                    kept: dict[str, int], conditions: dict) -> None:
+    from fwcli.evaluate import conditions as cond
+
     streams = "".join(f"; {k}: {n} of {episodes} fresh validation worlds kept, one episode each"
                       for k, n in kept.items())
-    lines = [f"# Checkpoint selection: {episodes} episodes on each validation world (seed {seed}){streams}", "",
+    air = f", flown with {cond.label(conditions)}" if conditions else ""
+    lines = [f"# Checkpoint selection: {episodes} episodes on each validation world (seed {seed}){air}{streams}", "",
              "| checkpoint | training episodes | " + " | ".join(kinds) + " | all: success % [95% CI] | selected |",
              "|---" * (len(kinds) + 4) + "|"]
     for _, r in table.iterrows():
