@@ -278,6 +278,25 @@ def test_gusts_and_latency_are_drawn_after_the_steady_wind_which_stays_as_it_was
                                                    "latency_ms_max": 100.0}
 
 
+def test_a_wind_drawn_over_the_disc_of_vectors_is_strong_as_often_as_its_area_says():
+    """Uniform over the disc of radius W, P(speed > s) = 1 - (s / W)^2: above 2W/3 in 5/9 of the
+    worlds (uniform in speed: 1/3); the direction and every later draw stay as they were."""
+    from fwcli.world.stream import DrawnAir, windy
+
+    worlds = [stream_world("open", seed) for seed in range(300)]
+    speed = [windy(w, DrawnAir(12.0, "light")) for w in worlds]
+    vector = [windy(w, DrawnAir(12.0, "light", wind_draw="vector")) for w in worlds]
+    strong = np.mean([w.mission.wind.speed_mps > 8.0 for w in vector])
+    assert abs(strong - 5 / 9) < 0.08 and abs(np.mean([w.mission.wind.speed_mps > 8.0 for w in speed]) - 1 / 3) < 0.08
+    for a, b in ((x.mission.wind, y.mission.wind) for x, y in zip(speed, vector, strict=True)):
+        assert (a.from_deg, a.turbulence) == (b.from_deg, b.turbulence)
+        # The same uniform u: speed W u against W sqrt(u) (both kept to 2 decimals).
+        if a.speed_mps > 0.5:
+            assert b.speed_mps == pytest.approx(12.0 * math.sqrt(a.speed_mps / 12.0), abs=0.02)
+    with pytest.raises(ValueError, match="wind_draw"):
+        DrawnAir(12.0, wind_draw="gaussian")
+
+
 def test_wind_for_fixed_worlds_is_refused_in_one_line(cli, tmp_path):
     for args in (("--worlds", "fixed", "--wind-mps", "5"), ("--wind-mps", "20"), ("--turbulence", "gale"),
                  ("--worlds", "fixed", "--turbulence", "light"), ("--encoder-runtime", "tensorrt"),

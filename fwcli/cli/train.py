@@ -39,6 +39,7 @@ def train(
     imitation: Annotated[str, typer.Option(help="ipo, ppo: the soft imitation term, to actions of our own successful episodes (buffer) or to the expert's labels (expert); none (default).")] = "none",
     imitation_weight: Annotated[float, typer.Option(help="The imitation term's weight at the first update (it decays by 0.97 an update).", min=0.0)] = 0.1,
     wind_mps: Annotated[float, typer.Option(help="With a stream: each world's steady wind is drawn from 0 to this (m/s, from any direction); 0: calm air, as before.", min=0.0, max=15.0)] = 0.0,
+    wind_draw: Annotated[str, typer.Option(help="With --wind-mps: how the steady wind is drawn: speed (uniform from 0 to the most) or vector (uniform over the disc of wind vectors: strong winds as common as their share of it, 56 % of the worlds above 2/3 of the most).")] = "speed",
     turbulence: Annotated[str, typer.Option(help="With a stream: each world's turbulence is drawn from none up to this severity (none, light, moderate, severe), each equally likely.")] = "none",
     gust_mps: Annotated[float, typer.Option(help="With a stream: half the worlds get one 1 - cos gust of up to this peak (m/s, from any direction, 2-20 s into the flight); 0: none.", min=0.0, max=15.0)] = 0.0,
     latency_ms: Annotated[float, typer.Option(help="With a stream: each world's decision latency is drawn in whole 50 ms guidance periods from 0 to this (ms; the UAV flies on under its last command meanwhile); 0: none.", min=0.0, max=500.0)] = 0.0,
@@ -71,11 +72,13 @@ def train(
     if worlds not in WORLD_MODES:
         raise UserError(f"--worlds must be one of {', '.join(WORLD_MODES)}, got '{worlds}'")
     from fwcli.flight.wind import TURBULENCE
-    from fwcli.world.stream import ALTITUDE_DRAWS, DrawnAir
+    from fwcli.world.stream import ALTITUDE_DRAWS, WIND_DRAWS, DrawnAir
 
     if turbulence not in TURBULENCE:
         raise UserError(f"--turbulence must be one of {', '.join(TURBULENCE)}, got '{turbulence}'")
-    air = DrawnAir(wind_mps, turbulence, gust_mps, latency_ms)
+    if wind_draw not in WIND_DRAWS:
+        raise UserError(f"--wind-draw must be one of {', '.join(WIND_DRAWS)}, got '{wind_draw}'")
+    air = DrawnAir(wind_mps, turbulence, gust_mps, latency_ms, wind_draw)
     if not air.calm and worlds in ("fixed", "shipped"):
         raise UserError(f"--wind-mps, --turbulence, --gust-mps and --latency-ms draw each stream world's air; the {worlds} worlds "
                         "stay as built")
@@ -172,6 +175,7 @@ def train(
         "teacher": teacher, "init": init, "critic_warmup": critic_warmup,
         "imitation": imitation, "imitation_weight": imitation_weight, "wind_mps": wind_mps,
         **({"gust_mps": gust_mps} if gust_mps > 0 else {}), **({"latency_ms": latency_ms} if latency_ms > 0 else {}),
+        **({"wind_draw": wind_draw} if wind_draw != "speed" else {}),
         **({"wind_state": True} if wind_state else {}),
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
         "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder,

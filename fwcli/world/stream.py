@@ -107,18 +107,29 @@ def stream_world(kind: str, seed: int, altitudes: str = "uniform") -> StreamWorl
     return StreamWorld(kind, seed, scene, mission, params)
 
 
+WIND_DRAWS = ("speed", "vector")
+
+
 @dataclass(frozen=True)
 class DrawnAir:
     """The most a training world's air may do: a steady wind up to ``wind_mps`` from any
     direction, turbulence up to ``turbulence`` (each severity up to it equally likely), and in
     half the worlds one 1 - cos gust of up to ``gust_mps`` from any direction, 2-20 s in. With
     it, the decision latency the world's episodes fly with: a whole number of guidance periods
-    up to ``latency_ms``, each equally likely (what a real airframe's camera-to-servo path adds)."""
+    up to ``latency_ms``, each equally likely (what a real airframe's camera-to-servo path adds).
+    ``wind_draw``: the steady wind's speed uniform in [0, ``wind_mps``] ('speed'), or the wind
+    vector uniform over the disc of that radius ('vector': the speed's density grows with it, so
+    a wind above 2/3 of the most comes in 56 % of the worlds, not 33 %)."""
 
     wind_mps: float = 0.0
     turbulence: str = "none"
     gust_mps: float = 0.0
     latency_ms: float = 0.0
+    wind_draw: str = "speed"
+
+    def __post_init__(self) -> None:
+        if self.wind_draw not in WIND_DRAWS:
+            raise ValueError(f"wind_draw must be one of {', '.join(WIND_DRAWS)}, got {self.wind_draw!r}")
 
     @property
     def calm(self) -> bool:
@@ -128,7 +139,8 @@ class DrawnAir:
         """The manifest's ``air``."""
         return {"wind_mps_max": self.wind_mps, "turbulence_max": self.turbulence,
                 **({"gust_mps_max": self.gust_mps} if self.gust_mps > 0 else {}),
-                **({"latency_ms_max": self.latency_ms} if self.latency_ms > 0 else {})}
+                **({"latency_ms_max": self.latency_ms} if self.latency_ms > 0 else {}),
+                **({"wind_draw": self.wind_draw} if self.wind_draw != "speed" else {})}
 
 
 CALM = DrawnAir()
@@ -140,7 +152,9 @@ def windy(world: StreamWorld, air: DrawnAir) -> StreamWorld:
     if air.calm:
         return world
     rng = np.random.default_rng([world.seed, STREAM_KINDS.index(world.kind), 0x77])
-    speed, from_deg = float(np.round(rng.uniform(0.0, air.wind_mps), 2)), float(np.round(rng.uniform(0.0, 360.0), 1))
+    # One draw either way, so that the draws after it stay the same.
+    speed = rng.uniform(0.0, air.wind_mps) if air.wind_draw == "speed" else air.wind_mps * math.sqrt(rng.uniform())
+    speed, from_deg = float(np.round(speed, 2)), float(np.round(rng.uniform(0.0, 360.0), 1))
     severities = list(TURBULENCE)[:list(TURBULENCE).index(air.turbulence) + 1]
     turbulence = severities[int(rng.integers(len(severities)))]
     wind = replace(world.mission.wind, speed_mps=speed, from_deg=from_deg, turbulence=turbulence)
