@@ -34,7 +34,7 @@ from fwcli.mdp import (
 )
 from fwcli.simulation import Simulation, episode_spec, near_start_spec
 from fwcli.world.camera import CameraConfig
-from fwcli.world.mission import Mission, load_mission
+from fwcli.world.mission import Mission, load_mission, own_mission
 from fwcli.world.scene import Scene, load_scene
 
 
@@ -132,7 +132,7 @@ class FixedWingAvoidEnv(gym.Env):
         if isinstance(mission, Mission):
             the_mission = mission
         else:
-            the_mission, _ = load_mission(mission or the_scene.name, the_scene)
+            the_mission, _ = load_mission(mission or own_mission(the_scene), the_scene)
         self.mission = the_mission
         self.reward_config = reward
         self.encoder = encoder

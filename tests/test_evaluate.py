@@ -271,3 +271,21 @@ def test_ctrl_c_says_what_was_kept_and_how_to_resume(world, tmp_path):
     kept = len(pd.read_csv(out / "episodes.csv"))
     assert last == (f"fwcli: interrupted; kept {kept} finished episodes in {out}; "
                     f"finish them with: fwcli evaluate --resume {out}"), err
+
+
+def test_a_scene_of_ones_own_flies_the_mission_beside_it_or_says_what_to_add(world, tmp_path, cli):
+    import shutil
+
+    scene, mission = world
+    mesh = tmp_path / "town.glb"
+    shutil.copy(scene.parent / "test.glb", mesh)
+    r = cli("evaluate", "--scene", str(mesh), "--method", "direct", "--episodes", "1", "--out", str(tmp_path / "a"))
+    assert r.code == 2 and r.err.strip() == (f"fwcli: error: scene 'town' ({mesh}) has no mission: give --mission "
+                                             "FILE, a mission TOML whose 'scene' key names it (docs/scenes.md), or put "
+                                             "one beside it as town-mission.toml")
+    assert not (tmp_path / "a").exists()
+    own = mission.read_text().replace('scene = "test.toml"', 'scene = "town.glb"')
+    (tmp_path / "town-mission.toml").write_text(own)
+    r = cli("evaluate", "--scene", str(mesh), "--method", "direct", "--episodes", "1", "--out", str(tmp_path / "b"))
+    assert r.code == 0, r.err
+    assert json.loads((tmp_path / "b" / "manifest.json").read_text())["mission"]["file"].endswith("town-mission.toml")

@@ -22,7 +22,7 @@ from fwcli.cli.common import (
 
 
 def evaluate(
-    scene: Annotated[str | None, typer.Option(help="A shipped scene (city, line-cruising, valley) or a scene .toml / mesh path (default: the mission's own scene, else valley).")] = None,
+    scene: Annotated[str | None, typer.Option(help="A shipped scene ('fwcli scene list': city, line-cruising, valley, their -hard tier, open) or a scene .toml / mesh path, which flies the NAME-mission.toml beside it unless --mission is given (default: the mission's own scene, else valley).")] = None,
     method: Annotated[str | None, typer.Option(help=method_help())] = None,
     mission: Annotated[Path | None, typer.Option(help="A mission TOML; it flies over the scene its 'scene' key names (default: the scene's own mission).", dir_okay=False)] = None,
     episodes: Annotated[int | None, typer.Option(help="Episodes to run (default: the mission's, 100); with --resume, a larger count extends the run.", min=1)] = None,

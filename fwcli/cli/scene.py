@@ -46,12 +46,12 @@ def show(
     from fwcli.errors import UserError
     from fwcli.report.scene_plot import plot_depth, plot_scene_map
     from fwcli.world.camera import CameraConfig, DepthCamera
-    from fwcli.world.mission import load_mission
+    from fwcli.world.mission import load_mission, own_mission
     from fwcli.world.raycast import heightmap
     from fwcli.world.scene import load_scene
 
     the_scene = load_scene(scene)
-    the_mission, _ = load_mission(mission or the_scene.name, the_scene)
+    the_mission, _ = load_mission(mission or own_mission(the_scene), the_scene)
     names = [p.name for p in the_mission.paths]
     if path is not None and path not in names:
         raise UserError(f"no flight path '{path}' in {the_scene.name} (paths: {', '.join(names)})")

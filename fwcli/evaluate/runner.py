@@ -26,7 +26,7 @@ from fwcli.models import POLICY_DIR
 from fwcli.processes import tie_to_parent
 from fwcli.provenance import file_sha256, provenance
 from fwcli.simulation import Simulation, episode_spec
-from fwcli.world.mission import Mission, load_mission, parse_mission, resolve_mission, scene_for
+from fwcli.world.mission import Mission, load_mission, own_mission, parse_mission, resolve_mission, scene_for
 from fwcli.world.raycast import heightmap
 from fwcli.world.scene import Scene, load_scene
 
@@ -70,7 +70,7 @@ def load_world(config: RunConfig) -> tuple[Scene, Mission]:
 def _load_world(config: RunConfig) -> tuple[Scene, Mission]:
     if config.mission is None:
         scene = load_scene(config.scene or DEFAULT_SCENE)
-        mission, _ = load_mission(scene.name, scene)
+        mission, _ = load_mission(own_mission(scene), scene)
         return scene, mission
     own = scene_for(parse_mission(resolve_mission(config.mission)))
     scene = own

@@ -16,7 +16,7 @@ from fwcli.errors import UserError
 from fwcli.flight.wind import TURBULENCE, Wind
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.raycast import RayCaster
-from fwcli.world.scene import Scene, load_scene, shipped_mission_dir
+from fwcli.world.scene import Scene, load_scene, shipped_mission_dir, shipped_scene_dir
 
 PATH_CHOICES = ("uniform", "cycle")
 # A start or target closer than this to a surface cannot be flown out of or reached safely.
@@ -91,6 +91,20 @@ def resolve_mission(ref: str | Path) -> Path:
     if not path.is_file():
         raise UserError(f"{path}: no such mission file")
     return path
+
+
+def own_mission(scene: Scene) -> Path:
+    """The mission a scene flies when none is given: a shipped scene's own, else the
+    ``NAME-mission.toml`` beside its file (what ``fwcli scene import`` writes); a scene of the
+    user's without one is told, in one line, what to add."""
+    shipped = shipped_mission_dir() / f"{scene.name}.toml"
+    if scene.mesh_path.parent.resolve() == shipped_scene_dir().resolve() and shipped.is_file():
+        return shipped
+    beside = scene.mesh_path.parent / f"{scene.mesh_path.stem}-mission.toml"
+    if beside.is_file():
+        return beside
+    raise UserError(f"scene '{scene.name}' ({scene.mesh_path}) has no mission: give --mission FILE, a mission TOML "
+                    f"whose 'scene' key names it (docs/scenes.md), or put one beside it as {beside.name}")
 
 
 def parse_mission(path: Path) -> Mission:
