@@ -234,3 +234,15 @@ def test_a_training_env_on_onnxruntime_sees_torchs_latent(tmp_path):
     assert [p.name for p in (tmp_path / "run").glob("encoder-*.onnx")] == [training_graph(stem, tmp_path / "run").name]
     with pytest.raises(ValueError, match="encoder_runtime"):
         train_method("dagger", 1, 0, tmp_path / "other", encoder_runtime="tensorrt")
+
+
+def test_export_and_serve_default_to_the_method_evaluate_flies(cli, tmp_path):
+    import inspect
+
+    from fwcli.cli import serve
+    from fwcli.methods.registry import default_method
+
+    r = cli("export", "--check", "0", "--out", str(tmp_path / "x"))
+    assert r.code == 0, r.err
+    assert json.loads((tmp_path / "x" / "export.json").read_text())["method"] == default_method()
+    assert inspect.signature(serve.serve).parameters["method"].default is None  # resolved as export's is

@@ -88,3 +88,27 @@ def test_a_shipped_variant_is_described_by_its_recipe(tmp_path, monkeypatch):
     assert registry._variant_help("dagger-mix") == \
         "the mean of 3 dagger actors: 2 x --memory --label-aim 10; --memory"
     assert registry._variant_help("ipo-w") == "ipo trained with --worlds shipped"
+
+
+def test_the_method_list_marks_the_default_and_names_no_machines_paths(cli, monkeypatch):
+    from fwcli.cli.methods import portable
+    from fwcli.methods.registry import default_method
+
+    monkeypatch.setenv("COLUMNS", "400")
+    r = cli("methods")
+    assert r.code == 0 and f"{default_method()} (default)" in r.out and r.out.count("(default)") == 1
+    assert "/work/" not in r.out and "/home/" not in r.out
+    assert portable("fwcli ensemble /work/a/b/runs/x-s0/policy.pt --out runs/ens/policy") == (
+        "fwcli ensemble .../x-s0/policy.pt --out runs/ens/policy")
+
+
+def test_a_misspelt_method_is_answered_with_the_nearest_name(cli):
+    r = cli("evaluate", "--method", "dager-aim6", "--episodes", "1")
+    assert r.code == 2 and r.err.strip() == ("fwcli: error: unknown method 'dager-aim6'; did you mean 'dagger-aim6'? "
+                                             "('fwcli methods' lists them)")
+
+
+def test_no_condition_help_holds_brackets_that_rich_markup_would_eat():
+    from fwcli.evaluate.conditions import PARAMETERS
+
+    assert not [name for name, p in PARAMETERS.items() if "[" in p.help]

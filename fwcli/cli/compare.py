@@ -44,8 +44,9 @@ def compare(
 
     Writes table2.md / .csv (success % with Wilson intervals), paired McNemar tests of the first
     method against the others, smoothness and path-length metrics, and trajectory plots. The
-    defaults fly the paper's six methods and the planner, 2100 episodes; finished runs are
-    resumed, so adding a method or a seed flies only what is new."""
+    defaults fly every trainable method's shipped policy (the paper's six and dagger) and the
+    planner, 100 episodes each on the three shipped scenes; finished runs are resumed, so
+    adding a method or a seed flies only what is new."""
     from fwcli.cli.common import parse_kinds, progress
     from fwcli.cluster import Backend
     from fwcli.config import claim_output_dir

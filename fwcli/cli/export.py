@@ -11,7 +11,7 @@ from fwcli.cli.common import err_console, out_console
 
 
 def export(
-    method: Annotated[str, typer.Option(help="A shipped policy of ours: ipo, ppo, dagger or a variant.")] = "dagger",
+    method: Annotated[str | None, typer.Option(help="A shipped policy of ours: ipo, ppo, dagger or a variant (default: the default method, as evaluate flies it).")] = None,
     weights: Annotated[Path | None, typer.Option(help="A training run's policy file to export instead of the shipped one.", dir_okay=False)] = None,
     graph_format: Annotated[str, typer.Option("--format", help="The graph format: onnx (opset 17; the one there is today).")] = "onnx",
     int8: Annotated[bool, typer.Option(help="Also an int8 graph, onnxruntime's static quantisation calibrated on validation-world frames.")] = False,
@@ -37,6 +37,9 @@ def export(
         raise UserError(f"--int8-stages {int8_stages}: comma-separated stage numbers, e.g. 2,3") from None
     if stages is not None and not int8:
         raise UserError("--int8-stages shapes the int8 graph: add --int8")
+    from fwcli.methods.registry import default_method
+
+    method = method or default_method()
     folder = out or Path("runs/export") / method
     weights_stem = None if weights is None else weights.with_suffix("")
     with err_console.status(f"exporting {method}") as status:

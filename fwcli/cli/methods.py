@@ -12,7 +12,7 @@ def methods() -> None:
     made it (from its manifest)."""
     from rich.table import Table
 
-    from fwcli.methods.registry import entries, policy_manifest
+    from fwcli.methods.registry import default_method, entries, policy_manifest
 
     t = Table(title="methods (--method NAME)")
     for col in ("name", "kind", "what it is", "trained by", "seed"):
@@ -27,6 +27,18 @@ def methods() -> None:
             trained, seed = f"not shipped (fwcli train --method {e.name} --ship)", "-"
         else:
             seeds = m.get("seed", "?")
-            trained, seed = m.get("command") or "unknown", ", ".join(map(str, seeds)) if isinstance(seeds, list) else str(seeds)
-        t.add_row(e.name, e.kind, e.help, trained, seed)
+            trained = portable(m["command"]) if m.get("command") else "unknown"
+            seed = ", ".join(map(str, seeds)) if isinstance(seeds, list) else str(seeds)
+        t.add_row(f"{e.name} (default)" if e.name == default_method() else e.name, e.kind, e.help, trained, seed)
     out_console.print(t)
+
+
+def portable(command: str) -> str:
+    """A recorded command without the machine it ran on: each absolute path is cut to its last
+    two parts ('.../dagger-aimt-s0/selected.pt'), which name the run."""
+    import shlex
+    from pathlib import PurePath
+
+    words = [f".../{'/'.join(PurePath(w).parts[-2:])}" if w.startswith("/") and len(PurePath(w).parts) > 3 else w
+             for w in shlex.split(command)]
+    return shlex.join(words)

@@ -108,6 +108,11 @@ def entry(name: str) -> MethodEntry:
     for e in entries():
         if e.name == name:
             return e
+    import difflib
+
+    close = difflib.get_close_matches(name, method_names(), n=1, cutoff=0.6)
+    if close:
+        raise UserError(f"unknown method '{name}'; did you mean '{close[0]}'? ('fwcli methods' lists them)")
     raise UserError(f"unknown method '{name}' (choose from {', '.join(method_names())}; 'fwcli methods' lists them)")
 
 
