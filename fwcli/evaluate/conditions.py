@@ -36,7 +36,8 @@ PARAMETERS: dict[str, Parameter] = {
     "wind.speed_mps": Parameter("steady wind speed", 0.0, 20.0, "m/s"),
     "wind.from_deg": Parameter("compass bearing the steady wind blows from", 0.0, 360.0, "deg"),
     "wind.turbulence": Parameter("MIL-F-8785C turbulence", choices=tuple(TURBULENCE)),
-    "wind.gust_mps": Parameter("peak of one 1 - cos gust (its timing and direction as a mission's wind table sets them)", 0.0, 20.0, "m/s"),
+    "wind.gust_mps": Parameter("peak of one 1 - cos gust (its timing and direction as a mission's wind table "
+                               "sets them)", 0.0, 20.0, "m/s"),
     "airspeed_mps": Parameter("the airspeed the autopilot holds", *AIRSPEED_RANGE_MPS, "m/s"),
     "camera.fov_deg": Parameter("horizontal field of view of the depth camera", 30.0, 150.0, "deg"),
     "depth.scale_sigma": Parameter("per-frame log scale error of the depth (others 0 unless set)", 0.0, 1.0),
