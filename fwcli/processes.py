@@ -46,6 +46,7 @@ def tie_to_parent() -> None:
 
 
 _terminated = False
+_interrupted = False
 
 
 class Terminated(KeyboardInterrupt):
@@ -78,3 +79,25 @@ def end_children() -> None:
 
     for child in mp.active_children():
         child.terminate()
+
+
+def interrupt_on_sigint() -> None:
+    """Ctrl-C as Python raises it, and remembered: some libraries import their optional parts
+    under ``except BaseException`` (trimesh does) and swallow a KeyboardInterrupt raised there,
+    so the run must look again (``raise_if_interrupted``) at its next safe point."""
+    global _interrupted
+    _interrupted = False
+
+    def handler(signum, frame) -> None:
+        global _interrupted
+        _interrupted = True
+        raise KeyboardInterrupt()
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, handler)
+
+
+def raise_if_interrupted() -> None:
+    """Raise the KeyboardInterrupt of a Ctrl-C that something swallowed."""
+    if _interrupted:
+        raise KeyboardInterrupt()

@@ -309,3 +309,15 @@ def test_a_latency_flies_the_last_command_first(world):
         late.step(KEEP_WAYPOINT)
         prompt.step(KEEP_WAYPOINT)
     assert late.sim.state.position[1] > prompt.sim.state.position[1] + 5.0  # to the left (+y)
+
+
+def test_the_example_in_the_env_guide_runs_as_written(capsys):
+    """docs/env.md's example, executed: a random policy over the valley until the episode ends."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "env.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(code, "docs/env.md", "exec"), {})
+    first, last = capsys.readouterr().out.strip().splitlines()
+    assert first.startswith("(1, 224, 224) [") and first.endswith("Discrete(8)")
+    assert last.split()[0] in ("success", "collision", "out_of_bounds", "timeout")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -140,3 +141,30 @@ def test_the_workers_end_with_their_parent_however_it_ends(world, tmp_path, sig)
                                                 f"finish them with: fwcli evaluate --resume {out}")
     else:
         assert proc.returncode == -sig
+
+
+def test_a_ctrl_c_that_a_library_swallows_still_ends_the_run_as_an_interruption(world, tmp_path, cli):
+    """trimesh imports its optional parts under ``except BaseException``; a Ctrl-C that lands
+    there is swallowed. A method that swallows one the same way: the run still ends at the next
+    episode with exit 130 and says what it kept."""
+    from fwcli.methods import registry
+    from fwcli.methods.base import Direct
+
+    class Swallower(Direct):
+        def act(self, obs):
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.1)
+            except BaseException:  # noqa: BLE001 - as the library does
+                pass
+            return super().act(obs)
+
+    registry.register("swallower", lambda options, camera: Swallower(), "a test's", kind="reference")
+    try:
+        _, mission = world
+        out = tmp_path / "run"
+        r = cli("evaluate", "--mission", str(mission), "--method", "swallower", "--episodes", "3", "--out", str(out))
+    finally:
+        registry.unregister("swallower")
+    assert r.code == 130, r.err
+    assert r.err.strip().splitlines()[-1].startswith(f"fwcli: interrupted; kept 0 finished episodes in {out}")

@@ -31,6 +31,9 @@ def _root() -> None:
 
 
 def _register() -> None:
+    """Add the commands (importing their modules: the CLI's start-up cost), once."""
+    if app.registered_commands:
+        return
     from fwcli.cli import (
         compare,
         ensemble,
@@ -62,22 +65,29 @@ def _register() -> None:
     app.add_typer(perception.app, name="perception")
 
 
-_register()
-
-
 def run(argv: list[str] | None = None) -> int:
     """Run the CLI on ``argv`` and return the exit code (the console script's body)."""
     from fwcli.cli.common import on_interrupt
-    from fwcli.processes import terminate_on_sigterm, was_terminated
+    from fwcli.processes import interrupt_on_sigint, raise_if_interrupted, terminate_on_sigterm, was_terminated
     from fwcli.provenance import set_command
 
     terminate_on_sigterm()
+    interrupt_on_sigint()
+    try:
+        _register()
+    except KeyboardInterrupt:  # Ctrl-C while the commands import: an interruption, not a traceback
+        print("fwcli: interrupted", file=sys.stderr)
+        return 130
     set_command(["fwcli", *(sys.argv[1:] if argv is None else argv)])
     on_interrupt(None)
     command = typer.main.get_command(app)
     _unwrap_help(command)
     try:
         result = command.main(args=argv, prog_name="fwcli", standalone_mode=False)
+        if result in (None, 0):
+            raise_if_interrupted()  # a Ctrl-C that a library swallowed still ends the run as one
+    except KeyboardInterrupt:
+        result = 130
     except click.UsageError as exc:
         hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx else ""
         print(f"fwcli: error: {exc.format_message()}{hint}", file=sys.stderr)
@@ -111,3 +121,4 @@ def _unwrap_help(command: click.Command) -> None:
 
 def main() -> None:
     sys.exit(run(sys.argv[1:]))
+

@@ -23,7 +23,7 @@ from fwcli.evaluate.rundir import RunDir
 from fwcli.methods.base import Method
 from fwcli.methods.registry import make_method
 from fwcli.models import POLICY_DIR
-from fwcli.processes import tie_to_parent
+from fwcli.processes import raise_if_interrupted, tie_to_parent
 from fwcli.provenance import file_sha256, provenance
 from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.mission import Mission, load_mission, own_mission, parse_mission, resolve_mission, scene_for
@@ -266,6 +266,7 @@ def run_evaluation(
     columns = episode_columns(method)
 
     def record(rec: EpisodeRecord) -> None:
+        raise_if_interrupted()  # a Ctrl-C that a library's import swallowed ends the run here
         run.append(rec)
         if on_episode is not None:
             on_episode(rec.row)
