@@ -95,6 +95,8 @@ class FixedWingAvoidEnv(gym.Env):
     memory : with an encoder, append ``fwcli.mdp.memory_features`` (bank, previous action)
     geometry : with an encoder, append ``fwcli.mdp.geometry_features`` (the target in turn radii)
     wind : with an encoder, append ``fwcli.mdp.wind_features`` (the wind estimate, course frame)
+    course_view : with an encoder, encode the depth frame re-projected onto the ground course
+        (``fwcli.perception.course_view``), as a policy that flies so reads it
     labels : put the privileged expert's action for every observation in ``info["expert_action"]``
         (DAgger's labels; -1 after the episode's end) and its per-action costs in
         ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end), with how far each
@@ -124,10 +126,12 @@ class FixedWingAvoidEnv(gym.Env):
         labels: bool = False,
         geometry: bool = False,
         wind: bool = False,
+        course_view: bool = False,
     ):
         super().__init__()
-        if (memory or geometry or wind) and encoder is None:
-            raise ValueError("memory, geometry and wind features extend the encoder's state: pass an encoder")
+        if (memory or geometry or wind or course_view) and encoder is None:
+            raise ValueError("memory, geometry, wind features and the course view are the encoder's state: "
+                             "pass an encoder")
         the_scene = scene if isinstance(scene, Scene) else load_scene(scene)
         if isinstance(mission, Mission):
             the_mission = mission
@@ -150,6 +154,11 @@ class FixedWingAvoidEnv(gym.Env):
         self.memory = memory
         self.geometry = geometry
         self.wind = wind
+        self._course_view = None
+        if course_view:
+            from fwcli.perception.course_view import CourseView
+
+            self._course_view = CourseView(camera)
         self._previous: int | None = None
         self._expert = None
         if labels:
@@ -166,7 +175,9 @@ class FixedWingAvoidEnv(gym.Env):
             # Pixels without an estimate (NaN, from the noisy source) read 0.
             return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target_features(obs)}
         extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
-        return policy_state(self.encoder(obs.depth), obs, extra)
+        depth = obs.depth if self._course_view is None else self._course_view(
+            obs.depth, obs.bank_rad, obs.pitch_rad, obs.heading_rad, obs.course_rad)
+        return policy_state(self.encoder(depth), obs, extra)
 
     def _distance(self, obs: Observation) -> float:
         d = obs.distance_m
@@ -253,11 +264,12 @@ class MultiWorldEnv(FixedWingAvoidEnv):
 
     def __init__(self, worlds, reward: RewardConfig = RewardConfig(), camera: CameraConfig = CameraConfig(),
                  encoder=None, depth_source: str = "oracle", memory: bool = False, labels: bool = False,
-                 geometry: bool = False, wind: bool = False):
+                 geometry: bool = False, wind: bool = False, course_view: bool = False):
         if not worlds:
             raise ValueError("MultiWorldEnv needs at least one (scene, mission)")
         scene, mission = worlds[0]
-        super().__init__(scene, mission, reward, camera, encoder, depth_source, memory, labels, geometry, wind)
+        super().__init__(scene, mission, reward, camera, encoder, depth_source, memory, labels, geometry, wind,
+                         course_view)
         self._sims = [self.sim] + [Simulation(s, m, camera, depth_source=depth_source) for s, m in worlds[1:]]
         self._missions = [mission] + [m for _, m in worlds[1:]]
 
@@ -284,7 +296,7 @@ class StreamEnv(FixedWingAvoidEnv):
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
                  memory: bool = False, labels: bool = False, air=None, geometry: bool = False,
                  altitudes: str = "uniform", near_starts: float = 0.0,
-                 near_kinds: tuple[str, ...] | None = None, wind: bool = False):
+                 near_kinds: tuple[str, ...] | None = None, wind: bool = False, course_view: bool = False):
         from fwcli.learning.worlds import WorldStream
         from fwcli.world.stream import BASE_KINDS, CALM
 
@@ -299,7 +311,7 @@ class StreamEnv(FixedWingAvoidEnv):
                                   air=air or CALM, altitudes=altitudes)
         self.world, sim = next(self.worlds)
         super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels,
-                         geometry, wind)
+                         geometry, wind, course_view)
         self.sim = sim  # the stream's, already set up (the one super() built is dropped)
         self.worlds.expert = self._expert  # checks the next worlds with the labeller's cached maps
         self.episodes_per_world = episodes_per_world

@@ -27,9 +27,10 @@ from fwcli.mdp import BANK_SCALE_RAD, D_MAX_M, Observation, extra_dim, feature_n
 
 OPSET = 17
 CALIBRATION_FRAMES = 150
-EXPORT_VERSION = 4
+EXPORT_VERSION = 5
 """Bumped when the graphs an export writes change (2: int8 in the last encoder stages only; 3: no
-full-size constant frames, one NaN pass; 4: a policy's own int8 stages), so that cached exports
+full-size constant frames, one NaN pass; 4: a policy's own int8 stages; 5: export.json says when
+the depth input is the course view), so that cached exports
 (``fwcli.deploy.runtime``) are written again."""
 INT8_STAGES = (2, 3)
 """The encoder stages quantised to int8 unless a policy names its own: the last two, at 1/16 and
@@ -96,9 +97,11 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
     """Write the graphs and export.json for policy ``name`` into ``out``; returns the manifest.
     ``stages``: the encoder stages of the int8 graph (default: ``int8_stages``)."""
     onnx_libs()  # not installed: the install hint, before any work
+    from fwcli.perception.weights import read_manifest
     from fwcli.provenance import provenance
 
     encoder, actor, policy, encoder_manifest, options = policy_parts(name, weights)
+    course_view = bool(read_manifest(Path(policy["weights"]).with_suffix(""))["config"].get("course_view"))
     stages = check_stages(stages or int8_stages(name, weights), encoder)
     encoder, actor = encoder.eval(), actor.eval()
     cfg = encoder.config
@@ -123,7 +126,9 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
         "method": name, "opset": OPSET, "export_version": EXPORT_VERSION,
         "graphs": sorted(p.name for p in out.glob("*.onnx")),
         "inputs": {"depth": {"shape": ["batch", 1, h, w], "dtype": "float32",
-                             "units": f"metres of z-depth; NaN: no estimate; beyond {cfg.max_range_m:g} m reads as it"},
+                             "units": f"metres of z-depth; NaN: no estimate; beyond {cfg.max_range_m:g} m reads as it",
+                             **({"course_view": "the frame re-projected onto the ground course "
+                                                "(fwcli.perception.course_view)"} if course_view else {})},
                    "features": {"shape": ["batch", n_features], "dtype": "float32",
                                 "order": feature_names(**options), "state_options": options},
                    "state (actor.onnx)": {"shape": ["batch", encoder.latent_dim + n_features], "dtype": "float32",

@@ -30,7 +30,7 @@ class OnnxPolicy(LearnedMethod):
 
     def act(self, obs: Observation) -> Command:
         features = state_features(obs, self._previous, self.memory, self.geometry, self.wind)
-        logits = self._session.run(None, {"depth": obs.depth[None, None].astype(np.float32),
+        logits = self._session.run(None, {"depth": self.view(obs)[None, None].astype(np.float32),
                                           "features": features[None].astype(np.float32)})[0]
         action = int(np.argmax(logits[0]))
         self._previous = action
@@ -105,5 +105,9 @@ def onnx_method(name: str, weights: str | None, int8: bool) -> OnnxPolicy:
     options = features.get("state_options", {"memory": features["shape"][1] > 2, "geometry": False})
     graph = folder / ("policy-int8.onnx" if int8 else "policy.onnx")
     method = OnnxPolicy(name, graph, **options)
+    if manifest["inputs"]["depth"].get("course_view"):
+        from fwcli.perception.course_view import CourseView
+
+        method.course_view = CourseView()
     method.provenance = {**manifest["source"]["policy"], "onnx": str(graph), "runtime": "onnx-int8" if int8 else "onnx"}
     return method

@@ -60,6 +60,9 @@ class DaggerConfig:
     """Add the target in turn radii to the state (``fwcli.mdp.geometry_features``)."""
     wind: bool = False
     """Add the wind estimate to the state (``fwcli.mdp.wind_features``)."""
+    course_view: bool = False
+    """The student reads the depth frame re-projected onto the ground course (its envs' view;
+    recorded so that it flies so)."""
     epochs: int = 4
     """Passes over the aggregated labels after each iteration."""
     lr: float = 1e-3
@@ -325,7 +328,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     model = ActorCritic(state_dim, n_actions, config.hidden, config.normalize)
     policy_config = {"state_dim": state_dim, "n_actions": n_actions, "hidden": model.hidden,
                      "memory": config.memory, "geometry": config.geometry, "normalize": config.normalize,
-                     **({"wind": True} if config.wind else {})}
+                     **({"wind": True} if config.wind else {}),
+                     **({"course_view": True} if config.course_view else {})}
     opt = torch.optim.AdamW(model.pi.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     generator = torch.Generator().manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)

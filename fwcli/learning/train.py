@@ -91,12 +91,13 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  label_aim_m: float | None = None, label_aim_cap_m: float | None = None,
                  label_aim_ties_m: float | None = None, rollouts: str = "lockstep",
                  without_kinds: tuple[str, ...] = (), int8_consistency: float = 0.0,
-                 wind_state: bool = False) -> Path:
+                 wind_state: bool = False, course_view: bool = False) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
     action; ``geometry``: with the target in turn radii (``fwcli.mdp.geometry_features``);
-    ``wind_state``: with the wind estimate (``fwcli.mdp.wind_features``). ``init``
+    ``wind_state``: with the wind estimate (``fwcli.mdp.wind_features``); ``course_view``:
+    reading the frame re-projected onto the course (``fwcli.perception.course_view``). ``init``
     (ipo, ppo): a shipped policy's name or a weights stem to start from, the critic trained alone
     for ``critic_warmup`` updates first; ``imitation``: IPO's soft imitation term ('buffer',
     'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``: dagger's soft targets
@@ -167,14 +168,16 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         teacher_net = None
         if teacher_stem is not None:
             teacher_net, memory, geometry, manifest["teacher"] = load_teacher(teacher, teacher_stem)
-            wind_state = bool(read_manifest(teacher_stem)["config"].get("wind", False))
+            taught = read_manifest(teacher_stem)["config"]
+            wind_state, course_view = bool(taught.get("wind", False)), bool(taught.get("course_view", False))
             label_temperature_m = 0.0  # the teacher's choice, one-hot
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
                             near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds,
-                            int8_graph=int8_graph, wind=wind_state)
+                            int8_graph=int8_graph, wind=wind_state, course_view=course_view)
                    for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry, wind=wind_state,
+                              course_view=course_view,
                               episodes_per_world=episodes_per_world, seed=seed, int8_consistency=int8_consistency)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
@@ -202,8 +205,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                      init=init_stem, backend=backend, rollouts=rollouts)
     if backend.is_ray:
         raise ValueError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines' train in local processes")
-    if wind_state:
-        raise ValueError("--wind-state is dagger's option")
+    if wind_state or course_view:
+        raise ValueError("--wind-state and --course-view are dagger's options")
     if (memory or geometry or label_temperature_m is not None or label_aim_m is not None
             or label_aim_cap_m is not None or label_aim_ties_m is not None or init is not None or imitation != "none"):
         raise ValueError("--memory, --geometry, --label-temperature and --label-aim are dagger's options; "

@@ -69,6 +69,9 @@ class LearnedMethod:
         """The state has ``geometry_features`` (the target in turn radii)."""
         self.wind = wind
         """The state ends with ``wind_features`` (the wind estimate in the course frame)."""
+        self.course_view = None
+        """A ``fwcli.perception.course_view.CourseView``: the frame re-projected onto the ground
+        course before the encoder (what a calm-air policy saw, in a crosswind); None: as seen."""
         self.provenance: dict = {}
         """Which weights fly (path, hash, the command and seed that trained them), for manifests."""
 
@@ -79,10 +82,16 @@ class LearnedMethod:
 
     def act(self, obs: Observation) -> Command:
         extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
-        action = self.action(policy_state(self.encoder(obs.depth), obs, extra))
+        action = self.action(policy_state(self.encoder(self.view(obs)), obs, extra))
         self._previous = action
         self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)
         return self._waypoint
+
+    def view(self, obs: Observation) -> np.ndarray:
+        """The depth frame the policy reads: as seen, or re-projected onto the course."""
+        if self.course_view is None:
+            return obs.depth
+        return self.course_view(obs.depth, obs.bank_rad, obs.pitch_rad, obs.heading_rad, obs.course_rad)
 
     def action(self, state: np.ndarray) -> int:
         raise NotImplementedError

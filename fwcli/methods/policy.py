@@ -82,6 +82,10 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
         # The latent must come from the encoder the policy was trained on.
         method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)),
                               bool(cfg.get("geometry", False)), bool(cfg.get("wind", False)))
+    if cfg.get("course_view"):  # trained (or shipped) to read the frame re-projected onto the course
+        from fwcli.perception.course_view import CourseView
+
+        method.course_view = CourseView()
     method.provenance = {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
                          **{k: manifest.get(k) for k in PROVENANCE_KEYS}}
     return method

@@ -189,15 +189,25 @@ def _learned(name: str) -> Factory:
     def factory(options: dict[str, Any], camera: CameraConfig) -> Method:
         from fwcli.methods.policy import load_policy
 
-        if set(options) - {"weights"}:
-            raise UserError(f"method '{name}' takes one parameter, 'weights' (a policy file; default: the shipped one)")
+        if set(options) - {"weights", "course_view"}:
+            raise UserError(f"method '{name}' takes 'weights' (a policy file; default: the shipped one) and "
+                            "'course_view' (true: the depth frame re-projected onto the ground course)")
         weights = None if options.get("weights") is None else Path(options["weights"])
         if weights is not None and weights.suffix in (".pt", ".json"):
             weights = weights.with_suffix("")
         trainable = name in _TABLE and _TABLE[name].trainable
-        if trainable:
-            return load_policy(name, weights, f"fwcli train --method {name} --ship")
-        return load_policy(name, weights)
+        method = (load_policy(name, weights, f"fwcli train --method {name} --ship") if trainable
+                  else load_policy(name, weights))
+        if "course_view" in options:
+            if not isinstance(options["course_view"], bool):
+                raise UserError(f"method '{name}': course_view is true or false, got {options['course_view']!r}")
+            if options["course_view"] and not hasattr(method, "course_view"):
+                raise UserError(f"method '{name}' is not one of our learned policies: it has no course view")
+            if hasattr(method, "course_view"):
+                from fwcli.perception.course_view import CourseView
+
+                method.course_view = CourseView(camera) if options["course_view"] else None
+        return method
 
     return factory
 
