@@ -152,7 +152,7 @@ def test_a_full_turn_in_wind_ends_downwind_by_the_wind_times_its_time():
 
 def test_in_wind_the_planners_primitives_move_as_the_x8_flown_in_jsbsim_moves(tmp_path):
     """A 30 deg bank primitive flown in JSBSim in calm air and in a 10 m/s wind from the north:
-    the wind moves the flown end point by what the wind-aware prediction moves (within 2 m; the
+    the wind moves the flown point 4 s on by what the wind-aware prediction moves (within 1 m; the
     roll-in lag both share cancels), and not by what the still-air arcs from the ground course
     move (off by metres)."""
     import dataclasses
@@ -163,7 +163,7 @@ def test_in_wind_the_planners_primitives_move_as_the_x8_flown_in_jsbsim_moves(tm
                                            bounds=((0, -800, -5), (1600, 800, 300)), episodes=1)
     calm, scene = load_mission(mission_toml)
     windy = dataclasses.replace(calm, wind=dataclasses.replace(calm.wind, speed_mps=10.0, from_deg=0.0))
-    bank = -math.radians(30.0)
+    bank, t_end = -math.radians(30.0), 4.0
     flown, predicted = {}, {}
     for name, mission in (("calm", calm), ("windy", windy)):
         spec = episode_spec(mission, 0, 0)
@@ -174,8 +174,9 @@ def test_in_wind_the_planners_primitives_move_as_the_x8_flown_in_jsbsim_moves(tm
             planner.reset(mission, spec)
             banks, points = planner._candidates(obs, 0.05)
             k = int(np.flatnonzero(np.isclose(banks, bank))[0])  # the first: the bank held to the end
-            predicted[name, knows] = points[k, -1, :2]
-        t_delay, t_end = planner.config.t_delay_s, points[k, -1, 3]
+            at = int(np.flatnonzero(np.isclose(points[k, :, 3], t_end))[0])  # a time every horizon reaches
+            predicted[name, knows] = points[k, at, :2]
+        t_delay = planner.config.t_delay_s
         sim.reset(spec)
         sim.advance(t_delay, Bank(0.0))
         sim.advance(t_end - t_delay, Bank(bank))
@@ -184,4 +185,4 @@ def test_in_wind_the_planners_primitives_move_as_the_x8_flown_in_jsbsim_moves(tm
     assert np.linalg.norm(shift - (0.0, -10.0 * t_end)) < 2.0  # the wind's own drift, south
     aware = np.linalg.norm(predicted["windy", True] - predicted["calm", True] - shift)
     still = np.linalg.norm(predicted["windy", False] - predicted["calm", False] - shift)
-    assert aware < 2.0 and still > 5.0, (aware, still)
+    assert aware < 1.0 and still > 2.0 and still > 10 * aware, (aware, still)  # measured: 0.09 and 2.9 m

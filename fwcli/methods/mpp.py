@@ -291,6 +291,16 @@ class MotionPrimitivePlanner:
         points = rollout(x, y, heading, speed, banks, durations, step_s)
         return drift(points, speed, self._wind) if self._windy else points
 
+    def _horizon_s(self, obs: Observation, speed: float) -> float:
+        """T_h, shortened in a tailwind so that a primitive ends as far over the ground as in still
+        air: past the depth camera's range every point would be unknown, every primitive blocked."""
+        c = self.config
+        if not self._windy:
+            return c.horizon_s
+        tail = self._wind[0] * math.cos(obs.course_rad) + self._wind[1] * math.sin(obs.course_rad)
+        total = (c.t_delay_s + c.horizon_s) * speed / (speed + max(0.0, tail))
+        return max(total - c.t_delay_s, 0.5)
+
     def _candidates(self, obs: Observation, step_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Banks (K,) and sampled points (K, N, 4) of every candidate primitive."""
         c = self.config
@@ -301,17 +311,18 @@ class MotionPrimitivePlanner:
         heading = obs.heading_rad if self._windy else obs.course_rad
         k = len(self.banks)
         prev = np.full(k, self._bank_prev)
+        half = self._horizon_s(obs, speed) / 2
         # Every candidate: the delay on the bank already commanded, then its own bank ...
         banks = [self.banks]
         points = [self._rollout(x, y, heading, speed, np.stack([prev, self.banks, self.banks]),
-                                (c.t_delay_s, c.horizon_s / 2, c.horizon_s / 2), step_s)]
+                                (c.t_delay_s, half, half), step_s)]
         if c.wings_level_variants:
             # ... or that bank for half the horizon, then wings level.
             turning = self.banks[self.banks != 0.0]
             banks.append(turning)
             points.append(self._rollout(x, y, heading, speed,
                                         np.stack([prev[: len(turning)], turning, np.zeros_like(turning)]),
-                                        (c.t_delay_s, c.horizon_s / 2, c.horizon_s / 2), step_s))
+                                        (c.t_delay_s, half, half), step_s))
         return np.concatenate(banks), np.concatenate(points)
 
     def _status(self, points: np.ndarray, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
