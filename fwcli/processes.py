@@ -101,3 +101,47 @@ def raise_if_interrupted() -> None:
     """Raise the KeyboardInterrupt of a Ctrl-C that something swallowed."""
     if _interrupted:
         raise KeyboardInterrupt()
+
+
+_WATCHER = """
+import os, signal, sys, time
+parent, roots = int(sys.argv[1]), {int(p) for p in sys.argv[2:]}
+
+
+def descendants():
+    children = {}
+    for entry in os.listdir("/proc") if os.path.isdir("/proc") else []:
+        try:
+            stat = open(f"/proc/{entry}/stat").read()
+            children.setdefault(int(stat[stat.rfind(")") + 2:].split()[1]), []).append(int(entry))
+        except (OSError, ValueError):
+            pass
+    found, todo = set(), list(roots)
+    while todo:
+        pid = todo.pop()
+        if pid not in found:
+            found.add(pid)
+            todo += children.get(pid, [])
+    return found
+
+
+known = set(roots)
+while os.getppid() == parent:  # kept up while the parent lives: once it dies, children are reparented
+    known |= descendants()
+    time.sleep(0.5)
+for pid in known | descendants():
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except OSError:
+        pass
+"""
+
+
+def reap_with_parent(pids: list[int]) -> None:
+    """Kill ``pids`` and their descendants when this process ends, however it ends: for processes
+    another library spawned for it (a local Ray instance's raylet and GCS, and the raylet's
+    workers and agents). A small watcher process polls its parent."""
+    import subprocess
+
+    subprocess.Popen([sys.executable, "-c", _WATCHER, str(os.getpid()), *map(str, pids)],
+                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -168,3 +168,35 @@ def test_a_ctrl_c_that_a_library_swallows_still_ends_the_run_as_an_interruption(
         registry.unregister("swallower")
     assert r.code == 130, r.err
     assert r.err.strip().splitlines()[-1].startswith(f"fwcli: interrupted; kept 0 finished episodes in {out}")
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="reads /proc")
+def test_a_local_ray_instance_ends_with_its_driver_killed(world, tmp_path):
+    """--backend ray starts a local Ray instance (GCS, raylet, its agents and actors); the
+    driver killed with SIGKILL leaves none of them after 5 s."""
+    pytest.importorskip("ray")
+    _, mission = world
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "fwcli", "evaluate", "--mission", str(mission), "--method",
+                             "direct", "--episodes", "400", "--workers", "2", "--backend", "ray", "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_for_rows(proc, out, timeout_s=180)
+        time.sleep(1.0)  # the watcher has seen the instance's agents too
+
+        def tree(pid: int) -> set[int]:
+            found = set()
+            for child in children_of(pid):
+                found |= {child} | tree(child)
+            return found
+
+        started = tree(proc.pid)
+        assert len(started) >= 4  # the GCS, the raylet, two actors (and the watcher, the agents)
+        proc.kill()
+        proc.wait()
+        deadline = time.monotonic() + 5.0
+        while alive(started) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not alive(started), f"left running: {alive(started)}"
+    finally:
+        proc.kill()

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from types import ModuleType
 
 from fwcli.errors import UserError, require
+from fwcli.processes import reap_with_parent
 
 BACKENDS = ("local", "ray")
 
@@ -55,6 +56,10 @@ def connect(backend: Backend) -> ModuleType:
             os.environ.setdefault("RAY_worker_niceness", "0")
             ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
                      configure_logging=False)
+            # The instance is this process's: its raylet and GCS (and so its actors) end with it,
+            # however it ends, not orphaned at a SIGKILL.
+            node = ray._private.worker._global_node
+            reap_with_parent([info.process.pid for infos in node.all_processes.values() for info in infos])
         else:
             ray.init(address=backend.address, log_to_driver=False, configure_logging=False)
     except (ConnectionError, RuntimeError, ValueError) as e:
