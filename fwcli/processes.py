@@ -26,7 +26,9 @@ def tie_to_parent() -> None:
 
     if mp.parent_process() is None:
         return
-    parent = os.getppid()
+    # The parent as multiprocessing recorded it at the start: a worker still starting when its
+    # parent died is already reparented, and getppid() alone would take the new one for it.
+    parent = mp.parent_process().pid or os.getppid()
     if sys.platform == "linux":
         import ctypes
 

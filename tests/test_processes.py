@@ -52,6 +52,14 @@ def alive(pids: set[int]) -> set[int]:
     return left
 
 
+def left_after(pids: set[int], seconds: float) -> set[int]:
+    """Those of ``pids`` still alive after waiting up to ``seconds`` for them to end."""
+    deadline = time.monotonic() + seconds
+    while alive(pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return alive(pids)
+
+
 def start_evaluation(mission: Path, out: Path, workers: int, episodes: int = 400) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "fwcli", "evaluate", "--mission", str(mission), "--method",
                              "direct", "--episodes", str(episodes), "--workers", str(workers), "--out", str(out)],
@@ -128,10 +136,7 @@ def test_the_workers_end_with_their_parent_however_it_ends(world, tmp_path, sig)
         assert len(workers) >= 2  # the pool's two workers (and its resource tracker)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
-        deadline = time.monotonic() + 5.0
-        while alive(workers) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not alive(workers), f"left running after {sig.name}: {alive(workers)}"
+        assert not left_after(workers, 5.0), f"left running after {sig.name}: {alive(workers)}"
     finally:
         proc.kill()
     if sig == signal.SIGTERM:  # handled as Ctrl-C: what was kept, how to go on, 128 + 15
@@ -194,9 +199,6 @@ def test_a_local_ray_instance_ends_with_its_driver_killed(world, tmp_path):
         assert len(started) >= 4  # the GCS, the raylet, two actors (and the watcher, the agents)
         proc.kill()
         proc.wait()
-        deadline = time.monotonic() + 5.0
-        while alive(started) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not alive(started), f"left running: {alive(started)}"
+        assert not left_after(started, 5.0), f"left running: {alive(started)}"
     finally:
         proc.kill()
