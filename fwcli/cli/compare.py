@@ -49,7 +49,7 @@ def compare(
     adding a method or a seed flies only what is new."""
     from fwcli.cli.common import parse_kinds, progress
     from fwcli.cluster import Backend
-    from fwcli.config import claim_output_dir
+    from fwcli.config import check_output_dir, claim_output_dir
     from fwcli.errors import UserError
     from fwcli.evaluate.compare import Comparison, fly_methods
     from fwcli.learning.seeds import fly_seeds
@@ -72,7 +72,7 @@ def compare(
         raise UserError("--training flies every seed on the --scenes or --worlds; give one of them")
     if len(set(method_list)) < len(method_list) or len(set(scene_list)) < len(scene_list):
         raise UserError("--scenes and --methods must not name the same one twice")
-    claim_output_dir(out, "--out")
+    check_output_dir(out, "--out")
     if worlds:
         from fwcli.learning.validation_worlds import run_settings, settings_conflict
 
@@ -83,6 +83,7 @@ def compare(
     with err_console.status("checking scenes, missions and methods"):
         c.check()  # everything is refused before anything flies
         seeds = seed_fliers(training, method_list) if worlds and training is not None else []
+    claim_output_dir(out, "--out")  # once everything is checked: a refused command leaves no folder
     on_interrupt(lambda: f"finished runs are kept under {out}; the same command carries on from them: {command()}")
     shown = {m: plugins.short(m) if plugins.is_reference(m) else m for m in method_list}  # tables name plug-ins short
     written = []

@@ -42,7 +42,7 @@ def sweep(
     value) and sweep.png (success against the first parameter). Rerunning the same command
     carries on from the runs it finished."""
     from fwcli.cluster import Backend
-    from fwcli.config import claim_output_dir
+    from fwcli.config import check_output_dir, claim_output_dir
     from fwcli.errors import UserError
     from fwcli.evaluate.conditions import parse_assignment
     from fwcli.evaluate.sweep import Sweep, fly_sweep
@@ -61,10 +61,11 @@ def sweep(
     if not method_list or len(set(method_list)) < len(method_list):
         raise UserError("--methods needs at least one method, none twice")
     root = out or Path("runs/sweep") / f"{Path(scene).stem}-{'-'.join(grid) or 'none'}"
-    claim_output_dir(root, "--out")
+    check_output_dir(root, "--out")
     s = Sweep(scene, method_list, grid, root, episodes, seed, workers, depth_source, Backend(backend, address))
     with err_console.status("checking the scene, the methods and every point"):
         s.check()
+    claim_output_dir(root, "--out")  # once every point is checked: a refused sweep leaves no folder
     on_interrupt(lambda: f"finished runs are kept under {root}; the same command carries on from them: {command()}")
     runs = fly_sweep(s, log=log_line)
     written = write_sweep(s, sweep_table(s, runs))
