@@ -175,8 +175,7 @@ class FixedWingAvoidEnv(gym.Env):
             # Pixels without an estimate (NaN, from the noisy source) read 0.
             return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target_features(obs)}
         extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
-        depth = obs.depth if self._course_view is None else self._course_view(
-            obs.depth, obs.bank_rad, obs.pitch_rad, obs.heading_rad, obs.course_rad)
+        depth = obs.depth if self._course_view is None else self._course_view.of(obs)
         return policy_state(self.encoder(depth), obs, extra)
 
     def _distance(self, obs: Observation) -> float:

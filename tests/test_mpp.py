@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from fwcli.evaluate.episode import run_episode
+from fwcli.flight.wind import ground_course
 from fwcli.methods.mpp import (
     FREE,
     OCCUPIED,
@@ -16,7 +17,6 @@ from fwcli.methods.mpp import (
     MotionPrimitivePlanner,
     MPPConfig,
     drift,
-    ground_course,
     heading_rate,
     rollout,
 )
@@ -147,7 +147,7 @@ def test_a_full_turn_in_wind_ends_downwind_by_the_wind_times_its_time():
     drifted = drift(points, 30.0, (4.0, -7.0))
     np.testing.assert_allclose(points[0, -1, :2], [0.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(drifted[0, -1, :2], [4.0 * period, -7.0 * period], atol=1e-6)
-    assert ground_course(0.0, 30.0, (0.0, 10.0)) == pytest.approx(math.atan2(10.0, 30.0))
+    assert ground_course(0.0, 30.0, 0.0, 10.0) == pytest.approx(math.atan2(10.0, 30.0))
 
 
 def test_in_wind_the_planners_primitives_move_as_the_x8_flown_in_jsbsim_moves(tmp_path):

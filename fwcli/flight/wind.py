@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 FT = 0.3048
 KT = 0.514444
 
@@ -62,6 +64,12 @@ class Wind:
     def velocity_en(self) -> tuple[float, float]:
         """(east, north) velocity of the air over the ground, m/s."""
         return toward_en(self.speed_mps, self.from_deg)
+
+
+def ground_course(heading, airspeed_mps: float, we: float, wn: float):
+    """The ground course of air heading ``heading`` (rad, scalar or array) at ``airspeed_mps`` in
+    the wind (``we``, ``wn``): the direction of the air velocity plus the wind."""
+    return np.arctan2(airspeed_mps * np.sin(heading) + wn, airspeed_mps * np.cos(heading) + we)
 
 
 def toward_en(speed_mps: float, from_deg: float) -> tuple[float, float]:

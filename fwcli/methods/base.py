@@ -91,7 +91,7 @@ class LearnedMethod:
         """The depth frame the policy reads: as seen, or re-projected onto the course."""
         if self.course_view is None:
             return obs.depth
-        return self.course_view(obs.depth, obs.bank_rad, obs.pitch_rad, obs.heading_rad, obs.course_rad)
+        return self.course_view.of(obs)
 
     def action(self, state: np.ndarray) -> int:
         raise NotImplementedError

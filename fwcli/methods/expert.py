@@ -18,6 +18,7 @@ from itertools import product
 
 import numpy as np
 
+from fwcli.flight.wind import ground_course
 from fwcli.mdp import (
     KEEP_WAYPOINT,
     N_ACTIONS,
@@ -225,11 +226,11 @@ class Expert:
                 np.repeat(v, N_ACTIONS) for v in state)
             a = np.tile(np.arange(N_ACTIONS), len(x) // N_ACTIONS)
             keep = (a == KEEP_WAYPOINT) & np.isfinite(wx)
-            h = (psi if calm else course(psi, speed, we, wn)) + yaw[a]  # actions turn the course
+            h = (psi if calm else ground_course(psi, speed, we, wn)) + yaw[a]  # actions turn the course
             wx = np.where(keep, wx, x + self._distance * np.cos(h))
             wy = np.where(keep, wy, y + self._distance * np.sin(h))
             for _ in range(int(round(self._period / c.step_s))):
-                chi = psi if calm else course(psi, speed, we, wn)
+                chi = psi if calm else ground_course(psi, speed, we, wn)
                 err = np.arctan2(wy - y, wx - x) - chi
                 err = np.arctan2(np.sin(err), np.cos(err))
                 bank_cmd += np.clip(np.clip(-c.course_kp * err, -limit, limit) - bank_cmd, -rate, rate)
@@ -247,7 +248,8 @@ class Expert:
                 arrival = np.where(reached, arrival, t)
                 reached |= (x - self._goal[0]) ** 2 + (y - self._goal[1]) ** 2 <= self._aim_radius**2
             if level == 0:
-                off = np.arctan2(self._goal[1] - y, self._goal[0] - x) - (psi if calm else course(psi, speed, we, wn))
+                chi = psi if calm else ground_course(psi, speed, we, wn)
+                off = np.arctan2(self._goal[1] - y, self._goal[0] - x) - chi
                 self._first_facing = np.abs(np.arctan2(np.sin(off), np.cos(off)))
         # The field's heading is through the air when it was solved in the wind; from here on
         # psi is the ground course (the straight run-in below is over the ground).
@@ -275,8 +277,3 @@ class Expert:
         cost = np.where(np.isfinite(togo), togo, fallback)
         # A sequence that reaches the goal beats any that does not; the sooner the better.
         return np.where(reached, -1e6 + speed * arrival, cost), margin, survived
-
-
-def course(psi: np.ndarray, speed: float, we: float, wn: float) -> np.ndarray:
-    """The ground course of air heading ``psi`` at airspeed ``speed`` in the wind (we, wn)."""
-    return np.arctan2(speed * np.sin(psi) + wn, speed * np.cos(psi) + we)

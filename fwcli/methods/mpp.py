@@ -15,6 +15,7 @@ from itertools import pairwise
 import cv2
 import numpy as np
 
+from fwcli.flight.wind import ground_course
 from fwcli.mdp import Bank, Command, EpisodeSpec, Observation
 from fwcli.world.camera import CameraConfig
 from fwcli.world.frames import body_to_scene
@@ -148,11 +149,6 @@ def drift(points: np.ndarray, speed: float, wind_en: tuple[float, float]) -> np.
     out[..., 0] += wind_en[0] * points[..., 3]
     out[..., 1] += wind_en[1] * points[..., 3]
     return out
-
-
-def ground_course(heading, speed: float, wind_en: tuple[float, float]):
-    """The ground course of air heading ``heading`` at airspeed ``speed`` in the wind."""
-    return np.arctan2(speed * np.sin(heading) + wind_en[1], speed * np.cos(heading) + wind_en[0])
 
 
 # -- checking points against a depth image ------------------------------------------------------
@@ -370,7 +366,7 @@ class MotionPrimitivePlanner:
             length = speed * pts[-1, 3]
             to_goal = self._goal - end[:2]
             psi_goal = math.atan2(to_goal[1], to_goal[0])
-            course = float(ground_course(end[2], speed, self._wind)) if self._windy else end[2]
+            course = float(ground_course(end[2], speed, *self._wind)) if self._windy else end[2]
             dpsi = abs(math.atan2(math.sin(psi_goal - course), math.cos(psi_goal - course)))
             c_min = np.nanmin(clearance) if np.isfinite(clearance).any() else c.c_des_m
             cost = (c.w_goal * (float(np.linalg.norm(to_goal)) - d0) / length

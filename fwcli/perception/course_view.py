@@ -55,3 +55,7 @@ class CourseView:
         # as is known; a hit 160-200 m off along an edge ray lies beyond the real camera's reach).
         out[(sampled >= cam.max_range_m) | behind] = cam.max_range_m
         return out.astype(np.float32)
+
+    def of(self, obs) -> np.ndarray:
+        """The course view of an ``Observation``'s frame, from its own attitude and course."""
+        return self(obs.depth, obs.bank_rad, obs.pitch_rad, obs.heading_rad, obs.course_rad)
