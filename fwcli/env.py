@@ -32,6 +32,7 @@ from fwcli.mdp import (
     state_bounds,
     target_features,
 )
+from fwcli.perception.noise import NoisyDepth
 from fwcli.simulation import Simulation, episode_spec, near_start_spec
 from fwcli.world.camera import CameraConfig
 from fwcli.world.mission import Mission, load_mission, own_mission
@@ -295,7 +296,8 @@ class StreamEnv(FixedWingAvoidEnv):
                  camera: CameraConfig = CameraConfig(), encoder=None, depth_source: str = "oracle",
                  memory: bool = False, labels: bool = False, air=None, geometry: bool = False,
                  altitudes: str = "uniform", near_starts: float = 0.0,
-                 near_kinds: tuple[str, ...] | None = None, wind: bool = False, course_view: bool = False):
+                 near_kinds: tuple[str, ...] | None = None, wind: bool = False, course_view: bool = False,
+                 depth_noise=None):
         from fwcli.learning.worlds import WorldStream
         from fwcli.world.stream import BASE_KINDS, CALM
 
@@ -316,6 +318,8 @@ class StreamEnv(FixedWingAvoidEnv):
         self.episodes_per_world = episodes_per_world
         self.near_starts = near_starts
         self.near_kinds = near_kinds
+        self.depth_noise = depth_noise
+        """A ``DrawnNoise``: each episode's depth error drawn within it (None: the depth as cast)."""
         self._on_world = 0
 
     @property
@@ -341,6 +345,9 @@ class StreamEnv(FixedWingAvoidEnv):
             self._on_world = 0
         self._on_world += 1
         self.latency_s = float(self.world.params.get("latency_ms", 0.0)) / 1e3
+        if self.depth_noise is not None:  # drawn only when asked, so a stream without it flies as before
+            noise = self.depth_noise.draw(self.np_random)
+            self.sim.depth_source = None if noise is None else NoisyDepth(noise)
         options = dict(options or {})
         options.setdefault("episode", int(self.np_random.integers(2**31)))
         # Drawn only when asked for, so a stream without near starts flies the episodes it flew before.

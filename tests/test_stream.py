@@ -19,18 +19,15 @@ from fwcli.learning.worlds import (
 )
 from fwcli.world import geometry as geo
 from fwcli.world.collision import CollisionWorld
+from fwcli.world.drawn import DISTANCE_M, MAX_BEARING_DEG, START_SECTOR_DEG, START_SECTOR_M
 from fwcli.world.generators import TURN_RADIUS_M
 from fwcli.world.scene import geometry_sha256
 from fwcli.world.stream import (
     ALTITUDE_AGL_M,
     BASE_KINDS,
-    DISTANCE_M,
     HARD_DIFFICULTY,
     HARD_KINDS,
-    MAX_BEARING_DEG,
     PAPER_ALTITUDES_M,
-    START_SECTOR_DEG,
-    START_SECTOR_M,
     STREAM_KINDS,
     stream_world,
 )

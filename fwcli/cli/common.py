@@ -80,12 +80,12 @@ def outcome_table(df, title: str):
 def parse_kinds(text: str) -> tuple[str, ...]:
     """Comma-separated stream kinds; one line for an unknown one."""
     from fwcli.errors import UserError
-    from fwcli.world.stream import STREAM_KINDS
+    from fwcli.world.stream import ALL_KINDS
 
     chosen = tuple(k.strip() for k in text.split(",") if k.strip())
-    bad = [k for k in chosen if k not in STREAM_KINDS]
+    bad = [k for k in chosen if k not in ALL_KINDS]
     if bad or not chosen:
-        raise UserError(f"unknown stream kind(s) {', '.join(bad) or '(none)'} (choose from {', '.join(STREAM_KINDS)})")
+        raise UserError(f"unknown stream kind(s) {', '.join(bad) or '(none)'} (choose from {', '.join(ALL_KINDS)})")
     return chosen
 
 

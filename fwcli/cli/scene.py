@@ -72,7 +72,7 @@ def show(
 def build(
     kind: Annotated[str, typer.Argument(help="Scene kind: city, line-cruising, valley, open, the hard tier's city-hard, line-cruising-hard, valley-hard, or field (a stream kind only).")],
     seed: Annotated[int, typer.Option(help="Generator seed; 0 makes the shipped scene.", min=0)] = 0,
-    stream: Annotated[bool, typer.Option(help="The training stream's world of this kind and seed: parameters and mission drawn (always so for field).")] = False,
+    stream: Annotated[bool, typer.Option(help="The training stream's world of this kind and seed: parameters and mission drawn (always so for field, terrain, clutter and the held-out kinds).")] = False,
     difficulty: Annotated[float | None, typer.Option(help="City, line-cruising or valley at this difficulty, 0 (the shipped tier) to 1 (the hard tier); docs/scenes.md says what it changes.")] = None,
     altitudes: Annotated[str, typer.Option(help="With --stream, open and field: the height drawn uniform or log-uniform in 20-120 m, as fwcli train --altitudes.")] = "uniform",
     out: Annotated[Path | None, typer.Option(
@@ -82,21 +82,22 @@ def build(
     from fwcli.errors import UserError
     from fwcli.provenance import project_root
     from fwcli.world.build import build as build_scene
-    from fwcli.world.stream import ALTITUDE_DRAWS, STREAM_KINDS, build_stream_world
+    from fwcli.world.stream import ALL_KINDS, ALTITUDE_DRAWS, DRAWN_ONLY_KINDS, build_stream_world
 
-    if (stream or kind == "field") and kind not in STREAM_KINDS:
-        raise UserError(f"unknown stream kind '{kind}' (choose from {', '.join(STREAM_KINDS)})")
+    stream = stream or kind in DRAWN_ONLY_KINDS
+    if stream and kind not in ALL_KINDS:
+        raise UserError(f"unknown stream kind '{kind}' (choose from {', '.join(ALL_KINDS)})")
     root = out or project_root()
     if altitudes not in ALTITUDE_DRAWS:
         raise UserError(f"--altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
-    if altitudes != "uniform" and not (stream or kind == "field"):
+    if altitudes != "uniform" and not stream:
         raise UserError("--altitudes draws a stream world's height: add --stream")
-    if difficulty is not None and (stream or kind == "field"):
+    if difficulty is not None and stream:
         raise UserError("--difficulty makes a scene of a fixed tier; the stream draws its own parameters")
-    if (stream or kind == "field") and out is None:
+    if stream and out is None:
         root = Path("runs/stream")  # a stream world never overwrites the shipped scenes
     with err_console.status(f"generating {kind} (seed {seed})"):
-        if stream or kind == "field":
+        if stream:
             built = build_stream_world(kind, seed, root / "scenes", root / "missions", altitudes)
         else:
             built = build_scene(kind, seed, root / "scenes", root / "missions", difficulty)

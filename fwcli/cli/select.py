@@ -35,14 +35,19 @@ def select(
     from fwcli.learning.runs import held_out_kinds, method_of, run_method
     from fwcli.learning.select import KINDS, candidates, select_checkpoint
     from fwcli.learning.validation_worlds import SELECTION_PER_KIND
-    from fwcli.world.stream import STREAM_KINDS
+    from fwcli.learning.worlds import TRAINABLE_KINDS
+    from fwcli.world.stream import HELD_OUT_KINDS
 
     if not run.is_dir():
         raise UserError(f"{run}: no such training run")
     chosen_kinds = tuple(dict.fromkeys(k.strip() for k in kinds.split(",") if k.strip()))
-    unknown = [k for k in chosen_kinds if k not in STREAM_KINDS]
+    held = [k for k in chosen_kinds if k in HELD_OUT_KINDS]
+    if held:
+        raise UserError(f"--kinds: {', '.join(held)} held out of checkpoint choice by rule (they measure kinds "
+                        f"a policy never met); choose among {', '.join(TRAINABLE_KINDS)}")
+    unknown = [k for k in chosen_kinds if k not in TRAINABLE_KINDS]
     if not chosen_kinds or unknown:
-        raise UserError(f"--kinds: {', '.join(unknown) or 'none given'} not among {', '.join(STREAM_KINDS)}")
+        raise UserError(f"--kinds: {', '.join(unknown) or 'none given'} not among {', '.join(TRAINABLE_KINDS)}")
     if episodes > SELECTION_PER_KIND and any(k not in KINDS for k in chosen_kinds):
         raise UserError(f"--episodes {episodes}: a kind beyond {', '.join(KINDS)} has {SELECTION_PER_KIND} "
                         "validation worlds to choose on")

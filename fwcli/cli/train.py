@@ -23,7 +23,7 @@ def train(
     backend: Annotated[str, typer.Option(help="Where the envs run: local processes, or ray actors (dagger, ipo, ppo; pip install -e \".\\[ray]\"). The learner stays here.")] = "local",
     address: AddressOption = None,
     out: Annotated[Path | None, typer.Option(help="Run directory (default runs/train/TAG-sSEED, e.g. ipo-s0, ppo-ent0.001-s1); an existing one is resumed, with the options it started with (its recipe.json: others are refused, but for --episodes, --encoder-runtime and --backend).")] = None,
-    worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of the five base kinds each --episodes-per-world episodes (the default); stream-hard: the hard tier's three kinds too, at drawn difficulties; fixed: the nine worlds of seeds 1-3 the first shipped policies trained on; shipped: the three shipped scenes themselves, the paper's protocol (its scores there are seen-scene figures).")] = "stream",
+    worlds: Annotated[str, typer.Option(help="stream: a fresh expert-checked world of the five base kinds each --episodes-per-world episodes (the default); stream-hard: the hard tier's three kinds too, at drawn difficulties; stream-wide: and the rough kinds, procedural terrain flown 12-150 m up and clutter composed of parts (never the held-out kinds: canyons, arches, aerostats); fixed: the nine worlds of seeds 1-3 the first shipped policies trained on; shipped: the three shipped scenes themselves, the paper's protocol (its scores there are seen-scene figures).")] = "stream",
     episodes_per_world: Annotated[int, typer.Option(help="With --worlds stream or stream-hard: episodes flown in each world before the next.", min=1)] = 4,
     memory: Annotated[bool, typer.Option(help="dagger: add the UAV's bank and its previous action to the state (fixed-wing dynamics have memory).")] = False,
     geometry: Annotated[bool, typer.Option(help="dagger: add the target in turn radii (x, y ahead and to the left, and its distance from either minimum-radius turn circle) to the state.")] = False,
@@ -47,6 +47,7 @@ def train(
     altitudes: Annotated[str, typer.Option(help="With a stream: how the open and field worlds draw their height above the ground, 20-120 m: uniform (as before), or log (log-uniform, each doubling as often: 20-30 m in 23 % of them, not 10 %).")] = "uniform",
     near_starts: Annotated[float, typer.Option(help="With a stream: this share of the episodes start late on their path, 0.5-3 turn radii of it before the target and heading up to 60 deg off it: the approach's last seconds, where a student that just misses the goal disc orbits it; 0 (default): every episode from the path's start.", min=0.0, max=1.0)] = 0.0,
     near_kinds: Annotated[str | None, typer.Option(help="With --near-starts: only the worlds of these stream kinds (comma-separated, e.g. open,field) start episodes late; default: every kind.")] = None,
+    depth_noise: Annotated[bool, typer.Option(help="With a stream: each episode's depth error is drawn (a quarter clean; else scale error up to 15 %, blur up to 2 px, dropouts up to 8 %, as --depth-source noisy models them), so that the student does not lean on the oracle's exactness.")] = False,
     without_kinds: Annotated[str | None, typer.Option(help="With a stream: hold these of its kinds out of training (comma-separated, e.g. city,city-hard), so that their worlds can be flown as kinds the policy never saw.")] = None,
     encoder: Annotated[str | None, typer.Option(help="The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) or a weights file; the manifest names it.")] = None,
     encoder_runtime: Annotated[str, typer.Option(help="Where the envs run the frozen encoder: torch, or onnx (onnxruntime, the deploy extra: the same latent within 1e-4, several times cheaper; exported once into the run directory).")] = "torch",
@@ -64,6 +65,7 @@ def train(
     from fwcli.learning.train import ENCODER_RUNTIMES, policy_stem, train_method, training_encoder
     from fwcli.learning.worlds import WORLD_MODES
     from fwcli.methods.ipo import IMITATION_MODES
+    from fwcli.perception.noise import DrawnNoise
     from fwcli.perception.weights import read_manifest
     from fwcli.provenance import command
     from fwcli.report.training_plot import plot_reward_curves
@@ -87,6 +89,8 @@ def train(
         raise UserError(f"--altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
     if altitudes != "uniform" and worlds in ("fixed", "shipped"):
         raise UserError(f"--altitudes draws each stream world's height; the {worlds} worlds stay as built")
+    if depth_noise and worlds in ("fixed", "shipped"):
+        raise UserError(f"--depth-noise draws each stream episode's depth error; the {worlds} worlds fly as built")
     if near_starts > 0 and worlds in ("fixed", "shipped"):
         raise UserError(f"--near-starts moves a stream episode's start; the {worlds} worlds' episodes stay as built")
     from fwcli.learning.worlds import stream_kinds
@@ -185,7 +189,7 @@ def train(
         **({"wind_state": True} if wind_state else {}), **({"course_view": True} if course_view else {}),
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
         "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder,
-        "without_kinds": list(held_out) or None,
+        "without_kinds": list(held_out) or None, **({"depth_noise": True} if depth_noise else {}),
         "rollouts": None if rollouts == "lockstep" else rollouts})
     on_interrupt(lambda: f"the last checkpoint is kept in {run}; the same command carries on from it: {command()}")
     with progress() as bar:
@@ -210,7 +214,8 @@ def train(
                              imitation_weight, critic_warmup, label_temperature, where, encoder, air,
                              encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list, label_aim,
                              label_aim_cap, label_aim_ties, rollouts=rollouts, without_kinds=held_out,
-                             int8_consistency=int8_consistency, wind_state=wind_state, course_view=course_view)
+                             int8_consistency=int8_consistency, wind_state=wind_state, course_view=course_view,
+                             depth_noise=DrawnNoise() if depth_noise else None)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -91,7 +91,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  label_aim_m: float | None = None, label_aim_cap_m: float | None = None,
                  label_aim_ties_m: float | None = None, rollouts: str = "lockstep",
                  without_kinds: tuple[str, ...] = (), int8_consistency: float = 0.0,
-                 wind_state: bool = False, course_view: bool = False) -> Path:
+                 wind_state: bool = False, course_view: bool = False, depth_noise=None) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
@@ -110,7 +110,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     None: calm air); ``altitudes``: how its open and field worlds draw their height
     (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the share of its episodes that start
     late on their path, near the target (in the worlds of ``near_kinds`` only, if given);
-    ``without_kinds``: stream kinds held out of training.
+    ``without_kinds``: stream kinds held out of training; ``depth_noise``: each stream episode's
+    depth error drawn within it (a ``DrawnNoise``; None: the depth as cast).
     ``encoder_runtime``: 'onnx' runs the frozen encoder in the envs on onnxruntime (exported once
     into ``out``); the policy is the same torch policy either way. ``teacher`` (dagger): a trained
     policy (name or weights stem) whose actions are the labels in the expert's place; the state
@@ -134,9 +135,10 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
     if worlds not in WORLD_MODES:
         raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
     air = air or CALM
-    if worlds in ("fixed", "shipped") and (not air.calm or altitudes != "uniform" or near_starts > 0 or without_kinds):
-        raise ValueError("drawn air, heights, near starts and held-out kinds are for stream worlds: the fixed and "
-                         "shipped worlds stay as built")
+    if worlds in ("fixed", "shipped") and (not air.calm or altitudes != "uniform" or near_starts > 0 or without_kinds
+                                           or depth_noise is not None):
+        raise ValueError("drawn air, heights, near starts, depth noise and held-out kinds are for stream worlds: the "
+                         "fixed and shipped worlds stay as built")
     if not stream_kinds(worlds, without_kinds):
         raise ValueError(f"without_kinds {without_kinds} leaves no kind of {worlds} to train on")
     if worlds == "fixed":
@@ -149,7 +151,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  "episodes_per_world": episodes_per_world,
                  "stream_seed": seed, "air": air.record(),
                  "altitudes": altitudes, **({"near_starts": near_starts} if near_starts > 0 else {}),
-                 **({"near_kinds": list(near_kinds)} if near_starts > 0 and near_kinds is not None else {})}
+                 **({"near_kinds": list(near_kinds)} if near_starts > 0 and near_kinds is not None else {}),
+                 **({"depth_noise": depth_noise.record()} if depth_noise is not None else {})}
     if encoder_runtime not in ENCODER_RUNTIMES:
         raise ValueError(f"encoder_runtime must be one of {ENCODER_RUNTIMES}, got '{encoder_runtime}'")
     manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
@@ -174,7 +177,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
                             near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds,
-                            int8_graph=int8_graph, wind=wind_state, course_view=course_view)
+                            int8_graph=int8_graph, wind=wind_state, course_view=course_view,
+                            depth_noise=depth_noise)
                    for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry, wind=wind_state,
                               course_view=course_view,
@@ -199,7 +203,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                          critic_warmup_updates=critic_warmup if init_stem is not None else 0)
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
-                            near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds)
+                            near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds,
+                            depth_noise=depth_noise)
                    for i in range(n_envs)]
         return train(config, out, env_fns=env_fns, on_update=on_update, manifest={**manifest, "rollouts": rollouts},
                      init=init_stem, backend=backend, rollouts=rollouts)
@@ -213,7 +218,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                          "--init and --imitation are ipo's and ppo's")
     env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph,
                         altitudes=altitudes, near_starts=near_starts, near_kinds=near_kinds,
-                        without_kinds=without_kinds) for i in range(n_envs)]
+                        without_kinds=without_kinds, depth_noise=depth_noise) for i in range(n_envs)]
     from fwcli.learning.baselines import train_baseline
 
     return train_baseline(method, env_fns, episodes, seed, out, on_update=on_update, manifest=manifest)

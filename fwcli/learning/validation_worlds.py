@@ -26,10 +26,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from fwcli.learning.worlds import VALIDATION_RANGE
+from fwcli.learning.worlds import VALIDATION_RANGE, WIDE_VALIDATION_RANGE, refuse_held_out
 from fwcli.methods.base import Method
 from fwcli.processes import tie_to_parent
-from fwcli.world.stream import STREAM_KINDS
+from fwcli.world.stream import ALL_KINDS, STREAM_KINDS
 
 WORLDS_PER_KIND = 100
 """The validation seeds of kind k are ``VALIDATION_RANGE[k * 100 : k * 100 + 100]`` (as the
@@ -75,14 +75,22 @@ def training_fliers(training: Path, methods: list[str]) -> list[Flier]:
 
 
 def world_seed(kind: str, n: int, pool: str = "compare") -> int:
-    """The seed of validation world ``n`` of ``kind`` in ``pool`` (one of ``POOLS``)."""
+    """The seed of validation world ``n`` of ``kind`` in ``pool`` (one of ``POOLS``). The first
+    kinds' seeds are in ``VALIDATION_RANGE``, the later ones' in ``WIDE_VALIDATION_RANGE``, each
+    laid out alike: the compare pool's worlds of every kind, then the select pool's. The
+    held-out kinds have none to select on."""
     if pool not in POOLS:
         raise ValueError(f"pool {pool!r}: one of {', '.join(POOLS)}")
+    if pool == "select":
+        refuse_held_out([kind], "checkpoint choice")
+    first_kinds = kind in STREAM_KINDS
+    kinds = STREAM_KINDS if first_kinds else ALL_KINDS[len(STREAM_KINDS):]
     per_kind, first = ((WORLDS_PER_KIND, 0) if pool == "compare"
-                       else (SELECTION_PER_KIND, len(STREAM_KINDS) * WORLDS_PER_KIND))
+                       else (SELECTION_PER_KIND, len(kinds) * WORLDS_PER_KIND))
     if not 0 <= n < per_kind:
         raise ValueError(f"a kind has {per_kind} validation worlds to {pool} on, asked for number {n}")
-    return VALIDATION_RANGE[first + STREAM_KINDS.index(kind) * per_kind + n]
+    seeds = VALIDATION_RANGE if first_kinds else WIDE_VALIDATION_RANGE
+    return seeds[first + kinds.index(kind) * per_kind + n]
 
 
 _METHODS: dict[str, Method] = {}

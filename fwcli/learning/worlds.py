@@ -4,8 +4,13 @@ randomised worlds of every kind, each checked flyable by the expert before a pol
 Seeds are partitioned, so that nothing a policy trains on is what it is chosen or judged on:
 
 - shipped: seed 0 (the scenes of Table II and the open-field suite);
-- validation: seed 4 and seeds 900000-900999 (checkpoint choice, ``fwcli select``);
+- validation: seed 4 and seeds 900000-901999 (checkpoint choice, ``fwcli select``);
 - training: every other seed >= 1 (the fixed worlds 1-3 and the stream).
+
+Kinds are partitioned too: the held-out kinds (``HELD_OUT_KINDS``) are flown by no training run
+and chosen on by no checkpoint choice, whatever the seed; ``WorldStream`` and the validation
+worlds refuse them (``refuse_held_out``), so that fresh worlds of them stay a test of kinds a
+policy never met.
 """
 
 from __future__ import annotations
@@ -25,9 +30,12 @@ from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
 from fwcli.world.stream import (
+    ALL_KINDS,
     ALTITUDE_DRAWS,
     BASE_KINDS,
     CALM,
+    HELD_OUT_KINDS,
+    ROUGH_KINDS,
     STREAM_KINDS,
     DrawnAir,
     StreamWorld,
@@ -40,25 +48,38 @@ TRAIN_SEEDS = (1, 2, 3)
 VALIDATION_SEED = 4
 """Worlds a checkpoint is chosen on: training kinds, never trained on, not the shipped scenes."""
 VALIDATION_RANGE = range(900_000, 901_000)
-"""Validation worlds of the stream's kinds."""
+"""Validation worlds of the stream's first kinds (``STREAM_KINDS``)."""
+WIDE_VALIDATION_RANGE = range(901_000, 902_000)
+"""Validation worlds of the kinds added after them: the rough and the held-out ones."""
 STREAM_SEED_LIMIT = 2**31
-WORLD_MODES = ("stream", "stream-hard", "fixed", "shipped")
-"""stream: the base kinds; stream-hard: and the hard tier's; fixed: the nine worlds of seeds 1-3;
-shipped: the three shipped scenes themselves, the paper's protocol (what a policy trained so
-scores there is a seen-scene figure)."""
+WORLD_MODES = ("stream", "stream-hard", "stream-wide", "fixed", "shipped")
+"""stream: the base kinds; stream-hard: and the hard tier's; stream-wide: and the rough kinds
+(terrain flown low, clutter); fixed: the nine worlds of seeds 1-3; shipped: the three shipped
+scenes themselves, the paper's protocol (what a policy trained so scores there is a seen-scene
+figure)."""
+TRAINABLE_KINDS = STREAM_KINDS + ROUGH_KINDS
 
 
 def stream_kinds(worlds: str, without: tuple[str, ...] = ()) -> tuple[str, ...]:
-    """The kinds a stream mode draws, but those ``without`` (held out of training, to be flown as
-    kinds the policy never saw)."""
-    return tuple(k for k in (STREAM_KINDS if worlds == "stream-hard" else BASE_KINDS) if k not in without)
+    """The kinds a stream mode draws, but those ``without`` (left out of one run, to be flown as
+    kinds the policy never saw: a leave-one-kind-out study)."""
+    kinds = {"stream-hard": STREAM_KINDS, "stream-wide": TRAINABLE_KINDS}.get(worlds, BASE_KINDS)
+    return tuple(k for k in kinds if k not in without)
+
+
+def refuse_held_out(kinds, use: str) -> None:
+    """The held-out rule: ValueError if any of ``kinds`` is held out (``use``: what asked)."""
+    held = [k for k in kinds if k in HELD_OUT_KINDS]
+    if held:
+        raise ValueError(f"{', '.join(held)}: held out of training and checkpoint choice by rule; "
+                         f"{use} may draw only {', '.join(TRAINABLE_KINDS)}")
 
 
 def partition(seed: int) -> str:
     """'shipped', 'validation' or 'training'."""
     if seed == SHIPPED_SEED:
         return "shipped"
-    if seed == VALIDATION_SEED or seed in VALIDATION_RANGE:
+    if seed == VALIDATION_SEED or seed in VALIDATION_RANGE or seed in WIDE_VALIDATION_RANGE:
         return "validation"
     if 0 < seed < STREAM_SEED_LIMIT:
         return "training"
@@ -149,9 +170,10 @@ class WorldStream:
 
     def __init__(self, run_seed: int, stream: int = 0, kinds: tuple[str, ...] = BASE_KINDS, check: bool = True,
                  make_sim=None, air: DrawnAir = CALM, altitudes: str = "uniform"):
-        unknown = sorted(set(kinds) - set(STREAM_KINDS))
+        refuse_held_out(kinds, "a training stream")
+        unknown = sorted(set(kinds) - set(TRAINABLE_KINDS))
         if unknown or not kinds:
-            raise ValueError(f"stream kinds must be among {', '.join(STREAM_KINDS)}, got {kinds}")
+            raise ValueError(f"stream kinds must be among {', '.join(TRAINABLE_KINDS)}, got {kinds}")
         if altitudes not in ALTITUDE_DRAWS:
             raise ValueError(f"altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
         self.run_seed, self.stream, self.kinds, self.check = run_seed, stream, tuple(kinds), check
@@ -202,7 +224,7 @@ def survey_world(kind: str, n: int) -> dict:
     from fwcli.methods.expert import Expert
     from fwcli.simulation import Simulation, episode_spec
 
-    seed = stream_seed(0, SURVEY_STREAM, STREAM_KINDS.index(kind) * 1_000_000 + n)
+    seed = stream_seed(0, SURVEY_STREAM, ALL_KINDS.index(kind) * 1_000_000 + n)
     world = stream_world(kind, seed)
     sim = Simulation(world.scene, world.mission)
     verdict = check_flyable(world, sim)

@@ -29,6 +29,7 @@ from fwcli.mdp import (
     action_to_waypoint,
 )
 from fwcli.world.clearance import ClearanceMap, HeadingField, heading_cost_to_go
+from fwcli.world.raycast import RayCaster
 
 G = 9.81
 
@@ -42,6 +43,9 @@ class ExpertConfig:
     slab_above_m: float = 8.0
     """Surfaces within this far below / above flight level count (the altitude loop holds
     the level to a few metres)."""
+    slab_below_share: float = 0.6
+    """Flown low, the slab reaches down at most this share of the height above the start's
+    ground (12 m from 20 m up, 7.2 m at 12 m), so that level ground is not an obstacle."""
     depth: int = 3
     """Decisions searched ahead (8^depth sequences)."""
     min_clearance_m: float = 7.0
@@ -98,7 +102,8 @@ class Expert:
     def __init__(self, config: ExpertConfig = ExpertConfig()):
         self.config = config
         self._scene = None
-        self._maps: dict[float, ClearanceMap] = {}
+        self._caster = None
+        self._maps: dict[tuple[float, float], ClearanceMap] = {}
         self._fields: dict[tuple, HeadingField] = {}
         self._sequences = np.array(list(product(range(N_ACTIONS), repeat=config.depth)), dtype=int)
 
@@ -106,20 +111,28 @@ class Expert:
         """The privilege: the scene itself (the runner calls it before each episode)."""
         if self._scene is not scene:
             self._scene = scene
-            self._maps, self._fields = {}, {}
+            self._maps, self._fields, self._caster = {}, {}, None
+
+    def _height_above_ground(self, xy: tuple[float, float], altitude: float) -> float:
+        """How far below ``altitude`` at ``xy`` the scene's first surface is (inf: none)."""
+        if self._caster is None:
+            self._caster = RayCaster(self._scene.mesh)
+        distance, _ = self._caster.first_hit(np.array([[xy[0], xy[1], altitude]]), np.array([[0.0, 0.0, -1.0]]))
+        return float(distance[0])
 
     def reset(self, mission, spec: EpisodeSpec) -> None:
         if self._scene is None:
             raise RuntimeError("the expert flies only where it has seen the scene (see_scene)")
         c = self.config
         altitude = round(mission.altitude_of(mission.path(spec.path)), 1)
-        if altitude not in self._maps:
+        below = round(min(c.slab_below_m, c.slab_below_share * self._height_above_ground(spec.start_xy, altitude)), 1)
+        if (altitude, below) not in self._maps:
             s = self._scene
             area = (s.bounds_max[0] - s.bounds_min[0]) * (s.bounds_max[1] - s.bounds_min[1])
             cell = max(c.cell_m, math.sqrt(area / c.max_cells))
-            self._maps[altitude] = ClearanceMap.build(s.mesh, s.bounds_min, s.bounds_max, altitude,
-                                                      c.slab_below_m, c.slab_above_m, cell)
-        self._map = self._maps[altitude]
+            self._maps[altitude, below] = ClearanceMap.build(s.mesh, s.bounds_min, s.bounds_max, altitude,
+                                                             below, c.slab_above_m, cell)
+        self._map = self._maps[altitude, below]
         # Aim inside the goal disc: the kinematic model is a few metres off.
         self._aim_radius = 0.6 * mission.goal_radius_m
         self._wind = mission.wind.velocity_en() if c.knows_wind else (0.0, 0.0)

@@ -52,3 +52,26 @@ class NoisyDepth:
             mask = np.kron(blobs, np.ones((c.blob_px, c.blob_px), bool))[:h, :w]
             out[mask] = np.nan
         return out
+
+
+@dataclass(frozen=True)
+class DrawnNoise:
+    """The most a training episode's depth error may be (``fwcli train --depth-noise``): each
+    episode is clean with probability ``clean_share``, else flies ``NoisyDepth`` with its scale
+    error, blur and dropout each drawn uniform up to these, so that a student does not lean on
+    the oracle's exactness."""
+
+    scale_sigma: float = 0.15
+    blur_px: float = 2.0
+    dropout: float = 0.08
+    clean_share: float = 0.25
+
+    def draw(self, rng: np.random.Generator) -> NoiseConfig | None:
+        if rng.random() < self.clean_share:
+            return None
+        return NoiseConfig(scale_sigma=float(rng.uniform(0.0, self.scale_sigma)),
+                           blur_px=float(rng.uniform(0.0, self.blur_px)), dropout=float(rng.uniform(0.0, self.dropout)))
+
+    def record(self) -> dict:
+        return {"scale_sigma_max": self.scale_sigma, "blur_px_max": self.blur_px, "dropout_max": self.dropout,
+                "clean_share": self.clean_share}

@@ -24,6 +24,11 @@ GEO = {
     "valley": GeoReference(lat_deg=36.10, lon_deg=-112.10, ground_elevation_m=800.0),
     "open": GeoReference(lat_deg=52.0, lon_deg=5.0, ground_elevation_m=0.0),
     "field": GeoReference(lat_deg=48.0, lon_deg=11.0, ground_elevation_m=500.0),
+    "terrain": GeoReference(lat_deg=46.5, lon_deg=10.0, ground_elevation_m=1500.0),
+    "clutter": GeoReference(lat_deg=51.0, lon_deg=0.0, ground_elevation_m=50.0),
+    "canyons": GeoReference(lat_deg=37.0, lon_deg=-110.0, ground_elevation_m=1600.0),
+    "arches": GeoReference(lat_deg=40.7, lon_deg=-74.0, ground_elevation_m=10.0),
+    "aerostats": GeoReference(lat_deg=35.7, lon_deg=139.7, ground_elevation_m=40.0),
 }
 SHIPPED_SEED = 0
 

@@ -24,7 +24,9 @@ import trimesh
 from fwcli.config import GUIDANCE_PERIOD_MS
 from fwcli.flight.wind import TURBULENCE
 from fwcli.world import geometry as geo
+from fwcli.world import held_out, rough
 from fwcli.world.build import GEO, BuiltScene, base_kind, mission_from, write_world
+from fwcli.world.drawn import ALTITUDE_DRAWS, DrawnMission
 from fwcli.world.generators import (
     TURN_RADIUS_M,
     FlightPath,
@@ -35,10 +37,11 @@ from fwcli.world.generators import (
     hard_line_cruising,
     jog_length_m,
     line_cruising,
-    turn_then_straight,
     valley,
 )
+from fwcli.world.held_out import HELD_OUT_AGL_M
 from fwcli.world.mission import Mission
+from fwcli.world.rough import LOW_AGL_M
 from fwcli.world.scene import Scene
 
 BASE_KINDS = ("city", "line-cruising", "valley", "open", "field")
@@ -46,22 +49,17 @@ BASE_KINDS = ("city", "line-cruising", "valley", "open", "field")
 HARD_KINDS = ("city-hard", "line-cruising-hard", "valley-hard")
 """The hard tier's generators at a drawn difficulty and layout: ``--worlds stream-hard`` adds them."""
 STREAM_KINDS = BASE_KINDS + HARD_KINDS
+ROUGH_KINDS = ("terrain", "clutter")
+"""Procedural terrain flown low and clutter composed on it (``fwcli.world.rough``):
+``--worlds stream-wide`` adds them to the stream's."""
+HELD_OUT_KINDS = ("canyons", "arches", "aerostats")
+"""Never trained on nor chosen on, by rule (``fwcli.learning.worlds`` enforces it): fresh worlds
+of them measure a policy on kinds unlike any it learned from (``fwcli.world.held_out``)."""
+ALL_KINDS = STREAM_KINDS + ROUGH_KINDS + HELD_OUT_KINDS
+DRAWN_ONLY_KINDS = ("field", *ROUGH_KINDS, *HELD_OUT_KINDS)
+"""Kinds with no fixed generator of their own: a world of them is always a drawn one."""
 ALTITUDE_AGL_M = (20.0, 120.0)
-ALTITUDE_DRAWS = ("uniform", "log")
-"""How the open and field worlds draw their height above the ground within ``ALTITUDE_AGL_M``:
-uniform, or log-uniform (each doubling of height as often). The ground's depth image scales with
-the height (a pixel's depth is h / sin of its angle below the horizon), so log-uniform draws every
-look of the ground as often: 20-30 m in 23 % of those worlds instead of 10 %."""
-DISTANCE_M = (600.0, 1500.0)
-MAX_BEARING_DEG = 120.0
-BOUNDS_MARGIN_M = 2.5 * TURN_RADIUS_M
-"""Room beyond start and target for a wide pass to come back (at least 2 R)."""
-CLEAR_RADIUS_M = 80.0
-"""No obstacle stands within this of a field world's start or target."""
-START_SECTOR_M = 1.5 * TURN_RADIUS_M
-START_SECTOR_DEG = 60.0
-"""Nor within this of the start and this far either side of its heading: room to roll into a
-turn (the X8 needs a second or so to bank) before the first obstacle."""
+"""The open and field worlds' height above the start's ground (drawn by ``ALTITUDE_DRAWS``)."""
 # Flight levels the paper kinds' lanes are flyable at (below roofs and rims, above the ground).
 PAPER_ALTITUDES_M = {"city": (25.0, 60.0), "line-cruising": (25.0, 60.0), "valley": (30.0, 80.0),
                      # above the low lines' cables, the sills and a hard city's low roofs
@@ -81,19 +79,22 @@ class StreamWorld:
 
 def stream_world(kind: str, seed: int, altitudes: str = "uniform") -> StreamWorld:
     """The world of ``kind`` and ``seed`` (a pure function of the two, and of ``altitudes``, one of
-    ``ALTITUDE_DRAWS``, for the open and field kinds: their world is named ``...-log`` so)."""
-    if kind not in STREAM_KINDS:
-        raise ValueError(f"unknown stream kind '{kind}' (choose from {', '.join(STREAM_KINDS)})")
+    ``ALTITUDE_DRAWS``, for the open and field kinds: their world is named ``...-log`` so; the
+    rough kinds draw their height log-uniform always, the held-out kinds uniform)."""
+    if kind not in ALL_KINDS:
+        raise ValueError(f"unknown stream kind '{kind}' (choose from {', '.join(ALL_KINDS)})")
     if altitudes not in ALTITUDE_DRAWS:
         raise ValueError(f"altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{altitudes}'")
     name = f"stream-{kind}-s{seed}"
-    rng = np.random.default_rng([seed, STREAM_KINDS.index(kind), 14])
+    rng = np.random.default_rng([seed, ALL_KINDS.index(kind), 14])
     if kind in PAPER_ALTITUDES_M:
         gen, params = _paper_kind(kind, seed, rng)
         path = gen.paths[int(rng.integers(len(gen.paths)))]
         altitude = float(np.round(rng.uniform(*PAPER_ALTITUDES_M[kind]), 1))
         params = {**params, "path": path.name, "altitude_m": altitude}
         gen = replace(gen, paths=(replace(path, altitude_m=None),), altitude_m=altitude)
+    elif kind in ROUGH_KINDS + HELD_OUT_KINDS:
+        gen, params = _composed_world(kind, seed, rng)
     else:
         gen, params = _drawn_mission_world(kind, seed, rng, altitudes)
         name += "-log" if altitudes == "log" else ""
@@ -151,7 +152,7 @@ def windy(world: StreamWorld, air: DrawnAir) -> StreamWorld:
     seed: a policy trained in calm air never saw its camera look off its track."""
     if air.calm:
         return world
-    rng = np.random.default_rng([world.seed, STREAM_KINDS.index(world.kind), 0x77])
+    rng = np.random.default_rng([world.seed, ALL_KINDS.index(world.kind), 0x77])
     # One draw either way, so that the draws after it stay the same.
     speed = rng.uniform(0.0, air.wind_mps) if air.wind_draw == "speed" else air.wind_mps * math.sqrt(rng.uniform())
     speed, from_deg = float(np.round(speed, 2)), float(np.round(rng.uniform(0.0, 360.0), 1))
@@ -217,84 +218,64 @@ def _ground_fn(rng: np.random.Generator, rolling: bool):
     return lambda x, y: 2.0 * (np.sin(k[0] * x + ph[0]) + np.cos(k[1] * y + ph[1]))
 
 
-def _expected(start: np.ndarray, heading: float, target: np.ndarray) -> np.ndarray:
-    """Turn (radius 1.2 R) until the target is ahead, then straight: in the frame where the
-    start heads east with the target to the left, then back."""
-    c, s = math.cos(heading), math.sin(heading)
-    rel = np.array([[c, s], [-s, c]]) @ (target - start)
-    mirror = rel[1] < 0
-    if mirror:
-        rel[1] = -rel[1]
-    local = turn_then_straight(np.zeros(2), rel, 1.2 * TURN_RADIUS_M) if rel[1] > 1.0 else np.vstack([[0, 0], rel])
-    if mirror:
-        local[:, 1] = -local[:, 1]
-    return start + local @ np.array([[c, s], [-s, c]])
-
-
 def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator,
                          altitudes: str) -> tuple[GeneratedScene, dict]:
-    heading = float(rng.uniform(-math.pi, math.pi))
-    bearing = float(rng.uniform(-1, 1) * math.radians(MAX_BEARING_DEG))
-    distance = float(rng.uniform(*DISTANCE_M))
-    lo_agl, hi_agl = ALTITUDE_AGL_M
-    # One draw either way: the rest of the world is the same at either law.
-    agl = float(rng.uniform(lo_agl, hi_agl) if altitudes == "uniform"
-                else math.exp(rng.uniform(math.log(lo_agl), math.log(hi_agl))))
+    m = DrawnMission.draw(rng, ALTITUDE_AGL_M, altitudes)
     rolling = bool(rng.random() < 0.5)
-    start = np.zeros(2)
-    target = distance * np.array([math.cos(heading + bearing), math.sin(heading + bearing)])
-    lo = np.minimum(start, target) - BOUNDS_MARGIN_M
-    hi = np.maximum(start, target) + BOUNDS_MARGIN_M
     ground = _ground_fn(rng, rolling)
-    params: dict[str, Any] = {"heading_deg": round(math.degrees(heading), 2),
-                              "bearing_deg": round(math.degrees(bearing), 2),
-                              "distance_m": round(distance, 1), "altitude_agl_m": round(agl, 1), "rolling": rolling}
-    altitude = float(np.round(ground(0.0, 0.0) + agl, 1))
+    params: dict[str, Any] = {**m.record(), "rolling": rolling}
+    altitude = float(np.round(ground(0.0, 0.0) + m.agl_m, 1))
     parts: list[trimesh.Trimesh] = []
     if kind == "field":
-        ground, parts, counts = _field_obstacles(rng, ground, start, heading, target, lo, hi, altitude)
+        ground, parts, counts = _field_obstacles(rng, ground, m, altitude)
         params.update(counts)
-    xs = np.arange(lo[0] - 40.0, hi[0] + 41.0, 10.0)
-    ys = np.arange(lo[1] - 40.0, hi[1] + 41.0, 10.0)
+    xs, ys = m.grid(10.0)
     gx, gy = np.meshgrid(xs, ys)
     parts.insert(0, geo.heightfield(xs, ys, ground(gx, gy)))
-    expected = geo.resample(_expected(start, heading, target), 10.0)
-    path = FlightPath("drawn", (0.0, 0.0), math.degrees(heading), (float(target[0]), float(target[1])), expected)
-    gen = GeneratedScene(
+    return drawn_scene(kind, seed, m, parts, altitude), params
+
+
+def _composed_world(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
+    """A rough or held-out kind's world: the mission drawn, then the scene made round it."""
+    m = DrawnMission.draw(rng, LOW_AGL_M if kind in ROUGH_KINDS else HELD_OUT_AGL_M,
+                          "log" if kind in ROUGH_KINDS else "uniform")
+    expected = None
+    if kind == "canyons":
+        parts, altitude, params, expected = held_out.canyons_world(rng, m)
+        params = {**m.record(), "altitude_agl_m": round(altitude, 1), **params}
+    else:
+        make = {"terrain": rough.terrain_world, "clutter": rough.clutter_world,
+                "arches": held_out.arches_world, "aerostats": held_out.aerostats_world}[kind]
+        parts, altitude, params = make(rng, m)
+        params = {**m.record(), **params}
+    return drawn_scene(kind, seed, m, parts, float(np.round(altitude, 1)), expected), params
+
+
+def drawn_scene(kind: str, seed: int, m: DrawnMission, parts: list[trimesh.Trimesh], altitude: float,
+                expected: np.ndarray | None = None) -> GeneratedScene:
+    """The scene of a drawn mission: ``parts`` (the ground first), one path 'drawn' flown at
+    ``altitude`` (its expected track the turn-then-straight one unless given)."""
+    expected = geo.resample(m.expected() if expected is None else expected, 10.0)
+    path = FlightPath("drawn", (0.0, 0.0), math.degrees(m.heading), (float(m.target[0]), float(m.target[1])), expected)
+    return GeneratedScene(
         name=kind, generator=f"stream:{kind}", seed=seed, mesh=finish_mesh(parts),
-        bounds_min=(float(lo[0]), float(lo[1]), -20.0), bounds_max=(float(hi[0]), float(hi[1]), altitude + 250.0),
+        bounds_min=(float(m.lo[0]), float(m.lo[1]), -20.0),
+        bounds_max=(float(m.hi[0]), float(m.hi[1]), altitude + 250.0),
         altitude_m=altitude, paths=(path,), description=f"stream world of kind {kind}")
-    return gen, params
 
 
-def _field_obstacles(rng: np.random.Generator, ground, start: np.ndarray, heading: float, target: np.ndarray,
-                     lo: np.ndarray, hi: np.ndarray, altitude: float):
+def _field_obstacles(rng: np.random.Generator, ground, m: DrawnMission, altitude: float):
     """Obstacles of mixed shapes, half of them near the straight line from start to target."""
-    area_km2 = float(np.prod(hi - lo)) / 1e6
+    area_km2 = float(np.prod(m.hi - m.lo)) / 1e6
     n = int(rng.poisson(rng.uniform(15, 70) * area_km2))
-    line = target - start
-    length = float(np.linalg.norm(line))
-    along, across = line / length, np.array([-line[1], line[0]]) / length
+    across, clear_of_ends = m.across(), m.clear_of_ends
     hills: list[tuple[float, float, float, float]] = []
     parts: list[trimesh.Trimesh] = []
     counts = dict.fromkeys(("pillars", "boxes", "walls", "hills", "cables"), 0)
 
-    def spot() -> np.ndarray:
-        if rng.random() < 0.5:
-            return start + along * rng.uniform(0.1, 0.9) * length + across * rng.normal(0, 80)
-        return lo + rng.random(2) * (hi - lo)
-
-    def clear_of_ends(p: np.ndarray, r: float) -> bool:
-        """The disc (p, r) misses the discs round start and target and the sector ahead of the start."""
-        d = float(np.linalg.norm(p - start))
-        if min(d, float(np.linalg.norm(p - target))) <= CLEAR_RADIUS_M + r:
-            return False
-        off = abs(math.remainder(math.atan2(p[1] - start[1], p[0] - start[0]) - heading, 2 * math.pi))
-        return d > START_SECTOR_M + r or off > math.radians(START_SECTOR_DEG) + math.asin(min(1.0, r / d))
-
     for _ in range(n):
         kind = rng.choice(["pillars", "boxes", "walls", "hills", "cables"], p=[0.3, 0.3, 0.12, 0.13, 0.15])
-        p = spot()
+        p = m.spot(rng)
         yaw = float(rng.uniform(0, math.pi))
         if kind == "hills":
             sigma = float(rng.uniform(30, 90))
