@@ -12,6 +12,7 @@ from fwcli.learning.worlds import (
     TRAIN_SEEDS,
     VALIDATION_RANGE,
     VALIDATION_SEED,
+    WIDE_VALIDATION_RANGE,
     WorldStream,
     partition,
     stream_kinds,
@@ -38,7 +39,8 @@ def test_the_partitions_are_disjoint_and_the_stream_draws_only_training_seeds():
     assert partition(VALIDATION_SEED) == "validation"
     assert all(partition(s) == "validation" for s in (VALIDATION_RANGE[0], VALIDATION_RANGE[-1]))
     assert all(partition(s) == "training" for s in TRAIN_SEEDS)
-    assert partition(VALIDATION_RANGE[-1] + 1) == "training"
+    assert partition(WIDE_VALIDATION_RANGE[0]) == partition(WIDE_VALIDATION_RANGE[-1]) == "validation"
+    assert partition(VALIDATION_RANGE[0] - 1) == partition(WIDE_VALIDATION_RANGE[-1] + 1) == "training"
     drawn = {stream_seed(run, stream, n) for run in range(3) for stream in (0, 1, SURVEY_STREAM) for n in range(3000)}
     assert {partition(s) for s in drawn} == {"training"}
     assert len(drawn) == 3 * 3 * 3000  # no two draws share a world
