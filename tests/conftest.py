@@ -22,3 +22,13 @@ def cli(capsys):
         return CliResult(code, captured.out, captured.err)
 
     return invoke
+
+
+@pytest.fixture
+def wide_console(monkeypatch):
+    """The CLI's consoles at 400 columns, whatever width the process started with (an xdist
+    worker's consoles fix theirs at import, from its COLUMNS)."""
+    from fwcli.cli import common
+
+    for console in (common.out_console, common.err_console):
+        monkeypatch.setattr(console, "_width", 400)

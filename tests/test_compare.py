@@ -29,7 +29,7 @@ def test_mcnemar_against_a_hand_computation():
 def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     import shutil
 
-    from fwcli.methods.policy import POLICY_DIR
+    from fwcli.models import find_policy
     from fwcli.perception.weights import read_manifest
 
     # Training runs: seed 0 holds the shipped IPO weights, "seed 1" the shipped PPO's (other
@@ -43,7 +43,7 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
                       "success_rate": [0.1, 0.2, 1 / 30], "mean_return": [ret, ret + 1, ret]}).to_csv(
             training / run / "log.csv", index=False)
         for suffix in (".pt", ".json") if weights else ():
-            shutil.copy(POLICY_DIR / f"{weights}{suffix}", training / run / f"policy{suffix}")
+            shutil.copy(find_policy(weights).with_name(f"{weights}{suffix}"), training / run / f"policy{suffix}")
     (training / "ipo-s1" / "selection.csv").write_text(
         "checkpoint,training_episodes,successes,selected\nep500,500,3,True\nfinal,1000,2,False\n")
     out = tmp_path / "cmp"
@@ -70,7 +70,7 @@ def test_compare_end_to_end_on_the_shipped_valley(cli, tmp_path):
     cost = pd.read_csv(out / "training.csv").set_index("run")
     assert cost.index.tolist() == ["ipo-s0", "ipo-s1", "ipo-stream-s2"]
     for run, weights, flies in (("ipo-s0", "ipo", "final (no selection)"), ("ipo-s1", "ppo", "ep500")):
-        m = read_manifest(POLICY_DIR / weights)
+        m = read_manifest(find_policy(weights))
         assert cost.loc[run, "env_steps"] == m["steps"] and cost.loc[run, "flies"] == flies
         assert cost.loc[run, "s_per_1000_episodes"] == round(m["wall_s"] / m["episodes"] * 1000)
     # Late success: the rows within the last 500 episodes (600 and 900): 70 of 600.
@@ -105,7 +105,8 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
     import json
     import shutil
 
-    from fwcli.methods.policy import POLICY_DIR, load_policy
+    from fwcli.methods.policy import load_policy
+    from fwcli.models import find_policy
     from fwcli.perception.weights import read_manifest, sha256
 
     # A run whose snapshot and final policy are two different trained policies, and whose last
@@ -114,12 +115,12 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
     (run / "snapshots").mkdir(parents=True)
     for src, dst in (("ppo", run / "snapshots" / "policy-ep500"), ("ipo", run / "policy")):
         for suffix in (".pt", ".json"):
-            shutil.copy(POLICY_DIR / f"{src}{suffix}", dst.with_suffix(suffix))
+            shutil.copy(find_policy(src).with_name(f"{src}{suffix}"), dst.with_suffix(suffix))
     # Saved as the trainer saves a snapshot: the same tensors, other bytes (the archive is named
     # after its file).
     last = run / "snapshots" / "policy-ep1000"
-    torch.save(torch.load(POLICY_DIR / "ipo.pt", weights_only=True), last.with_suffix(".pt"))
-    last.with_suffix(".json").write_text(json.dumps({**read_manifest(POLICY_DIR / "ipo"),
+    torch.save(torch.load(find_policy("ipo").with_name("ipo.pt"), weights_only=True), last.with_suffix(".pt"))
+    last.with_suffix(".json").write_text(json.dumps({**read_manifest(find_policy("ipo")),
                                                      "weights_sha256": sha256(last.with_suffix(".pt"))}))
     assert sha256(last.with_suffix(".pt")) != sha256(run / "policy.pt")
     r = cli("select", str(run), "--episodes", "2", "--worlds", str(tmp_path / "worlds"))
@@ -145,8 +146,8 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
 
     # A run extended after its selection has a new final policy: selecting again flies that one,
     # not the cached episodes of the old "final".
-    shutil.copy(POLICY_DIR / "trpo.pt", run / "policy.pt")
-    shutil.copy(POLICY_DIR / "trpo.json", run / "policy.json")
+    shutil.copy(find_policy("trpo").with_name("trpo.pt"), run / "policy.pt")
+    shutil.copy(find_policy("trpo").with_name("trpo.json"), run / "policy.json")
     r = cli("select", str(run), "--episodes", "2", "--worlds", str(tmp_path / "worlds"))
     assert r.code == 0, r.err
     assert len(list((run / "selection").glob("final-*-city"))) == 2
@@ -169,11 +170,15 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
 def test_ship_policy_copies_weights_and_manifest_that_load(tmp_path, monkeypatch):
     import json
 
+    import fwcli.models
     from fwcli.methods import policy
     from fwcli.perception.weights import sha256
 
-    source = policy.POLICY_DIR / "ipo"
-    monkeypatch.setattr(policy, "POLICY_DIR", tmp_path / "policies")
+    source = fwcli.models.find_policy("ipo")
+    # Shipped into the user's directory (FWCLI_DATA), the one place policies are found here.
+    monkeypatch.setenv("FWCLI_DATA", str(tmp_path))
+    monkeypatch.setattr(fwcli.models, "POLICY_DIR", tmp_path / "no-package")
+    monkeypatch.setenv("FWCLI_ZOO", str(tmp_path / "no-zoo"))
     # A variant's name may hold a dot (PPO with entropy weight 0.001 ships as 'ppo-ent0.001').
     shipped = policy.ship_policy(source, "ipo-ent0.05", source.parent / "ipo_reward_curve.png")
     assert sha256(shipped) == sha256(source.with_suffix(".pt"))
@@ -191,11 +196,11 @@ def test_runs_of_other_weights_are_labelled_and_kept_apart(cli, tmp_path):
     """Two --weights runs of one method are two rows and a real paired test, not 'ipo vs ipo'."""
     import shutil
 
-    from fwcli.models import POLICY_DIR
+    from fwcli.models import find_policy
 
     (tmp_path / "train" / "ppo-s0").mkdir(parents=True)
     for suffix in (".pt", ".json"):
-        shutil.copy(POLICY_DIR / f"ppo{suffix}", tmp_path / "train" / "ppo-s0" / f"policy{suffix}")
+        shutil.copy(find_policy("ppo").with_name(f"ppo{suffix}"), tmp_path / "train" / "ppo-s0" / f"policy{suffix}")
     runs = []
     for name in ("ppo", "ipo"):
         out = tmp_path / f"run-{name}"
@@ -288,13 +293,13 @@ def test_select_on_stream_kinds_flies_fresh_validation_worlds_none_compared_on(c
     import shutil
 
     from fwcli.learning.validation_worlds import world_seed
-    from fwcli.methods.policy import POLICY_DIR
+    from fwcli.models import find_policy
 
     run = tmp_path / "train" / "dagger-s0"
     (run / "snapshots").mkdir(parents=True)
     for src, dst in (("ppo", run / "snapshots" / "policy-ep500"), ("dagger", run / "policy")):
         for suffix in (".pt", ".json"):
-            shutil.copy(POLICY_DIR / f"{src}{suffix}", dst.with_suffix(suffix))
+            shutil.copy(find_policy(src).with_name(f"{src}{suffix}"), dst.with_suffix(suffix))
     r = cli("select", str(run), "--episodes", "2", "--kinds", "open", "--worlds", str(tmp_path / "worlds"))
     assert r.code == 0, r.err
     rows = pd.read_csv(run / "selection" / "worlds.csv")

@@ -14,7 +14,7 @@ from torch import nn
 
 from fwcli.methods.ipo import ActorCritic, MeanPolicy
 from fwcli.methods.policy import load_policy
-from fwcli.models import POLICY_DIR
+from fwcli.models import find_policy
 from fwcli.perception.weights import save_weights
 
 
@@ -41,10 +41,10 @@ def test_the_mean_policy_is_the_log_of_the_members_mean_probabilities():
 @pytest.fixture
 def members(tmp_path):
     """Two students of the shipped dagger-hard's shape: the shipped one and a perturbed copy."""
-    manifest = json.loads((POLICY_DIR / "dagger-hard.json").read_text())
+    manifest = json.loads((find_policy("dagger-hard").with_name("dagger-hard.json")).read_text())
     cfg = manifest["config"]
     model = ActorCritic(cfg["state_dim"], 8, cfg["hidden"], cfg["normalize"])
-    model.load_state_dict(torch.load(POLICY_DIR / "dagger-hard.pt", weights_only=True))
+    model.load_state_dict(torch.load(find_policy("dagger-hard").with_name("dagger-hard.pt"), weights_only=True))
     torch.manual_seed(0)
     with torch.no_grad():
         for p in model.pi.parameters():
@@ -59,7 +59,7 @@ def test_an_ensemble_flies_and_says_what_it_is_made_of(cli, tmp_path, members):
     manifest = json.loads((tmp_path / "ens.json").read_text())
     assert manifest["config"]["ensemble"] == 2 and manifest["seed"] == [0, 7]
     assert [m["weights_sha256"] for m in manifest["members"]][0] == json.loads(
-        (POLICY_DIR / "dagger-hard.json").read_text())["weights_sha256"]
+        (find_policy("dagger-hard").with_name("dagger-hard.json")).read_text())["weights_sha256"]
     r = cli("evaluate", "--scene", "valley", "--method", "dagger", "--weights", str(tmp_path / "ens.pt"),
             "--episodes", "1", "--out", str(tmp_path / "run"))
     assert r.code == 0, r.err
@@ -140,7 +140,8 @@ def test_a_split_ensemble_gives_back_its_members_as_seeds_of_their_runs(cli, tmp
     runs = finished_runs(tmp_path / "runs")
     assert [(tag, seed) for tag, seed, _ in runs] == [("dagger-hard", 0), ("member-1", 7)]
     assert all(run_method(d) == "dagger" for _, _, d in runs)
-    states = torch.randn(64, json.loads((POLICY_DIR / "dagger-hard.json").read_text())["config"]["state_dim"])
+    hard = json.loads(find_policy("dagger-hard").with_name("dagger-hard.json").read_text())
+    states = torch.randn(64, hard["config"]["state_dim"])
     for (_, _, run_dir), original in zip(runs, ["dagger-hard", str(tmp_path / "other.pt")], strict=True):
         split, alone = load_policy("dagger", run_dir / "policy"), load_policy("dagger", policy_stem(original))
         torch.testing.assert_close(split.model.pi(states), alone.model.pi(states), rtol=0, atol=0)

@@ -131,12 +131,12 @@ def test_the_terminal_shows_a_label_with_its_weights_in_brackets(world, tmp_path
     and two runs of other weights looked like one method twice."""
     import shutil
 
-    from fwcli.models import POLICY_DIR
+    from fwcli.models import find_policy
 
     scene, mission = world
     (tmp_path / "ppo-s0").mkdir()
     for suffix in (".pt", ".json"):
-        shutil.copy(POLICY_DIR / f"ppo{suffix}", tmp_path / "ppo-s0" / f"policy{suffix}")
+        shutil.copy(find_policy("ppo").with_name(f"ppo{suffix}"), tmp_path / "ppo-s0" / f"policy{suffix}")
     r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "ppo", "--episodes", "1",
             "--weights", str(tmp_path / "ppo-s0" / "policy.pt"), "--out", str(tmp_path / "a"))
     assert r.code == 0, r.err

@@ -13,6 +13,7 @@ import pytest
 pytest.importorskip("onnxruntime", reason='the deploy extra: pip install -e ".[deploy]"')
 
 from fwcli.deploy import export as ex  # noqa: E402
+from fwcli.models import find_policy  # noqa: E402
 from fwcli.world.camera import DepthCamera  # noqa: E402
 from fwcli.world.scene import load_scene  # noqa: E402
 
@@ -31,7 +32,7 @@ def test_the_exported_graphs_match_torch_on_2000_states(tmp_path):
     manifest = ex.export("dagger", tmp_path)
     assert set(manifest["graphs"]) == {"policy.onnx", "encoder.onnx", "actor.onnx"}
     assert manifest["inputs"]["features"]["shape"] == ["batch", 11] and manifest["opset"] == ex.OPSET
-    shipped = json.loads((ex.Path(__file__).parents[1] / "fwcli/models/policies/dagger.json").read_text())
+    shipped = json.loads(find_policy("dagger").with_name("dagger.json").read_text())
     assert manifest["source"]["policy"]["weights_sha256"] == shipped["weights_sha256"]
     result = ex.parity("dagger", tmp_path, valley_frames(100), per_frame=20)
     assert result["states"] == 2000
@@ -174,7 +175,7 @@ def test_a_policy_on_a_pooled_encoder_exports_and_matches_torch(tmp_path):
 
     import torch
 
-    from fwcli.models import POLICY_DIR
+    from fwcli.models import find_policy
     from fwcli.perception.encoder import DepthEncoder, EncoderConfig
     from fwcli.perception.models import encoder_record
     from fwcli.perception.weights import save_weights
@@ -182,8 +183,8 @@ def test_a_policy_on_a_pooled_encoder_exports_and_matches_torch(tmp_path):
     torch.manual_seed(0)
     config = EncoderConfig(input_pool=2)
     save_weights(DepthEncoder(config), tmp_path / "encoder-pooled", {"config": config.to_dict()})
-    shutil.copy(POLICY_DIR / "dagger.pt", tmp_path / "p.pt")
-    manifest = json.loads((POLICY_DIR / "dagger.json").read_text())
+    shutil.copy(find_policy("dagger").with_name("dagger.pt"), tmp_path / "p.pt")
+    manifest = json.loads((find_policy("dagger").with_name("dagger.json")).read_text())
     (tmp_path / "p.json").write_text(json.dumps({**manifest, "encoder": encoder_record(tmp_path / "encoder-pooled")}))
     frames = valley_frames(20)
     frames[:, :, 100:104, :] = np.nan  # rows of no estimate: read as 0, the shrink keeps them 0

@@ -84,17 +84,18 @@ def test_a_shipped_variant_is_described_by_its_recipe(tmp_path, monkeypatch):
     (tmp_path / "dagger-mix.json").write_text(json.dumps({"members": [
         {"command": member.format(0, 0)}, {"command": member.format(1, 1)}, {"command": plain}]}))
     (tmp_path / "ipo-w.json").write_text(json.dumps({"command": "fwcli train --method ipo --worlds shipped --seed 1"}))
-    monkeypatch.setattr(registry, "POLICY_DIR", tmp_path)
+    import fwcli.models
+
+    monkeypatch.setattr(fwcli.models, "POLICY_DIR", tmp_path)
     assert registry._variant_help("dagger-mix") == \
         "the mean of 3 dagger actors: 2 x --memory --label-aim 10; --memory"
     assert registry._variant_help("ipo-w") == "ipo trained with --worlds shipped"
 
 
-def test_the_method_list_marks_the_default_and_names_no_machines_paths(cli, monkeypatch):
+def test_the_method_list_marks_the_default_and_names_no_machines_paths(cli, wide_console):
     from fwcli.cli.methods import portable
     from fwcli.methods.registry import default_method
 
-    monkeypatch.setenv("COLUMNS", "400")
     r = cli("methods")
     assert r.code == 0 and f"{default_method()} (default)" in r.out and r.out.count("(default)") == 1
     assert "/work/" not in r.out and "/home/" not in r.out

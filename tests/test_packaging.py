@@ -27,3 +27,23 @@ def test_a_wheel_carries_the_shipped_data_and_finds_it_installed(tmp_path):
     assert out[0].startswith(str(tmp_path / "site"))  # the installed copy, not this checkout
     assert out[1:] == ["['city', 'city-hard', 'line-cruising', 'line-cruising-hard', 'open', 'valley', 'valley-hard']",
                        "valley", "True", "True"]
+
+
+def test_the_zoo_lists_what_it_holds_and_an_installation_without_it_says_where_it_is(cli, monkeypatch):
+    import json
+    import tomllib
+
+    from fwcli.models import ZOO_POLICIES, zoo_dir
+
+    zoo = zoo_dir()
+    assert zoo == ROOT / "zoo"
+    listed = {p["name"]: p for p in tomllib.loads((zoo / "registry.toml").read_text())["policy"]}
+    assert sorted(listed) == sorted(ZOO_POLICIES) == sorted(p.stem for p in (zoo / "policies").glob("*.json"))
+    for name, entry in listed.items():
+        manifest = json.loads((zoo / "policies" / f"{name}.json").read_text())
+        assert entry["sha256"] == manifest["weights_sha256"] and entry["status"] in ("superseded", "ablation")
+    assert "dagger-soft (zoo)" in cli("methods").out.replace("\n", " ") or "(zoo)" in cli("methods").out
+    monkeypatch.setenv("FWCLI_ZOO", str(ROOT / "no-such-zoo"))
+    res = cli("evaluate", "--scene", "city", "--method", "dagger-soft", "--episodes", "1")
+    assert res.code == 2 and "is in the zoo" in res.err
+    assert "11 more policies" in cli("methods").out.replace("\n", " ")

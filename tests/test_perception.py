@@ -213,7 +213,7 @@ def test_a_simulation_builds_its_depth_source_and_feeds_it_the_pose_and_the_epis
     np.testing.assert_allclose(noisy.depth, by_hand, equal_nan=True)
 
 
-def test_perception_show_names_the_file_it_wrote(cli, tmp_path):
+def test_perception_show_names_the_file_it_wrote(cli, tmp_path, wide_console):
     r = cli("perception", "show", "--scene", "valley", "--out", str(tmp_path / "frame"))
     assert r.code == 0, r.err
     assert (tmp_path / "frame.png").is_file() and r.out.strip() == f"wrote {tmp_path / 'frame.png'}"
@@ -308,7 +308,7 @@ def test_a_policy_flies_with_the_encoder_its_manifest_names_and_no_other(tmp_pat
     import shutil
 
     from fwcli.methods.policy import load_policy
-    from fwcli.models import POLICY_DIR
+    from fwcli.models import find_policy
     from fwcli.perception.models import ENCODER_STEM, encoder_record, policy_encoder
 
     assert policy_encoder({}).stem == ENCODER_STEM  # manifests before the record: the shipped one
@@ -316,8 +316,8 @@ def test_a_policy_flies_with_the_encoder_its_manifest_names_and_no_other(tmp_pat
     torch.manual_seed(1)
     save_weights(DepthEncoder(EncoderConfig(input_pool=2)), encoder_stem,
                  {"config": EncoderConfig(input_pool=2).to_dict()})
-    shutil.copy(POLICY_DIR / "dagger.pt", tmp_path / "p.pt")
-    manifest = json.loads((POLICY_DIR / "dagger.json").read_text())
+    shutil.copy(find_policy("dagger").with_name("dagger.pt"), tmp_path / "p.pt")
+    manifest = json.loads((find_policy("dagger").with_name("dagger.json")).read_text())
     (tmp_path / "p.json").write_text(json.dumps({**manifest, "encoder": encoder_record(encoder_stem)}))
     method = load_policy("p", tmp_path / "p")
     assert method.encoder.stem == encoder_stem and method.encoder.encoder.config.input_pool == 2

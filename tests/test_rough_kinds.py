@@ -158,3 +158,25 @@ def test_depth_noise_is_drawn_per_episode_within_its_bounds():
         sources.append(env.sim.depth_source)
     assert {type(s) for s in sources} <= {NoisyDepth, type(None)} and any(isinstance(s, NoisyDepth) for s in sources)
     env.close()
+
+
+def test_the_survey_breaks_its_rates_down_by_a_drawn_parameter(cli, tmp_path):
+    import pandas as pd
+
+    from fwcli.report.survey import survey_by
+
+    # Eight clutter worlds, densities 1-8: the low half all kept and flown; of the high half,
+    # one has no route, one is rejected by the expert's failure, and one of the two kept fails.
+    frame = pd.DataFrame({
+        "kind": ["clutter"] * 8, "param_groups_per_km2": [1, 2, 3, 4, 5, 6, 7, 8],
+        "accepted": [True] * 4 + [False, False, True, True],
+        "reason": ["flown"] * 4 + ["no route", "collision", "flown", "flown"],
+        "outcome": ["success"] * 4 + ["", "", "success", "collision"]})
+    rows = [r for r in survey_by(frame, "groups_per_km2", bins=2).splitlines() if r.startswith("| clutter")]
+    assert rows[0].split(" | ")[2:] == ["4", "0.0 [0.0, 49.0]", "100.0 [51.0, 100.0]", "100.0 [51.0, 100.0] |"]
+    # high half: 2 of 4 rejected; first episode 2 of the 3 with a route; second 1 of the 2 kept
+    assert rows[1].split(" | ")[2:5] == ["4", "50.0 [15.0, 85.0]", "66.7 [20.8, 93.9]"]
+    assert rows[1].endswith("50.0 [9.5, 90.5] |")
+    res = cli("scene", "survey", "--kinds", "open", "--worlds", "1", "--by", "groups_per_km2",
+              "--out", str(tmp_path / "s"))
+    assert res.code == 2 and "not drawn by open" in res.err and not (tmp_path / "s").exists()

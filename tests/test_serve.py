@@ -137,11 +137,11 @@ def test_a_geometry_policy_flies_the_same_episodes_in_process_on_onnx_and_throug
     import torch
 
     from fwcli.methods.ipo import ActorCritic
-    from fwcli.models import POLICY_DIR
+    from fwcli.models import find_policy
     from fwcli.perception.weights import save_weights
 
     monkeypatch.chdir(tmp_path)  # the graphs are exported into ./runs/onnx
-    manifest = json.loads((POLICY_DIR / "dagger.json").read_text())
+    manifest = json.loads((find_policy("dagger").with_name("dagger.json")).read_text())
     config = {**manifest["config"], "state_dim": 256 + 2 + 9 + 4, "memory": True, "geometry": True}
     torch.manual_seed(0)
     model = ActorCritic(config["state_dim"], 8, config["hidden"], bool(config.get("normalize", False)))

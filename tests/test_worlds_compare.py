@@ -123,7 +123,7 @@ def training_folder(root, runs: dict[str, bool]) -> None:
     ``runs``: {run name: whether `fwcli select` chose a checkpoint}. One unfinished run besides."""
     import shutil
 
-    from fwcli.models import POLICY_DIR
+    from fwcli.models import find_policy
 
     for name, selected in runs.items():
         run = root / name
@@ -131,8 +131,8 @@ def training_folder(root, runs: dict[str, bool]) -> None:
         (run / "log.csv").write_text("episodes,steps,successes,batch_episodes,success_rate,mean_return,wall_s\n"
                                      "20,900,5,20,0.25,10.0,12.0\n40,1800,10,20,0.5,20.0,24.0\n")
         for stem in ("policy", *(["selected"] if selected else [])):
-            shutil.copy(POLICY_DIR / "ipo.pt", run / f"{stem}.pt")
-            shutil.copy(POLICY_DIR / "ipo.json", run / f"{stem}.json")
+            shutil.copy(find_policy("ipo").with_name("ipo.pt"), run / f"{stem}.pt")
+            shutil.copy(find_policy("ipo").with_name("ipo.json"), run / f"{stem}.json")
     (root / "ipo-late-s9").mkdir()
     (root / "ipo-late-s9" / "log.csv").write_text("episodes\n")  # still training: no policy.json
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -91,4 +92,19 @@ def parse_kinds(text: str) -> tuple[str, ...]:
 
 BackendOption = Annotated[str, typer.Option(help="Where episodes fly: local (--workers processes on this machine) or ray (--workers Ray actors; pip install -e \".\\[ray]\").")]
 AddressOption = Annotated[str | None, typer.Option(help="With --backend ray: a running Ray cluster ('auto', HOST:PORT or ray://HOST:PORT); default: a Ray instance started on this machine.")]
+ShipToOption = Annotated[Path | None, typer.Option(help="With --ship: the directory to ship into (default: your own policy directory, FWCLI_DATA/policies or ~/.local/share/fwcli/policies, never the installed package; a maintainer shipping a default gives fwcli/models/policies).", file_okay=False)]
+
+
+def shipped_line(path: Path, name: str) -> str:
+    """What to tell after shipping policy ``name`` to ``path``: how to fly it."""
+    from fwcli.models import find_policy
+
+    found = find_policy(name)
+    if found is not None and found.with_name(found.name + ".pt").resolve() == path.resolve():
+        return f"shipped as {path} (+ .json); fly it with --method {name}"
+    return (f"shipped as {path} (+ .json), where fwcli does not look for policies"
+            + (f" ('{name}' is {found.with_name(found.name + '.pt')})" if found is not None else "")
+            + f"; fly it with a --method-config file holding weights = \"{path}\"")
+
+
 WORKERS_HELP = "Worker processes, or Ray actors with --backend ray (episodes are the same for any number)."

@@ -7,15 +7,16 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import out_console
+from fwcli.cli.common import ShipToOption, out_console, shipped_line
 
 
 def ensemble(
     members: Annotated[list[str], typer.Argument(help="The policies: shipped names or policy files (e.g. runs/train/RUN/selected.pt), two or more, one encoder and one state; an ensemble joins with its members, each weighing as one. With --split: the one ensemble to split.")],
     out: Annotated[Path, typer.Option(help="Where it is written: OUT.pt and OUT.json (with --split, a folder: OUT/TAG-sSEED/policy.pt per member).")] = Path("runs/ensemble/policy"),
     split: Annotated[bool, typer.Option(help="The reverse: write each member of one ensemble as a policy of its own, in a folder named after the run that trained it, so that fwcli compare --training OUT flies each member as a seed of its recipe.")] = False,
-    ship: Annotated[bool, typer.Option(help="Ship it (fwcli/models/policies/NAME) with its manifest and the members' training curves.")] = False,
+    ship: Annotated[bool, typer.Option(help="Ship it (as NAME, with its manifest and the members' training curves) into your policy directory or --ship-to.")] = False,
     ship_as: Annotated[str | None, typer.Option(help="The name to ship it as (default: the members' method, then '-ensemble').")] = None,
+    ship_to: ShipToOption = None,
 ) -> None:
     """Average trained students: the policy flies the mean of their action probabilities.
 
@@ -53,4 +54,4 @@ def ensemble(
         name = ship_as or f"{manifest.get('method', 'dagger')}-ensemble"
         logs = member_logs(manifest)
         png = plot_reward_curves(logs, stem.with_suffix(".png"), f"{name}: its members' training") if logs else None
-        out_console.print(f"shipped as {ship_policy(stem, name, png)} (+ .json); evaluate it with --method {name}")
+        out_console.print(shipped_line(ship_policy(stem, name, png, ship_to), name))

@@ -13,12 +13,14 @@ def methods() -> None:
     from rich.table import Table
 
     from fwcli.methods.registry import default_method, entries, policy_manifest
+    from fwcli.models import ZOO_HINT, ZOO_POLICIES, policy_names, zoo_dir
 
     t = Table(title="methods (--method NAME)")
     for col in ("name", "kind", "what it is", "trained by", "seed"):
         # What a method is stays readable beside a long training command (an ensemble's names
         # every member's weights).
         t.add_column(col, overflow="fold", min_width=24 if col == "what it is" else None)
+    where = policy_names()
     for e in entries():
         m = policy_manifest(e.name) if e.kind == "learned" else None
         if e.kind != "learned":
@@ -29,8 +31,14 @@ def methods() -> None:
             seeds = m.get("seed", "?")
             trained = portable(m["command"]) if m.get("command") else "unknown"
             seed = ", ".join(map(str, seeds)) if isinstance(seeds, list) else str(seeds)
-        t.add_row(f"{e.name} (default)" if e.name == default_method() else e.name, e.kind, e.help, trained, seed)
+        label = f"{e.name} (default)" if e.name == default_method() else e.name
+        if where.get(e.name, "package") != "package":
+            label += f" ({where[e.name]})"  # the user's own, or the zoo's
+        t.add_row(label, e.kind, e.help, trained, seed)
     out_console.print(t)
+    if zoo_dir() is None:
+        out_console.print(f"{len(ZOO_POLICIES)} more policies (superseded students and ablations) are not listed: "
+                          f"{ZOO_HINT}.")
 
 
 def portable(command: str) -> str:

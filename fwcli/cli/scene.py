@@ -110,6 +110,7 @@ def survey(
     kinds: Annotated[str, typer.Option(help="Comma-separated stream kinds (the hard tier's too: city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley,open,field",
     worlds: Annotated[int, typer.Option(help="Worlds of each kind.", min=1)] = 300,
     workers: Annotated[int, typer.Option(help="Worker processes (the rows are the same for any number).", min=1)] = 1,
+    by: Annotated[str | None, typer.Option(help="Also break the rates down by quartiles of one drawn parameter of the kinds that draw it (e.g. groups_per_km2, the clutter's density; altitude_agl_m).")] = None,
     out: Annotated[Path, typer.Option(help="Directory for survey.csv and survey.md.", file_okay=False)] = Path("runs/survey"),
 ) -> None:
     """Draw training-stream worlds and fly the expert in them: how many the stream rejects (the
@@ -119,10 +120,17 @@ def survey(
 
     from fwcli.cli.common import parse_kinds, progress
     from fwcli.config import claim_output_dir
+    from fwcli.errors import UserError
     from fwcli.learning.worlds import survey_stream
-    from fwcli.report.survey import survey_table
+    from fwcli.report.survey import survey_by, survey_table
 
     chosen = parse_kinds(kinds)
+    if by is not None:
+        from fwcli.world.stream import stream_world
+
+        drawn = sorted({k for kind in chosen for k in stream_world(kind, 1).params})
+        if by not in drawn:
+            raise UserError(f"--by {by}: not drawn by {', '.join(chosen)} (they draw {', '.join(drawn)})")
     claim_output_dir(out, "survey directory")
     with progress() as bar:
         task = bar.add_task("surveying the stream", total=worlds * len(chosen))
@@ -131,6 +139,8 @@ def survey(
     frame = pd.DataFrame(rows)
     frame.to_csv(out / "survey.csv", index=False)
     text = survey_table(frame)
+    if by is not None:
+        text += "\n" + survey_by(frame, by)
     (out / "survey.md").write_text(text)
     out_console.print(text)
     out_console.print(f"wrote {out / 'survey.csv'} and {out / 'survey.md'}")

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import out_console, progress
+from fwcli.cli.common import ShipToOption, out_console, progress, shipped_line
 
 
 def select(
@@ -18,8 +18,9 @@ def select(
     workers: Annotated[int, typer.Option(help="Worker processes (the same episodes for any number).", min=1)] = 1,
     worlds: Annotated[Path, typer.Option(help="Where the validation worlds are generated (once).", file_okay=False)] = Path("runs/validation"),
     set_: Annotated[list[str] | None, typer.Option("--set", help="A flight condition NAME=VALUE over the validation worlds of the paper's three kinds, repeatable (as evaluate's --set, e.g. wind.speed_mps=8): to choose a student trained in wind in wind.")] = None,
-    ship: Annotated[bool, typer.Option(help="Ship the selected policy (fwcli/models/policies/NAME) with its manifest.")] = False,
+    ship: Annotated[bool, typer.Option(help="Ship the selected policy (as NAME, with its manifest) into your policy directory or --ship-to.")] = False,
     ship_as: Annotated[str | None, typer.Option(help="The name to ship it as (default: the run's method or variant, e.g. dagger-memory).")] = None,
+    ship_to: ShipToOption = None,
 ) -> None:
     """Choose a training run's checkpoint on validation worlds.
 
@@ -73,5 +74,5 @@ def select(
     if ship:
         from fwcli.methods.policy import ship_policy
 
-        shipped = ship_policy(run / "selected", ship_as or method_of(tag), run / "reward_curve.png")
-        out_console.print(f"shipped as {shipped} (+ .json)")
+        name = ship_as or method_of(tag)
+        out_console.print(shipped_line(ship_policy(run / "selected", name, run / "reward_curve.png", ship_to), name))

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from fwcli.cli.common import AddressOption, on_interrupt, out_console, progress
+from fwcli.cli.common import AddressOption, ShipToOption, on_interrupt, out_console, progress, shipped_line
 from fwcli.methods.registry import entry, trainable_methods
 
 TRAINABLE = trainable_methods()
@@ -52,7 +52,8 @@ def train(
     encoder: Annotated[str | None, typer.Option(help="The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) or a weights file; the manifest names it.")] = None,
     encoder_runtime: Annotated[str, typer.Option(help="Where the envs run the frozen encoder: torch, or onnx (onnxruntime, the deploy extra: the same latent within 1e-4, several times cheaper; exported once into the run directory).")] = "torch",
     rollouts: Annotated[str, typer.Option(help="ipo, ppo: how the envs collect a batch: lockstep (stepped together by the learner, as every shipped policy trained) or workers (each env process with a copy of the policy, collecting on its own: no env waits for another's step or world draw; faster, with episodes of its own).")] = "lockstep",
-    ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest into the package (fwcli/models/policies/NAME: the method, or e.g. ipo-distonly for a variant).")] = False,
+    ship: Annotated[bool, typer.Option(help="Copy the trained policy and its manifest (as NAME: the method, or e.g. ipo-distonly for a variant) into your policy directory or --ship-to.")] = False,
+    ship_to: ShipToOption = None,
 ) -> None:
     """Train a policy on worlds of other seeds than the shipped and validation ones.
 
@@ -224,5 +225,4 @@ def train(
     if ship:
         from fwcli.methods.policy import ship_policy
 
-        shipped = ship_policy(final.with_suffix(""), ship_name, png)
-        out_console.print(f"shipped as {shipped} (+ .json); evaluate it with --method {ship_name}")
+        out_console.print(shipped_line(ship_policy(final.with_suffix(""), ship_name, png, ship_to), ship_name))

@@ -72,10 +72,10 @@ def policy_parts(name: str, weights: Path | None = None):
 def int8_stages(name: str, weights: Path | None = None) -> tuple[int, ...]:
     """The encoder stages policy ``name``'s int8 graph quantises: those its manifest names in
     ``int8_stages`` (chosen on its own flight states, docs/deploy.md), else ``INT8_STAGES``."""
-    from fwcli.methods.policy import POLICY_DIR
+    from fwcli.models import find_policy
     from fwcli.perception.weights import beside
 
-    stem = POLICY_DIR / name if weights is None else weights
+    stem = (find_policy(name) or Path(name)) if weights is None else weights
     if stem.suffix in (".pt", ".json"):  # the policy file, not its stem
         stem = stem.with_suffix("")
     manifest = beside(stem, ".json")

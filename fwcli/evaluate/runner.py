@@ -22,7 +22,7 @@ from fwcli.evaluate.episode import EpisodeRecord, episode_columns, run_episode
 from fwcli.evaluate.rundir import RunDir
 from fwcli.methods.base import Method
 from fwcli.methods.registry import make_method
-from fwcli.models import POLICY_DIR
+from fwcli.models import policy_dirs
 from fwcli.processes import raise_if_interrupted, tie_to_parent
 from fwcli.provenance import file_sha256, provenance
 from fwcli.simulation import Simulation, episode_spec
@@ -113,7 +113,8 @@ def weights_label(method: Method) -> str | None:
     if weights is None:
         return None
     path = Path(weights)
-    return None if path.parent.resolve() == POLICY_DIR.resolve() else f"{method.name} [{path.parent.name}/{path.stem}]"
+    shipped = {d.resolve() for _, d in policy_dirs()}
+    return None if path.parent.resolve() in shipped else f"{method.name} [{path.parent.name}/{path.stem}]"
 
 
 def default_run_dir(config: RunConfig, scene: Scene) -> Path:

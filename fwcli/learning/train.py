@@ -19,12 +19,12 @@ def policy_stem(ref: str, option: str = "--init ") -> Path:
     """A policy to start from: a shipped policy's name (e.g. 'dagger') or a weights path;
     ``option`` begins the message when it is neither."""
     from fwcli.errors import UserError
-    from fwcli.models import POLICY_DIR
+    from fwcli.models import find_policy
 
     path = Path(ref)
     stem = path.with_name(path.stem) if path.suffix in (".pt", ".json") else path
-    for candidate in (POLICY_DIR / ref, stem):
-        if beside(candidate, ".json").is_file() and beside(candidate, ".pt").is_file():
+    for candidate in (find_policy(ref), stem):
+        if candidate is not None and beside(candidate, ".json").is_file() and beside(candidate, ".pt").is_file():
             return candidate
     raise UserError(f"{option}{ref}: neither a shipped policy nor a policy file (with its .json beside it)")
 

@@ -16,7 +16,7 @@ import torch
 from fwcli.errors import UserError
 from fwcli.methods.base import LearnedMethod
 from fwcli.methods.ipo import ActorCritic, Ensemble
-from fwcli.models import POLICY_DIR
+from fwcli.models import ZOO_HINT, ZOO_POLICIES, find_policy, policy_names, user_policy_dir, zoo_dir
 from fwcli.perception.weights import beside, load_weights, read_manifest
 
 
@@ -33,15 +33,17 @@ class PolicyMethod(LearnedMethod):
             return int(torch.argmax(self.model.pi(torch.from_numpy(state))))
 
 
-def ship_policy(stem: Path, name: str, curve_png: Path | None = None) -> Path:
-    """Copy trained weights and their manifest into the package as policy ``name``."""
-    POLICY_DIR.mkdir(parents=True, exist_ok=True)
-    shutil.copy(beside(stem, ".pt"), POLICY_DIR / f"{name}.pt")
+def ship_policy(stem: Path, name: str, curve_png: Path | None = None, to: Path | None = None) -> Path:
+    """Copy trained weights and their manifest into ``to`` (default: the user's policy directory,
+    ``fwcli.models.user_policy_dir``, never the installed package) as policy ``name``."""
+    to = to or user_policy_dir()
+    to.mkdir(parents=True, exist_ok=True)
+    shutil.copy(beside(stem, ".pt"), to / f"{name}.pt")
     manifest = read_manifest(stem)
-    (POLICY_DIR / f"{name}.json").write_text(json.dumps({**manifest, "weights_file": f"{name}.pt"}, indent=2))
+    (to / f"{name}.json").write_text(json.dumps({**manifest, "weights_file": f"{name}.pt"}, indent=2))
     if curve_png is not None and curve_png.is_file():
-        shutil.copy(curve_png, POLICY_DIR / f"{name}_reward_curve.png")
-    return POLICY_DIR / f"{name}.pt"
+        shutil.copy(curve_png, to / f"{name}_reward_curve.png")
+    return to / f"{name}.pt"
 
 
 PROVENANCE_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "worlds")
@@ -49,7 +51,9 @@ PROVENANCE_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "worl
 
 
 def shipped_policies() -> list[str]:
-    return sorted(p.stem for p in POLICY_DIR.glob("*.json")) if POLICY_DIR.is_dir() else []
+    """Every policy found: the package's, the user's and the zoo's (``fwcli.models.policy_names``)."""
+    return sorted(policy_names())
+
 
 
 def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ... --ship, or fwcli select RUN --ship"
@@ -63,8 +67,10 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
     torch.set_num_threads(1)
     if stem is not None and not beside(stem, ".json").is_file():
         raise UserError(f"{beside(stem, '.json')}: no policy manifest there")
-    stem = stem or POLICY_DIR / name
-    if not beside(stem, ".json").is_file():
+    stem = stem or find_policy(name)
+    if stem is None or not beside(stem, ".json").is_file():
+        if name in ZOO_POLICIES and zoo_dir() is None:
+            raise UserError(f"policy '{name}' is not in this installation: {ZOO_HINT}")
         have = ", ".join(shipped_policies()) or "none yet"
         raise UserError(f"no trained '{name}' policy is shipped (shipped: {have}); make one with '{how}'")
     manifest = read_manifest(stem)

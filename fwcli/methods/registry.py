@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 from fwcli.config import read_toml
 from fwcli.errors import UserError
 from fwcli.methods.base import Method
-from fwcli.models import POLICY_DIR
+from fwcli.models import find_policy, policy_names
 
 if TYPE_CHECKING:  # the table is read by the CLI's help: it stays free of the heavy imports
     from fwcli.world.camera import CameraConfig
@@ -54,15 +54,15 @@ def unregister(name: str) -> None:
 
 
 def policy_manifest(name: str) -> dict | None:
-    """The manifest of the shipped policy ``name``, or None when none is shipped."""
-    path = POLICY_DIR / f"{name}.json"
-    return json.loads(path.read_text()) if path.is_file() else None
+    """The manifest of the policy ``name`` (shipped, the user's or the zoo's), or None when none is found."""
+    stem = find_policy(name)
+    return None if stem is None else json.loads(stem.with_name(stem.name + ".json").read_text())
 
 
 def shipped_variants() -> list[str]:
-    """Shipped policies that are not a registered method's own weights (e.g. 'ipo-distonly',
-    the reward ablation): each flies as a learned method of its own."""
-    return [p.stem for p in sorted(POLICY_DIR.glob("*.json")) if p.stem not in _TABLE] if POLICY_DIR.is_dir() else []
+    """Policies found (``fwcli.models.policy_names``) that are not a registered method's own
+    weights (e.g. 'ipo-distonly', the reward ablation): each flies as a learned method of its own."""
+    return sorted(n for n in policy_names() if n not in _TABLE)
 
 
 def entries() -> list[MethodEntry]:
@@ -108,6 +108,10 @@ def entry(name: str) -> MethodEntry:
     for e in entries():
         if e.name == name:
             return e
+    from fwcli.models import ZOO_HINT, ZOO_POLICIES, zoo_dir
+
+    if name in ZOO_POLICIES and zoo_dir() is None:
+        raise UserError(f"policy '{name}' is not in this installation: {ZOO_HINT}")
     import difflib
 
     close = difflib.get_close_matches(name, method_names(), n=1, cutoff=0.6)
@@ -127,9 +131,9 @@ field, above the planner in the city and on the power line (docs/dagger.md, "The
 
 
 def default_method() -> str:
-    """``DEFAULT_POLICY`` when it is shipped, else the paper's IPO policy, else the planner."""
+    """``DEFAULT_POLICY`` when it is found, else the paper's IPO policy, else the planner."""
     for name in (DEFAULT_POLICY, "ipo"):
-        if (POLICY_DIR / f"{name}.json").is_file():
+        if find_policy(name) is not None:
             return name
     return "mpp"
 
@@ -234,8 +238,8 @@ def recipe_flags(command: str) -> str:
 def _variant_help(name: str) -> str:
     """A shipped variant's line in ``fwcli methods``: its recipe, read from its manifest (an
     ensemble's from its members' commands)."""
-    path = POLICY_DIR / f"{name}.json"
-    return _recipe_help(name, path.stat().st_mtime_ns if path.is_file() else None)
+    stem = find_policy(name)
+    return _recipe_help(name, stem.with_name(stem.name + ".json").stat().st_mtime_ns if stem is not None else None)
 
 
 @functools.lru_cache(maxsize=256)

@@ -41,3 +41,25 @@ def survey_table(frame: pd.DataFrame) -> str:
             f"{_rate(int((kept.outcome == 'success').sum()), len(kept))} | "
             f"{kept.decision_p50_ms.median():.2f} | {g.check_s.median():.1f} |")
     return "\n".join(lines) + "\n"
+
+
+def survey_by(frame: pd.DataFrame, param: str, bins: int = 4) -> str:
+    """Markdown: per kind that draws ``param``, the same rates in ``bins`` quantile bins of it
+    (e.g. the clutter's density: how dense a world the expert still flies)."""
+    column = f"param_{param}"
+    if column not in frame:
+        raise ValueError(f"no surveyed kind draws '{param}'")
+    lines = [f"## By {param}", "",
+             f"| kind | {param} | worlds | rejected % | expert, first episode % (with a route) "
+             "| expert, second episode % (kept) |", "|---|---|---|---|---|---|"]
+    for kind, g in frame.groupby("kind", sort=False):
+        values = pd.to_numeric(g[column], errors="coerce")
+        if values.isna().all():
+            continue
+        for interval, b in g.groupby(pd.qcut(values, bins, duplicates="drop"), observed=True):
+            kept = b[b.accepted.astype(bool)]
+            flown = b[~b.reason.str.startswith(("geometry", "no route"))]
+            lines.append(f"| {kind} | {interval.left:.3g}-{interval.right:.3g} | {len(b)} | "
+                         f"{_rate(len(b) - len(kept), len(b))} | {_rate(len(kept), len(flown))} | "
+                         f"{_rate(int((kept.outcome == 'success').sum()), len(kept))} |")
+    return "\n".join(lines) + "\n"
