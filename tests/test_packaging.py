@@ -10,10 +10,31 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+WHEEL_MAX_BYTES = 21_000_000
+"""What the wheel may weigh: its code, the shipped scenes and the weights the default, Table II's
+methods and the mono pipeline read (docs/methods.md, where trained policies live)."""
+
+
 def test_a_wheel_carries_the_shipped_data_and_finds_it_installed(tmp_path):
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(ROOT),
+    import shutil
+    import zipfile
+
+    from fwcli.methods.registry import DEFAULT_POLICY
+    from fwcli.models import ZOO_POLICIES
+
+    # Built from a clean copy of what the package is made of: a checkout's build/ may hold stale files.
+    src = tmp_path / "src"
+    for part in ("fwcli", "scenes", "missions"):
+        shutil.copytree(ROOT / part, src / part, ignore=shutil.ignore_patterns("__pycache__"))
+    for part in ("setup.py", "pyproject.toml", "README.md"):
+        shutil.copy(ROOT / part, src / part)
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(src),
                     "-w", str(tmp_path / "wheel")], check=True, capture_output=True)
     wheel = next((tmp_path / "wheel").glob("fwcli-*.whl"))
+    names = zipfile.ZipFile(wheel).namelist()
+    assert f"fwcli/models/policies/{DEFAULT_POLICY}.pt" in names and "fwcli/models/policies/ipo.pt" in names
+    assert not [n for n in names if n.startswith("zoo/") or any(n.endswith(f"/{z}.pt") for z in ZOO_POLICIES)]
+    assert wheel.stat().st_size <= WHEEL_MAX_BYTES, wheel.stat().st_size
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(tmp_path / "site"),
                     str(wheel)], check=True, capture_output=True)
     probe = ("import fwcli, fwcli.world.scene as s, fwcli.world.mission as m, fwcli.flight.aircraft as a;"
