@@ -47,7 +47,8 @@ def main() -> None:
     parser.add_argument("--encoder-runtime", choices=("torch", "onnx"), default="torch")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    from fwcli.env import MultiWorldEnv, StreamEnv
+    from fwcli.env import MultiWorldEnv
+    from fwcli.learning.stream_env import StreamEnv
     from fwcli.learning.worlds import training_worlds
     from fwcli.perception.models import encoder_stem
     from fwcli.perception.models import load_encoder as load_stem

@@ -140,7 +140,7 @@ def test_the_expert_flown_low_does_not_take_level_ground_for_an_obstacle():
 
 
 def test_depth_noise_is_drawn_per_episode_within_its_bounds():
-    from fwcli.env import StreamEnv
+    from fwcli.learning.stream_env import StreamEnv
     from fwcli.perception.noise import DrawnNoise, NoisyDepth
 
     drawn = DrawnNoise()

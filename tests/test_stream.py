@@ -165,7 +165,7 @@ def test_drawn_canyons_stay_flyable_by_construction():
 
 
 def test_the_stream_env_moves_to_a_new_world_every_k_episodes():
-    from fwcli.env import StreamEnv
+    from fwcli.learning.stream_env import StreamEnv
 
     env = StreamEnv(run_seed=3, stream=0, episodes_per_world=2, kinds=("open",))
     names = []
@@ -343,7 +343,7 @@ def test_kinds_held_out_of_training_are_never_flown_and_the_manifest_says_so(tmp
 def test_a_stream_goes_on_from_its_position():
     """A resumed run's envs are new processes: told the position a checkpoint kept, a new
     stream env flies the world the old one would have flown next, not its first world again."""
-    from fwcli.env import StreamEnv
+    from fwcli.learning.stream_env import StreamEnv
 
     a = StreamEnv(run_seed=3, stream=0, episodes_per_world=1, kinds=("open",))
     first = a.reset(seed=0)[1]["world"]
@@ -450,7 +450,7 @@ def test_a_near_start_stands_on_the_path_within_its_arc_of_the_target():
 
 
 def test_the_stream_env_starts_near_the_target_when_asked():
-    from fwcli.env import StreamEnv
+    from fwcli.learning.stream_env import StreamEnv
     from fwcli.mdp import TURN_RADIUS_M as R
 
     with pytest.raises(ValueError, match="share"):
@@ -465,7 +465,7 @@ def test_the_stream_env_starts_near_the_target_when_asked():
 
 
 def test_near_starts_can_be_kept_to_some_kinds_of_world():
-    from fwcli.env import StreamEnv
+    from fwcli.learning.stream_env import StreamEnv
     from fwcli.mdp import TURN_RADIUS_M as R
     from fwcli.simulation import episode_spec
 

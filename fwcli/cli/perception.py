@@ -28,8 +28,9 @@ def collect(
     import numpy as np
 
     from fwcli.errors import UserError
+    from fwcli.learning.collect import FlownConfig, collect_flown
     from fwcli.learning.worlds import WORLD_MODES, stream_kinds
-    from fwcli.perception.dataset import CollectConfig, FlownConfig, collect_flown
+    from fwcli.perception.dataset import CollectConfig
     from fwcli.perception.dataset import collect as collect_frames
 
     if worlds not in WORLD_MODES:
@@ -70,6 +71,8 @@ def _train(kind: str, data: Path, held_out: Path | None, epochs: int, batch: int
     from fwcli.errors import UserError
     from fwcli.perception.encoder import EncoderConfig
     from fwcli.perception.train import TrainConfig, steps_per_run, train_model
+    from fwcli.perception.weights import read_manifest
+    from fwcli.report.training_plot import plot_curve
 
     if not data.is_file():
         raise UserError(f"{data}: no such data file (make one with 'fwcli perception collect')")
@@ -81,6 +84,7 @@ def _train(kind: str, data: Path, held_out: Path | None, epochs: int, batch: int
         written, metrics = train_model(kind, data, held_out, config, out, on_batch=lambda e, v: bar.update(
             task, advance=1, description=f"training {kind} (epoch {e + 1}, loss {v:.4f})"),
             encoder_config=encoder_config or EncoderConfig())
+    written.append(plot_curve(read_manifest(out)["curve"], out.with_suffix(".png"), f"{kind}: loss per epoch"))
     out_console.print(f"wrote {', '.join(map(str, written))}")
     out_console.print(format_metrics(metrics))
 
@@ -143,8 +147,12 @@ def show(
 ) -> None:
     """RGB, true depth, estimated (mono) depth and the autoencoder's reconstruction, side by side."""
     from fwcli.perception.models import preview
+    from fwcli.report.training_plot import plot_perception
 
-    png, errors = preview(scene, path, out)
+    (rgb, depth, est, recon), title, errors = preview(scene, path)
+    png = out if out.suffix == ".png" else out.with_name(out.name + ".png")
+    png.parent.mkdir(parents=True, exist_ok=True)
+    plot_perception(rgb, depth, est, recon, png, title)
     err_console.print(f"mono depth on this frame: {format_metrics(errors)}")
     out_console.print(f"wrote {png}")
 
@@ -163,8 +171,9 @@ def probe(
 
     from fwcli.cli.common import parse_kinds
     from fwcli.errors import UserError
+    from fwcli.learning.collect import validation_frames
     from fwcli.perception.models import encoder_stem
-    from fwcli.perception.probe import BANDS, NEAR_M, probe_encoder, validation_frames
+    from fwcli.perception.probe import BANDS, NEAR_M, probe_encoder
     from fwcli.world.camera import CameraConfig
 
     kind_list = parse_kinds(kinds)

@@ -22,18 +22,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fwcli.errors import UserError, require
-from fwcli.mdp import Command, Observation, action_to_waypoint, state_features
-from fwcli.methods.base import LearnedMethod
-
-VERSION = 1
-MAX_MESSAGE_BYTES = 4 * 224 * 224 * 4
-"""Four frames' worth: anything larger is refused unread."""
-FRAME_SHAPE = (224, 224)
-
-
-def _libs():
-    return require("deploy", "zmq", "msgpack")
+from fwcli.errors import UserError
+from fwcli.methods.remote import FRAME_SHAPE, MAX_MESSAGE_BYTES, VERSION, _libs
 
 
 class PolicyServer:
@@ -139,54 +129,3 @@ def server_for(name: str, runtime: str = "torch", weights: str | None = None) ->
         def decide(depth, features):
             return s.run(None, {"depth": depth, "features": features})[0]
     return PolicyServer(name, decide, n_features, options)
-
-
-class RemotePolicy(LearnedMethod):
-    """A policy flown through a server: the frame and the features go out, the action comes
-    back. A server that does not answer within ``timeout_ms`` ends the episode (``sim_error``,
-    with the reason in errors.log); the next episode connects afresh."""
-
-    def __init__(self, endpoint: str, timeout_ms: int = 2000):
-        zmq, _ = _libs()
-        if not endpoint.startswith(("tcp://", "ipc://")):
-            raise UserError(f"--policy-endpoint {endpoint}: give tcp://HOST:PORT (or ipc://PATH)")
-        self.endpoint, self.timeout_ms = endpoint, timeout_ms
-        self._context = zmq.Context.instance()
-        self._socket = None
-        try:
-            hello = self._ask({"v": VERSION, "hello": True})
-        except RuntimeError as exc:
-            raise UserError(f"{exc}; start one with: fwcli serve --bind {endpoint}") from None
-        # A server from before the geometry option says only how many features it takes.
-        options = hello.get("state_options", {"memory": hello["features"] > 2, "geometry": False})
-        super().__init__(f"remote:{hello['name']}", encoder=None, **options)
-        self.n_features = int(hello["features"])
-        self.provenance = {"endpoint": endpoint, "server_policy": hello["name"], "timeout_ms": timeout_ms}
-        self.round_trips_ms: list[float] = []
-
-    def _ask(self, msg: dict) -> dict:
-        zmq, msgpack = _libs()
-        if self._socket is None:
-            self._socket = self._context.socket(zmq.REQ)
-            self._socket.setsockopt(zmq.LINGER, 0)
-            self._socket.connect(self.endpoint)
-        self._socket.send(msgpack.packb(msg))
-        if not self._socket.poll(self.timeout_ms):
-            self._socket.close()  # a REQ socket that missed its answer cannot send again
-            self._socket = None
-            raise RuntimeError(f"no answer from the policy server at {self.endpoint} within {self.timeout_ms} ms")
-        reply = msgpack.unpackb(self._socket.recv(), raw=False)
-        if "error" in reply:
-            raise RuntimeError(f"the policy server at {self.endpoint} refused the request: {reply['error']}")
-        return reply
-
-    def act(self, obs: Observation) -> Command:
-        features = state_features(obs, self._previous, self.memory, self.geometry, self.wind)
-        t0 = time.perf_counter()
-        reply = self._ask({"v": VERSION, "depth": np.ascontiguousarray(obs.depth, dtype="<f4").tobytes(),
-                           "shape": list(obs.depth.shape), "features": [float(v) for v in features]})
-        self.round_trips_ms.append(1e3 * (time.perf_counter() - t0))
-        action = int(reply["action"])
-        self._previous = action
-        self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)
-        return self._waypoint

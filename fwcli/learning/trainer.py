@@ -58,7 +58,8 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
     def thunk() -> gym.Env:
         tie_to_parent()  # in a worker process: it ends with the learner
         torch.set_num_threads(1)  # one env per core; the encoder must not fight over threads
-        from fwcli.env import MultiWorldEnv, RewardConfig, StreamEnv
+        from fwcli.env import MultiWorldEnv, RewardConfig
+        from fwcli.learning.stream_env import StreamEnv
         from fwcli.learning.worlds import TRAIN_SEEDS, shipped_worlds, stream_kinds, training_worlds
         from fwcli.perception.models import load_encoder
 

@@ -275,7 +275,7 @@ register("mpp-still", lambda options, camera: _planner({"knows_wind": False, **o
 register("expert", _expert, "privileged: sees the whole scene and flies the 8 actions by look-ahead over a "
          "cost-to-go map (a teacher and a ceiling, not a competitor)", kind="privileged")
 def _remote(options: dict[str, Any], camera: CameraConfig) -> Method:
-    from fwcli.deploy.serve import RemotePolicy
+    from fwcli.methods.remote import RemotePolicy
 
     unknown = set(options) - {"endpoint", "timeout_ms"}
     if unknown or "endpoint" not in options:

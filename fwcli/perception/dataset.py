@@ -2,8 +2,8 @@
 
 ``collect``: poses along each mission's expected paths with seeded offsets (position, heading,
 bank, pitch, altitude) in scenes generated with seeds other than the shipped one (0), so the
-shipped scenes stay a held-out test. ``collect_flown``: the frames methods see flying worlds of
-the training stream, the distribution a policy meets (near misses and turns included).
+shipped scenes stay a held-out test. The frames methods see while flying are collected by
+``fwcli.learning.collect``, which flies them.
 """
 
 from __future__ import annotations
@@ -80,45 +80,3 @@ def _pose(rng: np.random.Generator, mission, c: CollectConfig) -> tuple[float, .
     return (float(p[0]), float(p[1]), float(mission.altitude_m + rng.uniform(-c.altitude_m, c.altitude_m)),
             math.radians(rng.uniform(-c.bank_deg, c.bank_deg)), math.radians(rng.uniform(-c.pitch_deg, c.pitch_deg)),
             along + math.radians(rng.uniform(-c.heading_deg, c.heading_deg)))
-
-
-@dataclass(frozen=True)
-class FlownConfig:
-    kinds: tuple[str, ...]
-    worlds: int = 40
-    """Worlds drawn from the training stream, the kinds in turn."""
-    methods: tuple[str, ...] = ("expert",)
-    """Each flies one episode in every world (method names as ``fwcli evaluate`` takes them)."""
-    every: int = 1
-    """Keep every ``every``-th decision's frame (neighbours are near copies)."""
-    run_seed: int = 0
-    """The stream's seed: worlds of the training partition, never validation or shipped ones."""
-
-
-def collect_flown(config: FlownConfig, on_world: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
-    """Fly ``config.methods`` through worlds of the training stream (unchecked: a world with no
-    route still makes frames) and keep their frames; returns depth (N, H, W) float16, the world
-    index and the pose (x, y, z, roll, pitch, heading) of each frame, and the worlds' names."""
-    from fwcli.evaluate.episode import run_episode
-    from fwcli.learning.worlds import WorldStream
-    from fwcli.methods.registry import make_method
-    from fwcli.perception.probe import Recorder
-    from fwcli.simulation import episode_spec
-
-    methods = [make_method(m) for m in config.methods]
-    depth, world_ids, poses, names = [], [], [], []
-    stream = WorldStream(config.run_seed, stream=0, kinds=config.kinds, check=False)
-    for n in range(config.worlds):
-        world, sim = next(stream)
-        names.append(world.scene.name)
-        for k, method in enumerate(methods):
-            rec = Recorder(method)
-            run_episode(sim, rec, episode_spec(world.mission, k, world.mission.seed), world.mission.seed)
-            keep = slice(0, None, config.every)
-            depth.extend(rec.frames[keep])
-            poses.extend(rec.poses[keep])
-            world_ids.extend([n] * len(rec.frames[keep]))
-        if on_world is not None:
-            on_world(1)
-    return {"depth": np.stack(depth), "scene": np.array(world_ids, np.int32), "pose": np.array(poses, np.float32),
-            "scene_names": np.array(names)}

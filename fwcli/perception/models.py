@@ -90,14 +90,13 @@ def load_mono(stem: Path = MONO_STEM) -> MonoDepthNet:
     return net.eval()
 
 
-def preview(scene_ref: str, path: str | None, out: Path) -> tuple[Path, dict]:
-    """RGB, true depth, mono depth and the autoencoder's reconstruction from a flight path's start,
-    side by side, as a PNG (``.png`` is added when ``out`` lacks it). Returns the PNG's path and
-    the mono estimate's errors on that frame."""
+def preview(scene_ref: str, path: str | None) -> tuple[tuple[np.ndarray, ...], str, dict]:
+    """(RGB, true depth, mono depth, the autoencoder's reconstruction) from a flight path's start,
+    a title naming the pose, and the mono estimate's errors on that frame (``fwcli perception
+    show`` draws them side by side)."""
     from fwcli.errors import UserError
     from fwcli.perception.encoder import AutoEncoder, EncoderConfig
     from fwcli.perception.mono import depth_errors
-    from fwcli.report.training_plot import plot_perception
     from fwcli.world.mission import load_mission
     from fwcli.world.render import RgbCamera, scene_kind
     from fwcli.world.scene import load_scene
@@ -117,7 +116,4 @@ def preview(scene_ref: str, path: str | None, out: Path) -> tuple[Path, dict]:
         load_weights(ae.decoder, decoder_stem(ENCODER_STEM))
         recon = ae.eval()(torch.from_numpy(depth)[None, None])[0, 0].numpy()
     errors = depth_errors(est, depth)
-    png = out if out.suffix == ".png" else out.with_name(out.name + ".png")
-    png.parent.mkdir(parents=True, exist_ok=True)
-    plot_perception(rgb, depth, est, recon, png, f"{scene.name} / {p.name}: mono AbsRel {errors['abs_rel']:.3f}")
-    return png, errors
+    return (rgb, depth, est, recon), f"{scene.name} / {p.name}: mono AbsRel {errors['abs_rel']:.3f}", errors

@@ -1,5 +1,5 @@
 """What the encoder's latent keeps: a linear probe from it to the nearest obstacle in each
-column band of the depth image, on frames of validation worlds.
+column band of the depth image, on frames of validation worlds (``fwcli.learning.collect``).
 
 If a linear read-out of the latent cannot say how near the nearest surface is, column by
 column, no policy on top of it can avoid that surface. The same probe on the depth image pooled
@@ -14,58 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fwcli.mdp import Observation
-
 BANDS = 16
 NEAR_M = 60.0
 """A band 'has an obstacle' when its nearest surface is nearer than this (a few seconds away)."""
-
-
-class Recorder:
-    """A method that flies another and keeps every depth frame it is shown, and the pose
-    (x, y, z, roll, pitch, heading) it was seen from."""
-
-    def __init__(self, method):
-        self.method, self.frames, self.poses = method, [], []
-        self.name, self.privileged = method.name, getattr(method, "privileged", False)
-        self.decision_period_s, self.stat_names = method.decision_period_s, method.stat_names
-
-    def see_scene(self, scene) -> None:
-        self.method.see_scene(scene)
-
-    def reset(self, mission, spec) -> None:
-        self.method.reset(mission, spec)
-
-    def act(self, obs: Observation):
-        self.frames.append(obs.depth.astype(np.float16))
-        self.poses.append((*obs.position, obs.bank_rad, obs.pitch_rad, obs.heading_rad))
-        return self.method.act(obs)
-
-    def episode_stats(self) -> dict[str, float]:
-        return self.method.episode_stats()
-
-
-def validation_frames(kinds: tuple[str, ...], worlds_per_kind: int,
-                      on_world: Callable[[], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Depth frames the expert sees flying one episode in each of the first ``worlds_per_kind``
-    validation worlds of every kind; returns (frames (N, H, W), world index of each frame)."""
-    from fwcli.evaluate.episode import run_episode
-    from fwcli.learning.worlds import VALIDATION_RANGE
-    from fwcli.methods.expert import Expert
-    from fwcli.simulation import Simulation, episode_spec
-    from fwcli.world.stream import stream_world
-
-    frames, world_ids = [], []
-    for k, kind in enumerate(kinds):
-        for n in range(worlds_per_kind):
-            world = stream_world(kind, VALIDATION_RANGE[k * 100 + n])
-            rec = Recorder(Expert())
-            run_episode(Simulation(world.scene, world.mission), rec, episode_spec(world.mission, 0, 0), 0)
-            frames.extend(rec.frames)
-            world_ids.extend([k * worlds_per_kind + n] * len(rec.frames))
-            if on_world:
-                on_world()
-    return np.stack(frames), np.array(world_ids)
 
 
 def nearest_per_band(depth: np.ndarray, max_range_m: float, bands: int = BANDS) -> np.ndarray:

@@ -141,14 +141,13 @@ def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfi
                 encoder_config: EncoderConfig = EncoderConfig()) -> tuple[list[Path], dict]:
     """Train the encoder (``kind`` 'encoder', as a depth autoencoder, of ``encoder_config``) or
     the monocular depth net ('mono') on frames from ``fwcli perception collect``; write ``out``
-    .pt / .json / .png (and the decoder beside the encoder). Returns the files written and the
-    metrics."""
+    .pt / .json (and the decoder beside the encoder; the loss curve is in the manifest). Returns
+    the files written and the metrics."""
     from fwcli.errors import UserError
     from fwcli.perception.encoder import AutoEncoder, parameter_count
     from fwcli.perception.mono import MonoConfig, MonoDepthNet, depth_errors
     from fwcli.perception.weights import save_weights
     from fwcli.provenance import file_sha256, provenance
-    from fwcli.report.training_plot import plot_curve
 
     if not data.is_file():
         raise UserError(f"{data}: no such data file (make one with 'fwcli perception collect')")
@@ -202,9 +201,8 @@ def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfi
 
         save_weights(model.decoder, decoder_stem(out), {**manifest, "config": model.decoder.config.to_dict(),
                                                                 "parameters": parameter_count(model.decoder)})
-    png = plot_curve(curve, out.with_suffix(".png"), f"{kind}: loss per epoch")
     checkpoint.unlink(missing_ok=True)
-    return [pt, js, png], metrics
+    return [pt, js], metrics
 
 
 def steps_per_run(frames: int, config: TrainConfig) -> int:

@@ -232,7 +232,7 @@ def _drawn_mission_world(kind: str, seed: int, rng: np.random.Generator,
     xs, ys = m.grid(10.0)
     gx, gy = np.meshgrid(xs, ys)
     parts.insert(0, geo.heightfield(xs, ys, ground(gx, gy)))
-    return drawn_scene(kind, seed, m, parts, altitude), params
+    return _drawn_scene(kind, seed, m, parts, altitude), params
 
 
 def _composed_world(kind: str, seed: int, rng: np.random.Generator) -> tuple[GeneratedScene, dict]:
@@ -248,10 +248,10 @@ def _composed_world(kind: str, seed: int, rng: np.random.Generator) -> tuple[Gen
                 "arches": held_out.arches_world, "aerostats": held_out.aerostats_world}[kind]
         parts, altitude, params = make(rng, m)
         params = {**m.record(), **params}
-    return drawn_scene(kind, seed, m, parts, float(np.round(altitude, 1)), expected), params
+    return _drawn_scene(kind, seed, m, parts, float(np.round(altitude, 1)), expected), params
 
 
-def drawn_scene(kind: str, seed: int, m: DrawnMission, parts: list[trimesh.Trimesh], altitude: float,
+def _drawn_scene(kind: str, seed: int, m: DrawnMission, parts: list[trimesh.Trimesh], altitude: float,
                 expected: np.ndarray | None = None) -> GeneratedScene:
     """The scene of a drawn mission: ``parts`` (the ground first), one path 'drawn' flown at
     ``altitude`` (its expected track the turn-then-straight one unless given)."""
