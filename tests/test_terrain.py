@@ -149,6 +149,9 @@ def test_osm_buildings_stand_on_the_terrain_at_their_tagged_heights(cli, tmp_pat
     ("geo", ("--size", "1000x1000"), "--size needs --center"),
     ("geo", ("--bbox", "8.02,47.0,8.01,47.01"), "W < E"),
     ("geo", ("--resolution", "0.01"), "--resolution"),
+    ("geo", ("--center", "95,200", "--size", "1000x1000"), "latitude must be in -90..90"),
+    ("geo", ("--center", "121.47,31.23", "--size", "1000x1000"), "swapped? give LAT,LON"),  # was "window nan"
+    ("geo", ("--center", f"{APEX[0]},{APEX[1]}", "--size", "1000x1000"), "swapped? give LAT,LON"),
     ("osm-away", (), "no building footprint lies in the window"),
 ])
 def test_bad_imports_are_one_line_and_exit_2(cli, tmp_path, make, args, says):
@@ -203,3 +206,24 @@ def test_geojson_footprints_import_like_osm(cli, tmp_path):
     scene = load_scene(tmp_path / "out" / "town.toml")
     for cx, cy, _, height in expected:
         assert ground_at(scene, [[800.0 + cx, 700.0 + cy]])[0] - BASE_M == pytest.approx(height, abs=0.05)
+
+
+def test_an_import_says_its_height_both_ways_and_never_overwrites_unasked(cli, tmp_path):
+    dem = write_geographic(tmp_path / "g.tif", cone=False)
+    args = ("scene", "import", "--dem", str(dem), "--name", "plain", "--agl", "60", "--out", str(tmp_path / "out"))
+    r = cli(*args)
+    assert r.code == 0, r.err
+    import re
+
+    from fwcli.world.mission import load_mission
+
+    said = float(re.search(r"altitude_m = ([0-9.]+) in the scene frame", r.out.replace("\n", " ")).group(1))
+    mission, scene = load_mission(tmp_path / "out" / "plain-mission.toml")
+    start = mission.paths[0].start_xy
+    ground_z = ground_at(scene, start)[0] - scene.geo.ground_elevation_m
+    assert said == pytest.approx(mission.altitude_m) and said - ground_z == pytest.approx(60.0, abs=0.05)
+    before = (tmp_path / "out" / "plain.toml").read_text()
+    again = cli(*args)
+    assert again.code == 2 and "exist already" in again.err and "--overwrite" in again.err
+    assert (tmp_path / "out" / "plain.toml").read_text() == before
+    assert cli(*args, "--overwrite").code == 0

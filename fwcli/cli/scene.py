@@ -158,6 +158,7 @@ def import_(
     default_height: Annotated[float, typer.Option(help="Height of a building OSM gives no height or levels for, metres.", min=1.0)] = 10.0,
     agl: Annotated[float, typer.Option(help="The mission skeleton's flight altitude above the start's ground, metres.", min=5.0)] = 60.0,
     out: Annotated[Path, typer.Option(help="Directory to write into.", file_okay=False)] = Path("runs/imported"),
+    overwrite: Annotated[bool, typer.Option(help="Replace an earlier import of the same --name in --out.")] = False,
 ) -> None:
     """Make a scene of a real place: terrain from a DEM, buildings from OSM, and a mission to edit."""
     from fwcli.errors import UserError
@@ -185,12 +186,14 @@ def import_(
     if buildings is not None and not buildings.is_file():
         raise UserError(f"{buildings}: no such file")
     with err_console.status(f"importing {dem.name}"):
-        done = import_scene(dem, name, out, window, resolution, buildings, default_height, agl)
+        done = import_scene(dem, name, out, window, resolution, buildings, default_height, agl, overwrite)
     for line in done.report:
         err_console.print(f"[dim]{escape(line)}[/]")
     out_console.print(f"{name}: wrote {done.mesh}, {done.scene_toml}, {done.mission_toml}")
     try:
-        load_mission(done.mission_toml)
+        mission, _ = load_mission(done.mission_toml)
     except UserError as exc:
         raise UserError(f"the mission skeleton needs editing: {exc}") from None
+    out_console.print(f"it flies at altitude_m = {mission.altitude_m:g} in the scene frame (z from the window's "
+                      f"lowest ground): {agl:g} m above the start's ground")
     out_console.print(f"fly it: fwcli evaluate --mission {done.mission_toml} --method mpp")

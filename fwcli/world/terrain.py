@@ -64,15 +64,20 @@ def sha256(path: Path) -> str:
 
 
 def import_scene(dem: Path, name: str, out: Path, window: Window = Window(), resolution_m: float | None = None,
-                 buildings: Path | None = None, default_height_m: float = 10.0, agl_m: float = 60.0) -> Imported:
+                 buildings: Path | None = None, default_height_m: float = 10.0, agl_m: float = 60.0,
+                 overwrite: bool = False) -> Imported:
     """Write NAME.glb, NAME.toml and NAME-mission.toml into ``out`` from ``dem`` (and the
-    footprints in ``buildings``)."""
+    footprints in ``buildings``); files of that name there are refused unless ``overwrite``."""
     rasterio, pyproj, _ = _libs()
     from rasterio.transform import from_origin
     from rasterio.warp import Resampling, reproject, transform_bounds
 
     if not name.replace("-", "").replace("_", "").isalnum():
         raise UserError(f"--name '{name}': use letters, digits, '-' and '_'")
+    there = [p.name for p in (out / f"{name}.glb", out / f"{name}.toml", out / f"{name}-mission.toml") if p.exists()]
+    if there and not overwrite:
+        raise UserError(f"{out}: {', '.join(there)} exist already (an import of that name); give --overwrite to "
+                        "replace them, or another --name")
     report: list[str] = []
     try:
         src = rasterio.open(dem)
@@ -175,6 +180,10 @@ def _window_lonlat(window: Window, raster: tuple[float, float, float, float], py
         if window.size_m is None:
             raise UserError("--center needs --size WxH_m")
         lat, lon = window.center
+        if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+            hint = " (swapped? give LAT,LON)" if -90.0 <= lon <= 90.0 and -180.0 <= lat <= 180.0 else ""
+            raise UserError(f"--center {lat:g},{lon:g}: latitude must be in -90..90 and longitude in "
+                            f"-180..180{hint}")
         geod = pyproj.Geod(ellps="WGS84")
         half_w, half_h = window.size_m[0] / 2, window.size_m[1] / 2
         east_lon = geod.fwd(lon, lat, 90.0, half_w)[0]
@@ -186,8 +195,10 @@ def _window_lonlat(window: Window, raster: tuple[float, float, float, float], py
         return raster
     inside = w - 1e-9 <= box[0] and box[2] <= e + 1e-9 and s - 1e-9 <= box[1] and box[3] <= n + 1e-9
     if not inside:
+        # A centre given as LON,LAT that would lie inside the raster read the other way round.
+        swapped = window.center is not None and w <= window.center[0] <= e and s <= window.center[1] <= n
         raise UserError(f"window {', '.join(f'{v:.5f}' for v in box)} (W,S,E,N) is outside the raster's extent "
-                        f"{', '.join(f'{v:.5f}' for v in raster)}")
+                        f"{', '.join(f'{v:.5f}' for v in raster)}" + (" (swapped? give LAT,LON)" if swapped else ""))
     return box
 
 
