@@ -67,4 +67,4 @@ def test_the_zoo_lists_what_it_holds_and_an_installation_without_it_says_where_i
     monkeypatch.setenv("FWCLI_ZOO", str(ROOT / "no-such-zoo"))
     res = cli("evaluate", "--scene", "city", "--method", "dagger-soft", "--episodes", "1")
     assert res.code == 2 and "is in the zoo" in res.err
-    assert "11 more policies" in cli("methods").out.replace("\n", " ")
+    assert f"{len(ZOO_POLICIES)} more policies" in cli("methods").out.replace("\n", " ")
