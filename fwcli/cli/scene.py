@@ -19,7 +19,7 @@ def list_scenes() -> None:
     """List the shipped scenes with their size and flight paths."""
     from rich.table import Table
 
-    from fwcli.world.mission import load_mission
+    from fwcli.world.mission import parse_mission, resolve_mission
     from fwcli.world.scene import load_scene, shipped_scene_names
 
     table = Table()
@@ -28,7 +28,9 @@ def list_scenes() -> None:
         table.add_column(column)
     for name in shipped_scene_names():
         scene = load_scene(name)
-        mission, _ = load_mission(name, scene)
+        # Read, not checked: the geometry checks build each scene's collision and ray-cast sets
+        # (most of the time a list took); a flight checks its mission when it loads it.
+        mission = parse_mission(resolve_mission(name))
         size = " x ".join(f"{hi - lo:.0f}" for lo, hi in zip(scene.bounds_min[:2], scene.bounds_max[:2], strict=True))
         table.add_row(name, f"{len(scene.mesh.faces):,}", size, f"{mission.altitude_m:g}",
                       ", ".join(p.name for p in mission.paths))
