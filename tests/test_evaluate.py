@@ -289,3 +289,23 @@ def test_a_scene_of_ones_own_flies_the_mission_beside_it_or_says_what_to_add(wor
     r = cli("evaluate", "--scene", str(mesh), "--method", "direct", "--episodes", "1", "--out", str(tmp_path / "b"))
     assert r.code == 0, r.err
     assert json.loads((tmp_path / "b" / "manifest.json").read_text())["mission"]["file"].endswith("town-mission.toml")
+
+
+def test_the_terminal_table_fits_80_columns_with_no_header_broken_inside_a_word():
+    import pandas as pd
+    from rich.console import Console
+
+    from fwcli.cli.common import outcome_table
+    from fwcli.report.tables import SUCCESS_METRICS
+
+    n = 4
+    df = pd.DataFrame({"episode": range(n), "path": ["sparse", "sparse", "medium", "medium"],
+                       "outcome": ["success", "collision", "out_of_bounds", "success"],
+                       **{c: [1.0] * n for c in (*SUCCESS_METRICS, "min_clearance_m")}})
+    console = Console(width=80, record=True)
+    console.print(outcome_table(df, "city"))
+    lines = console.export_text().splitlines()
+    assert max(map(len, lines)) <= 80
+    header = " ".join(lines[1:lines.index(next(x for x in lines if x.startswith("┡")))])
+    for word in ("collision", "bounds", "timeout", "error", "success"):
+        assert word in header

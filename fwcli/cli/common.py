@@ -70,9 +70,12 @@ def outcome_table(df, title: str):
     t = Table(title=title)
     t.add_column("path", no_wrap=True)
     t.add_column("n", justify="right")
-    t.add_column("success % [95% CI]", no_wrap=True)
+    t.add_column("success %\n[95% CI]", no_wrap=True)
     for outcome in OUTCOMES[1:]:
-        t.add_column(outcome.replace("_", " "), justify="right", overflow="fold")
+        # Two-word outcomes head their column on two lines: the table fits 80 columns with no
+        # header broken inside a word ('collisi/on').
+        words = outcome.split("_")
+        t.add_column(" ".join(words[:-1]) + "\n" + words[-1] if len(words) > 1 else outcome, justify="right")
     for r in summarize(df).itertuples():
         t.add_row(r.path, str(r.episodes), fmt_rate(r.successes, r.episodes), *[str(getattr(r, o)) for o in OUTCOMES[1:]])
     return t
