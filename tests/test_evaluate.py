@@ -124,6 +124,25 @@ def test_evaluate_cli_end_to_end_and_report_from_files(world, tmp_path, cli):
     assert set(table.method) == {"mpp", "direct"} and set(table.episodes) == {2}
     md = (tmp_path / "cmp" / "comparison.md").read_text()
     assert "mpp" in md and "| mpp vs direct | test | 2 |" in md  # paired on the same 2 episodes
+    # a root of runs (compare's --out) stands for the runs in it; its fresh worlds' table is
+    # rebuilt from worlds.csv: two worlds kept, mpp flies both, direct one of them
+    root = tmp_path / "root"
+    root.mkdir()
+    for run in (out, other):
+        run.rename(root / run.name)
+    pd.DataFrame({"kind": ["open"] * 4, "world": [0, 0, 1, 1], "world_seed": [901000] * 2 + [901001] * 2,
+                  "accepted": [True] * 4, "reason": ["flown"] * 4, "method": ["mpp", "direct"] * 2,
+                  "episode": [1] * 4, "path": ["drawn"] * 4,
+                  "outcome": ["success", "success", "success", "collision"], "flight_time_s": [40.0] * 4,
+                  "path_length_m": [1000.0] * 4, "min_clearance_m": [20.0] * 4}).to_csv(root / "worlds.csv",
+                                                                                        index=False)
+    r = cli("report", str(root), "--out", str(tmp_path / "cmp2"))
+    assert r.code == 0, r.err
+    assert set(pd.read_csv(tmp_path / "cmp2" / "comparison.csv").method) == {"mpp", "direct"}
+    worlds_md = (root / "worlds.md").read_text()
+    assert "| mpp | 100.0 [34.2, 100.0]" in worlds_md and "| direct | 50.0 [9.5, 90.5]" in worlds_md
+    bad = cli("report", str(tmp_path / "cmp2" / "nothing-here"))
+    assert bad.code == 2 and "not a run directory" in bad.err
 
 
 def test_the_terminal_shows_a_label_with_its_weights_in_brackets(world, tmp_path, cli):

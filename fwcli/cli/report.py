@@ -11,7 +11,7 @@ from fwcli.cli.common import out_console
 
 
 def report(
-    runs: Annotated[list[Path], typer.Argument(help="Run directories: evaluation runs (episodes.csv and manifest.json) or training runs (log.csv), finished or not.")],
+    runs: Annotated[list[Path], typer.Argument(help="Run directories: evaluation runs (episodes.csv and manifest.json) or training runs (log.csv), finished or not; or a root of runs, such as fwcli compare's --out.")],
     out: Annotated[Path, typer.Option(help="Where the side-by-side table (or the training curves of several training runs) goes.")] = Path("runs/report"),
 ) -> None:
     """Rebuild summaries and plots from run directories; compare runs.
@@ -19,10 +19,18 @@ def report(
     Rebuilds summary.md and the plots of each evaluation run from its episodes.csv; with several,
     also writes a methods x scenes table and paired tests (comparison.md, comparison.csv). A
     training run's reward_curve.png is redrawn from its log.csv, also while it trains, with where
-    it stands; several are drawn together in training_curves.png."""
+    it stands; several are drawn together in training_curves.png. A root of runs (fwcli
+    compare's --out) stands for the runs in it, and its fresh worlds' table is rebuilt from its
+    worlds.csv."""
     from fwcli.errors import UserError
     from fwcli.report.build import build_comparison, build_run_report
 
+    runs, roots = _expand_roots(runs)
+    for root in roots:
+        if (root / "worlds.csv").is_file():
+            out_console.print(f"{root}: {', '.join(p.name for p in _worlds_report(root))}")
+    if not runs:
+        return None
     training = [r for r in runs if (r / "log.csv").is_file() and not (r / "episodes.csv").is_file()]
     if training:
         if len(training) < len(runs):
@@ -52,3 +60,44 @@ def _training_report(runs: list[Path], out: Path) -> None:
         out.mkdir(parents=True, exist_ok=True)
         png = plot_reward_curves({r.name: r / "log.csv" for r in runs}, out / "training_curves.png", "training")
         out_console.print(f"wrote {png}")
+
+
+def _is_run(path: Path) -> bool:
+    return (path / "episodes.csv").is_file() or (path / "log.csv").is_file()
+
+
+def _expand_roots(paths: list[Path]) -> tuple[list[Path], list[Path]]:
+    """(runs, roots): each path that is no run but holds runs (or a worlds.csv) stands for the
+    evaluation runs directly in it; a path that is neither is refused in one line."""
+    from fwcli.errors import UserError
+
+    runs, roots = [], []
+    for path in paths:
+        if _is_run(path):
+            runs.append(path)
+            continue
+        inside = sorted(d for d in path.iterdir() if d.is_dir() and (d / "episodes.csv").is_file()) \
+            if path.is_dir() else []
+        if not inside and not (path / "worlds.csv").is_file():
+            raise UserError(f"{path}: not a run directory (needs episodes.csv and manifest.json, or a training "
+                            "run's log.csv) nor a root of runs")
+        runs += inside
+        roots.append(path)
+    return runs, roots
+
+
+def _worlds_report(root: Path) -> list[Path]:
+    """worlds.md and worlds.png of a compare root, rebuilt from its worlds.csv (the methods in
+    the order they first appear there, the first compared with each other one)."""
+    import json
+
+    import pandas as pd
+
+    from fwcli.report.worlds import plot_worlds, worlds_table
+
+    frame = pd.read_csv(root / "worlds.csv")
+    methods = list(dict.fromkeys(frame.method))
+    settings = root / "worlds.json"
+    altitudes = json.loads(settings.read_text()).get("altitudes", "uniform") if settings.is_file() else "uniform"
+    (root / "worlds.md").write_text(worlds_table(frame, methods, altitudes=altitudes))
+    return [root / "worlds.md", plot_worlds(frame, methods, root / "worlds.png")]
