@@ -344,8 +344,11 @@ def test_report_of_a_training_run_says_where_it_stands_and_redraws_its_curve(cli
     assert (tmp_path / "a" / "reward_curve.png").is_file() and (tmp_path / "rep" / "training_curves.png").is_file()
     (tmp_path / "empty").mkdir()
     (tmp_path / "empty" / "log.csv").write_text("update,episodes,steps,successes,batch_episodes,wall_s\n")
+    (tmp_path / "ev").mkdir()
+    (tmp_path / "ev" / "episodes.csv").write_text("episode,path,outcome\n")
     for args, says in (((str(tmp_path / "empty"),), "no rows yet"),
-                       ((str(tmp_path / "a"), str(tmp_path / "rep")), "not both")):
+                       ((str(tmp_path / "a"), str(tmp_path / "ev")), "not both"),
+                       ((str(tmp_path / "a"), str(tmp_path / "rep")), "not a run directory")):
         r = cli("report", *args, "--out", str(tmp_path / "rep2"))
         assert r.code == 2 and says in r.err and len(r.err.strip().splitlines()) == 1, r.err
 
