@@ -15,8 +15,8 @@ LAYERS = (
     ("methods",),
     ("env",),
     ("evaluate", "cluster"),
-    ("learning",),
     ("deploy",),
+    ("learning",),
     ("report",),
     ("cli", "__main__"),
 )
@@ -25,8 +25,6 @@ own ``__init__`` (it registers the env and stays light). The report reads files 
 above what makes them."""
 OPTIONAL_EXTRA = {
     ("fwcli.evaluate.runner", "fwcli.deploy.runtime"),  # evaluate --runtime onnx|onnx-int8
-    ("fwcli.learning.trainer", "fwcli.deploy.runtime"),  # train --encoder-runtime onnx
-    ("fwcli.learning.train", "fwcli.deploy.export"),  # the encoder's graph for those envs
 }
 """The optional-extra entry points (the deploy extra's onnxruntime), imported where asked for."""
 

@@ -190,7 +190,7 @@ def world_frames(n: int, seed: int, sample_seed: int) -> np.ndarray:
 
 def calibration_frames(n: int) -> np.ndarray:
     """Frames of the validation worlds (seed 4), never the shipped scenes."""
-    from fwcli.learning.worlds import VALIDATION_SEED
+    from fwcli.world.seeds import VALIDATION_SEED
 
     return world_frames(n, VALIDATION_SEED, sample_seed=1)
 
@@ -277,8 +277,8 @@ def recorded_states(policy, kinds: tuple[str, ...] = ("city", "line-cruising", "
     from collections import Counter
 
     from fwcli.evaluate.episode import run_episode
-    from fwcli.learning.worlds import make_world, partition
     from fwcli.simulation import Simulation, episode_spec
+    from fwcli.world.seeds import make_world, partition
 
     recorder, outcomes = _StateRecorder(policy), Counter()
     for seed in seeds:

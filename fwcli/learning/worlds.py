@@ -20,15 +20,21 @@ import time
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
-from pathlib import Path
-
-import numpy as np
 
 from fwcli.processes import tie_to_parent
-from fwcli.world.build import GEO, SHIPPED_SEED, generate, mission_from, scene_name
 from fwcli.world.generators import SCENE_KINDS
 from fwcli.world.mission import Mission
 from fwcli.world.scene import Scene
+from fwcli.world.seeds import (  # noqa: F401  (the partition lives in world/; importable here as before)
+    STREAM_SEED_LIMIT,
+    TRAIN_SEEDS,
+    VALIDATION_RANGE,
+    VALIDATION_SEED,
+    WIDE_VALIDATION_RANGE,
+    make_world,
+    partition,
+    stream_seed,
+)
 from fwcli.world.stream import (
     ALL_KINDS,
     ALTITUDE_DRAWS,
@@ -43,15 +49,6 @@ from fwcli.world.stream import (
     windy,
 )
 
-TRAIN_SEEDS = (1, 2, 3)
-"""The fixed training worlds (``fwcli train --worlds fixed``)."""
-VALIDATION_SEED = 4
-"""Worlds a checkpoint is chosen on: training kinds, never trained on, not the shipped scenes."""
-VALIDATION_RANGE = range(900_000, 901_000)
-"""Validation worlds of the stream's first kinds (``STREAM_KINDS``)."""
-WIDE_VALIDATION_RANGE = range(901_000, 902_000)
-"""Validation worlds of the kinds added after them: the rough and the held-out ones."""
-STREAM_SEED_LIMIT = 2**31
 WORLD_MODES = ("stream", "stream-hard", "stream-wide", "fixed", "shipped")
 """stream: the base kinds; stream-hard: and the hard tier's; stream-wide: and the rough kinds
 (terrain flown low, clutter); fixed: the nine worlds of seeds 1-3; shipped: the three shipped
@@ -73,35 +70,6 @@ def refuse_held_out(kinds, use: str) -> None:
     if held:
         raise ValueError(f"{', '.join(held)}: held out of training and checkpoint choice by rule; "
                          f"{use} may draw only {', '.join(TRAINABLE_KINDS)}")
-
-
-def partition(seed: int) -> str:
-    """'shipped', 'validation' or 'training'."""
-    if seed == SHIPPED_SEED:
-        return "shipped"
-    if seed == VALIDATION_SEED or seed in VALIDATION_RANGE or seed in WIDE_VALIDATION_RANGE:
-        return "validation"
-    if 0 < seed < STREAM_SEED_LIMIT:
-        return "training"
-    raise ValueError(f"world seeds are in 0..{STREAM_SEED_LIMIT - 1}, got {seed}")
-
-
-def stream_seed(run_seed: int, stream: int, n: int) -> int:
-    """The ``n``-th world seed of a training stream: a hash of (run seed, stream, n) into the
-    training partition (a draw that lands elsewhere moves to the next training seed)."""
-    seed = int(np.random.SeedSequence([run_seed, stream, n]).generate_state(1, np.uint64)[0] % STREAM_SEED_LIMIT)
-    while partition(seed) != "training":
-        seed = seed % (STREAM_SEED_LIMIT - 1) + 1
-    return seed
-
-
-def make_world(kind: str, seed: int) -> tuple[Scene, Mission]:
-    """A world of the paper's kinds as ``fwcli scene build`` makes it (all three paths)."""
-    gen = generate(kind, seed)
-    name = scene_name(kind, seed)
-    scene = Scene(name=name, mesh=gen.mesh, bounds_min=gen.bounds_min, bounds_max=gen.bounds_max, geo=GEO[kind],
-                  mesh_path=Path(f"<generated {name}>"), meta={"generator": gen.generator, "seed": seed})
-    return scene, mission_from(gen, name, name)
 
 
 def shipped_worlds() -> list[tuple[Scene, Mission]]:
