@@ -51,6 +51,18 @@ def test_wilson_interval_by_hand():
     assert m.wilson_interval(0, 20)[0] == 0.0 and m.wilson_interval(20, 20)[1] == 1.0
 
 
+def test_exact_mcnemar_by_hand_and_against_scipy():
+    from scipy.stats import binomtest
+
+    # 1 against 5 discordant pairs: 2 (C(6,0) + C(6,1)) / 2^6 = 14 / 64.
+    assert m.mcnemar_p(1, 5) == m.mcnemar_p(5, 1) == pytest.approx(14 / 64)
+    assert m.mcnemar_p(0, 0) == 1.0 and m.mcnemar_p(3, 3) == 1.0
+    for a in range(0, 40, 3):
+        for b in range(0, 60, 7):
+            if a + b:
+                assert m.mcnemar_p(a, b) == pytest.approx(binomtest(a, a + b, 0.5).pvalue, rel=1e-9)
+
+
 @given(st.integers(1, 500).flatmap(lambda n: st.tuples(st.integers(0, n), st.just(n))))
 def test_wilson_bounds_contain_the_rate(kn):
     k, n = kn

@@ -16,7 +16,7 @@ from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
 from fwcli.world.mission import MIN_CLEARANCE_M, load_mission
 from fwcli.world.raycast import RayCaster
-from fwcli.world.scene import geometry_sha256, load_scene, shipped_scene_names
+from fwcli.world.scene import geometry_sha256, glb_triangles, load_scene, shipped_scene_names, shipped_scene_outline
 
 SCENES = ["city", "city-hard", "line-cruising", "line-cruising-hard", "open", "valley", "valley-hard"]
 HARD = ["city-hard", "line-cruising-hard", "valley-hard"]
@@ -357,6 +357,32 @@ def test_scene_list_and_build(cli, tmp_path):
     for bad in (["valley", "--difficulty", "2"], ["open", "--difficulty", "0.5"]):
         r = cli("scene", "build", *bad, "--out", str(tmp_path))
         assert r.code == 2 and len(r.err.strip().splitlines()) == 1, r.err
+
+
+def test_the_list_counts_triangles_from_the_glb_header_as_the_loaded_mesh_has_them(tmp_path):
+    for name in SCENES:
+        scene = load_scene(name)
+        lo, hi, triangles = shipped_scene_outline(name)
+        assert (lo, hi, triangles) == (scene.bounds_min, scene.bounds_max, len(scene.mesh.faces))
+    # Another format: no header to read; the list then loads the mesh.
+    box = trimesh.creation.box((10, 10, 10))
+    box.export(tmp_path / "box.obj")
+    box.export(tmp_path / "box.glb")
+    assert glb_triangles(tmp_path / "box.obj") is None and glb_triangles(tmp_path / "box.glb") == 12
+
+
+def test_the_command_line_starts_without_the_simulation_stack():
+    """``fwcli --help``, ``methods`` and ``scene list`` answer at once: none of them imports
+    trimesh, FCL, torch, Gymnasium, matplotlib or pandas (benchmarks/bench_cli.py times them)."""
+    import subprocess
+    import sys
+
+    heavy = ("trimesh", "fcl", "torch", "gymnasium", "matplotlib", "pandas")
+    for args in (["--help"], ["methods"], ["scene", "list"]):
+        code = (f"import sys; from fwcli.cli import run; rc = run({args!r}); "
+                f"print([m for m in {heavy!r} if m in sys.modules])")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        assert out.strip().splitlines()[-1] == "[]", (args, out[-300:])
 
 
 def test_the_open_field_is_ground_alone_at_the_suite_altitudes_and_bearings():

@@ -48,8 +48,6 @@ def evaluate(
     from fwcli.evaluate.rundir import RunDir
     from fwcli.evaluate.runner import default_run_dir, plan_run, run_evaluation
     from fwcli.methods.registry import default_method, method_options
-    from fwcli.report.build import build_run_report, read_run
-    from fwcli.report.tables import run_label
 
     where = Backend(backend, address)
     if resume is not None:
@@ -80,7 +78,14 @@ def evaluate(
     run = RunDir(run_dir)
     if resume is None or run.manifest_path.is_file():
         run.claim()  # before the bar: a directory another fwcli writes is refused in one line
-    kept = read_run(run_dir)[1].outcome if resume is not None and run.header() is not None else ()
+    # The report's modules (matplotlib: half a second) load after the flights, unless a resumed
+    # run's finished episodes are read first.
+    if resume is not None and run.header() is not None:
+        from fwcli.report.build import read_run
+
+        kept = read_run(run_dir)[1].outcome
+    else:
+        kept = ()
     counts = {"done": len(kept), "success": sum(o == "success" for o in kept)}
     on_interrupt(lambda: f"kept {len(run.done())} finished episodes in {run_dir}; "
                          f"finish them with: fwcli evaluate --resume {run_dir}")
@@ -103,6 +108,9 @@ def evaluate(
 
         flown = run_evaluation(config, run_dir, workers=workers, resume=resume is not None, on_episode=on_episode,
                                extend_to=episodes if resume else None, backend=where)
+    from fwcli.report.build import build_run_report, read_run
+    from fwcli.report.tables import run_label
+
     paths = build_run_report(flown.path)
     manifest, df = read_run(flown.path)
     out_console.print(outcome_table(df, f"{run_label(manifest)} on {manifest['scene']['name']} ({len(df)} episodes)"))

@@ -20,21 +20,26 @@ def list_scenes() -> None:
     from rich.table import Table
 
     from fwcli.world.mission import parse_mission, resolve_mission
-    from fwcli.world.scene import load_scene, shipped_scene_names
+    from fwcli.world.scene import shipped_scene_names, shipped_scene_outline
 
     table = Table()
     table.add_column("scene", no_wrap=True)  # the name is what a user types
     for column in ("triangles", "size (m)", "altitude (m)", "flight paths"):
         table.add_column(column)
     for name in shipped_scene_names():
-        scene = load_scene(name)
+        lo, hi, triangles = shipped_scene_outline(name)
         # Read, not checked: the geometry checks build each scene's collision and ray-cast sets
         # (most of the time a list took); a flight checks its mission when it loads it.
         mission = parse_mission(resolve_mission(name))
-        size = " x ".join(f"{hi - lo:.0f}" for lo, hi in zip(scene.bounds_min[:2], scene.bounds_max[:2], strict=True))
-        table.add_row(name, f"{len(scene.mesh.faces):,}", size, f"{mission.altitude_m:g}",
-                      ", ".join(p.name for p in mission.paths))
+        size = " x ".join(f"{b - a:.0f}" for a, b in zip(lo[:2], hi[:2], strict=True))
+        table.add_row(name, f"{triangles:,}", size, f"{mission.altitude_m:g}",
+                      _path_names([p.name for p in mission.paths]))
     out_console.print(table)
+
+
+def _path_names(names: list[str]) -> str:
+    """All names, or for many the count and the first and last (the open field has 24)."""
+    return ", ".join(names) if len(names) <= 4 else f"{len(names)}: {names[0]} ... {names[-1]}"
 
 
 @app.command("show")

@@ -5,13 +5,16 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
 from fwcli.evaluate.metrics import METRIC_COLUMNS, episode_metrics, percentile
 from fwcli.mdp import Bank, Command, EpisodeSpec, Waypoint
-from fwcli.methods.base import Method
-from fwcli.simulation import Simulation
+
+if TYPE_CHECKING:  # for annotations: run dirs and reports read EpisodeRecord without the simulator
+    from fwcli.methods.base import Method
+    from fwcli.simulation import Simulation
 
 TIMING_PREFIX = "time_"
 BASE_COLUMNS = ("episode", "path", "seed", "outcome", "start_x_m", "start_y_m", "start_heading_deg", "decisions")

@@ -18,8 +18,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 FT = 0.3048
 KT = 0.514444
 
@@ -69,6 +67,8 @@ class Wind:
 def ground_course(heading, airspeed_mps: float, we: float, wn: float):
     """The ground course of air heading ``heading`` (rad, scalar or array) at ``airspeed_mps`` in
     the wind (``we``, ``wn``): the direction of the air velocity plus the wind."""
+    import numpy as np  # here, not at the top: the CLI's help reads this module's TURBULENCE
+
     return np.arctan2(airspeed_mps * np.sin(heading) + wn, airspeed_mps * np.cos(heading) + we)
 
 

@@ -18,13 +18,13 @@ from typing import TYPE_CHECKING, Any
 
 from fwcli.config import read_toml
 from fwcli.errors import UserError
-from fwcli.methods.base import Method
 from fwcli.models import find_policy, policy_names
 
-if TYPE_CHECKING:  # the table is read by the CLI's help: it stays free of the heavy imports
+if TYPE_CHECKING:  # the table is read by the CLI's help: it stays free of the heavy imports (numpy too)
+    from fwcli.methods.base import Method
     from fwcli.world.camera import CameraConfig
 
-Factory = Callable[[dict[str, Any], "CameraConfig"], Method]
+Factory = Callable[[dict[str, Any], "CameraConfig"], "Method"]
 
 
 @dataclass(frozen=True)

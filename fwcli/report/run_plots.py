@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from itertools import cycle
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib import patheffects  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
@@ -25,6 +27,7 @@ def load_scene_map(run_dir: Path) -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=1024)  # a run's report draws each flight in three panels
 def _trajectory(run_dir: Path, episode: int) -> pd.DataFrame | None:
     path = run_dir / "trajectories" / f"ep{episode:05d}.csv"
     if not path.is_file():
@@ -44,15 +47,20 @@ OUTCOME_STYLE = {  # colour and end marker of each outcome, in every plot of fli
 
 def draw_flights(ax, run_dir: Path, episodes: pd.DataFrame, y: str = "y_m", x: str = "x_m") -> None:
     """Every episode's track coloured by its outcome, a marker where a failure ended."""
-    for row in episodes.itertuples():
-        t = _trajectory(run_dir, row.episode)
-        if t is None:
+    # One collection of lines and one set of markers per outcome: a hundred flights as a hundred
+    # artists each would take most of a report's time to build and draw.
+    for outcome, group in episodes.groupby("outcome", sort=False):
+        tracks = [t for t in (_trajectory(run_dir, e) for e in group.episode) if t is not None]
+        if not tracks:
             continue
-        colour, marker = OUTCOME_STYLE.get(row.outcome, ("grey", "."))
-        ax.plot(t[x], t[y], color=colour, lw=0.6, alpha=0.45, zorder=2)
+        colour, marker = OUTCOME_STYLE.get(outcome, ("grey", "."))
+        ax.add_collection(LineCollection([t[[x, y]].to_numpy() for t in tracks], colors=colour, lw=0.6,
+                                         alpha=0.45, zorder=2))
         if marker is not None:
-            ax.plot(t[x].iloc[-1], t[y].iloc[-1], marker, color=colour, ms=5, zorder=3,
+            ends = np.array([t[[x, y]].to_numpy()[-1] for t in tracks])
+            ax.plot(ends[:, 0], ends[:, 1], marker, ls="none", color=colour, ms=5, zorder=3,
                     mfc="none" if marker != "x" else None)
+    ax.autoscale_view()
 
 
 def draw_expected(ax, m: dict) -> None:

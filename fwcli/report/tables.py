@@ -6,9 +6,7 @@ import math
 from collections.abc import Sequence
 
 import pandas as pd
-from scipy.stats import binomtest
-
-from fwcli.evaluate.metrics import wilson_interval
+from fwcli.evaluate.metrics import mcnemar_p, wilson_interval
 from fwcli.mdp import OUTCOMES
 
 # Metrics summarised over successful episodes (a crash's path length says little).
@@ -107,9 +105,7 @@ def mcnemar(a: pd.DataFrame, b: pd.DataFrame) -> dict:
     m = a[["episode", "outcome"]].merge(b[["episode", "outcome"]], on="episode", suffixes=("_a", "_b"))
     sa, sb = m.outcome_a == "success", m.outcome_b == "success"
     only_a, only_b = int((sa & ~sb).sum()), int((~sa & sb).sum())
-    n = only_a + only_b
-    p = 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
-    return {"paired": len(m), "only_first": only_a, "only_second": only_b, "p_value": p}
+    return {"paired": len(m), "only_first": only_a, "only_second": only_b, "p_value": mcnemar_p(only_a, only_b)}
 
 
 SEEN_SCENES = " (trained on the shipped scenes)"

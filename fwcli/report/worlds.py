@@ -12,9 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from scipy.stats import binomtest  # noqa: E402
 
-from fwcli.evaluate.metrics import wilson_interval  # noqa: E402
+from fwcli.evaluate.metrics import mcnemar_p, wilson_interval  # noqa: E402
 from fwcli.methods.registry import is_privileged  # noqa: E402
 from fwcli.report.tables import fmt_rate, markdown_table  # noqa: E402
 
@@ -40,8 +39,7 @@ def paired(g: pd.DataFrame, a: str, b: str) -> tuple[int, int, float]:
 
 def _exact(only_a: int, only_b: int) -> tuple[int, int, float]:
     """The two discordant counts and their exact (binomial) McNemar p."""
-    n = only_a + only_b
-    return only_a, only_b, 1.0 if n == 0 else float(binomtest(only_a, n, 0.5).pvalue)
+    return only_a, only_b, mcnemar_p(only_a, only_b)
 
 
 def seed_groups(labels: list[str]) -> dict[str, list[str]]:

@@ -8,15 +8,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fwcli.config import AIRSPEED_RANGE_MPS, Table, read_toml
 from fwcli.errors import UserError
 from fwcli.flight.wind import TURBULENCE, Wind
-from fwcli.world.collision import CollisionWorld
-from fwcli.world.raycast import RayCaster
 from fwcli.world.scene import Scene, load_scene, shipped_mission_dir, shipped_scene_dir
+
+if TYPE_CHECKING:  # built only by the geometry check: a mission is read without loading FCL or Embree
+    from fwcli.world.collision import CollisionWorld
+    from fwcli.world.raycast import RayCaster
 
 PATH_CHOICES = ("uniform", "cycle")
 # A start or target closer than this to a surface cannot be flown out of or reached safely.
@@ -193,6 +196,9 @@ def check_geometry(mission: Mission, scene: Scene, world: CollisionWorld | None 
                    caster: RayCaster | None = None) -> None:
     """Refuse starts and targets outside the scene or inside/against an obstacle. ``world``
     and ``caster``: the scene's collision and ray-cast set-ups, when they are built already."""
+    from fwcli.world.collision import CollisionWorld
+    from fwcli.world.raycast import RayCaster
+
     world = world or CollisionWorld(scene.mesh)
     caster = caster or RayCaster(scene.mesh)
     where = mission.source or mission.name

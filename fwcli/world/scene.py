@@ -8,18 +8,22 @@ file, whose bounds are then taken from the mesh. Shipped scenes live in the repo
 from __future__ import annotations
 
 import hashlib
+import json
+import struct
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import trimesh
 
 from fwcli.config import Table, read_toml
 from fwcli.errors import UserError
 from fwcli.flight.aircraft import GeoReference
 from fwcli.provenance import project_root
+
+if TYPE_CHECKING:  # loaded by load_mesh: a scene's TOML is read without trimesh (fwcli scene list)
+    import trimesh
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".stl", ".ply", ".off")
 UNITS_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "ft": 0.3048}
@@ -81,6 +85,8 @@ def load_mesh(path: Path, units: str = "m") -> trimesh.Trimesh:
         raise UserError(f"{path}: unsupported mesh format '{path.suffix}' (use {', '.join(MESH_SUFFIXES)})")
     if units not in UNITS_TO_M:
         raise UserError(f"{path}: unknown units '{units}' (use one of {', '.join(UNITS_TO_M)})")
+    import trimesh
+
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for corrupt files; all mean "unreadable"
@@ -130,7 +136,8 @@ def load_scene(ref: str | Path) -> Scene:
     )
 
 
-def _load_scene_toml(path: Path) -> Scene:
+def _read_scene_toml(path: Path) -> tuple[dict[str, Any], str]:
+    """A scene TOML's fields but the mesh, and the mesh's units."""
     t = Table(read_toml(path), str(path))
     name = t.string("name")
     mesh_name = t.string("mesh")
@@ -157,8 +164,44 @@ def _load_scene_toml(path: Path) -> Scene:
         geo = GeoReference()
     t.finish()
     mesh_path = (path.parent / mesh_name).resolve()
-    mesh = load_mesh(mesh_path, units)
-    return Scene(name=name, mesh=mesh, bounds_min=lo, bounds_max=hi, geo=geo, mesh_path=mesh_path, meta=meta)
+    return dict(name=name, bounds_min=lo, bounds_max=hi, geo=geo, mesh_path=mesh_path, meta=meta), units
+
+
+def _load_scene_toml(path: Path) -> Scene:
+    fields, units = _read_scene_toml(path)
+    return Scene(mesh=load_mesh(fields["mesh_path"], units), **fields)
+
+
+def shipped_scene_outline(name: str) -> tuple[tuple[float, ...], tuple[float, ...], int]:
+    """A shipped scene's bounds (min, max) and triangle count, without building its mesh: a GLB
+    says how many indices it holds in its JSON chunk."""
+    fields, units = _read_scene_toml(shipped_scene_dir() / f"{name}.toml")
+    triangles = glb_triangles(fields["mesh_path"])
+    if triangles is None:
+        triangles = len(load_mesh(fields["mesh_path"], units).faces)
+    return fields["bounds_min"], fields["bounds_max"], triangles
+
+
+def glb_triangles(path: Path) -> int | None:
+    """Triangles of a binary glTF's indexed triangle primitives (its header and JSON chunk
+    read), or None when the file is not one (any other format, or primitives without indices)."""
+    with open(path, "rb") as f:
+        head = f.read(20)
+        if len(head) < 20 or head[:4] != b"glTF":
+            return None
+        length, kind = struct.unpack_from("<II", head, 12)
+        if kind != 0x4E4F534A:  # 'JSON'
+            return None
+        doc = json.loads(f.read(length))
+    total = 0
+    for mesh in doc.get("meshes", []):
+        for prim in mesh.get("primitives", []):
+            if prim.get("mode", 4) != 4 or "indices" not in prim:
+                return None
+            total += doc["accessors"][prim["indices"]]["count"] // 3
+    return total
+
+
 
 
 def scene_toml(scene_name: str, mesh_file: str, bounds_min, bounds_max, geo: GeoReference, meta: dict[str, Any]) -> str:
