@@ -23,6 +23,7 @@ from fwcli.world.mission import Mission
 
 G = 9.81
 FREE, OCCUPIED, UNKNOWN = 0, 1, 2
+_KERNELS: dict[int, np.ndarray] = {k: np.ones((k, k), np.uint8) for k in range(1, 128, 2)}
 
 
 @dataclass(frozen=True)
@@ -176,11 +177,11 @@ class DepthFrame:
             d = np.where(below & (d >= 0), np.float32(camera.max_range_m), d)
         # Min filters compose (a box of half-size a then b is one of a + b), so each level is
         # the previous one eroded by the difference: far cheaper than each from scratch.
-        levels = [d]
-        for prev, h in pairwise(self.HALF_SIZES):
+        self.levels = levels = np.empty((len(self.HALF_SIZES), *d.shape), dtype=np.float32)
+        levels[0] = d
+        for i, (prev, h) in enumerate(pairwise(self.HALF_SIZES), start=1):
             k = 2 * (h - prev) + 1
-            levels.append(cv2.erode(levels[-1], np.ones((k, k), np.uint8), borderType=cv2.BORDER_REPLICATE))
-        self.levels = np.stack(levels)
+            cv2.erode(levels[i - 1], _KERNELS[k], dst=levels[i], borderType=cv2.BORDER_REPLICATE)
 
     def check(self, points: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Status (FREE / OCCUPIED / UNKNOWN) and clearance of scene points (M, 3)."""
