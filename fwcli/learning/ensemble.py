@@ -9,6 +9,7 @@ once and only the 0.14 M-parameter actors are repeated.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -55,6 +56,45 @@ def build_ensemble(refs: list[str], out: Path) -> Path:
         "members": provenances,
     }
     pt, _ = save_weights(Ensemble([model for model, _ in members]), out, manifest)
+    return pt
+
+
+def build_switch(calm_ref: str, windy_ref: str, out: Path, above_mps: float, below_mps: float | None = None,
+                 smoothing_s: float = 2.0) -> Path:
+    """Write a wind switch (``fwcli.methods.wind_switch``): ``calm_ref`` flies until the wind
+    estimate passes ``above_mps``, ``windy_ref`` above it; both networks in ``out.pt``, their
+    manifests' provenance in ``out.json``. Returns the weights' path."""
+    import torch
+
+    from fwcli.methods.policy import network
+    from fwcli.methods.wind_switch import SwitchConfig
+    from fwcli.provenance import provenance
+
+    switch = SwitchConfig(above_mps, 0.7 * above_mps if below_mps is None else below_mps, smoothing_s)
+    refs = {"calm": calm_ref, "windy": windy_ref}
+    stems = {role: policy_stem(ref, option="") for role, ref in refs.items()}
+    manifests = {role: read_manifest(stem) for role, stem in stems.items()}
+    for role, m in manifests.items():
+        if "sb3" in m["config"] or "switch" in m["config"]:
+            raise UserError(f"{refs[role]}: only our actor-critic students and their ensembles join a wind switch")
+    if len({(m.get("encoder") or {}).get("weights_sha256") for m in manifests.values()}) > 1:
+        raise UserError(f"{windy_ref}: reads another encoder than {calm_ref}; a switch's policies share one")
+    if not manifests["windy"]["config"].get("wind"):
+        raise UserError(f"{windy_ref}: its state has no wind estimate (train it with --wind-state); the switch "
+                        "hands it the aircraft only in wind")
+    models = torch.nn.ModuleDict({role: network(m["config"]) for role, m in manifests.items()})
+    for role, stem in stems.items():
+        load_weights(models[role], stem, manifests[role])
+    windy = manifests["windy"]
+    manifest = {
+        **provenance(), **{k: windy[k] for k in ("method", "encoder", "air") if k in windy},
+        "config": {"switch": dataclasses.asdict(switch), **{role: m["config"] for role, m in manifests.items()}},
+        "seed": {role: m.get("seed") for role, m in manifests.items()},
+        "members": [{"role": role, "ref": refs[role], "weights": str(beside(stems[role], ".pt").resolve()),
+                     "weights_sha256": m["weights_sha256"], **{k: m[k] for k in (*MEMBER_KEYS, "members") if k in m}}
+                    for role, m in manifests.items()],
+    }
+    pt, _ = save_weights(models, out, manifest)
     return pt
 
 

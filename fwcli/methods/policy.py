@@ -56,6 +56,37 @@ def shipped_policies() -> list[str]:
 
 
 
+def network(cfg: dict) -> ActorCritic | Ensemble:
+    """The untrained network a policy config describes: an ensemble (fwcli ensemble) holds its
+    members' actors; one member is one actor-critic."""
+    members = [ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
+               for _ in range(int(cfg.get("ensemble", 1)))]
+    return Ensemble(members) if cfg.get("ensemble") else members[0]
+
+
+def _policy_method(name: str, model: ActorCritic | Ensemble, cfg: dict, encoder) -> PolicyMethod:
+    method = PolicyMethod(name, model, encoder, bool(cfg.get("memory", False)), bool(cfg.get("geometry", False)),
+                          bool(cfg.get("wind", False)))
+    if cfg.get("course_view"):  # trained (or shipped) to read the frame re-projected onto the course
+        from fwcli.perception.course_view import CourseView
+
+        method.course_view = CourseView()
+    return method
+
+
+def _wind_switch(name: str, stem: Path, manifest: dict):
+    """A wind switch (fwcli ensemble --wind-switch): its two policies' networks in one file."""
+    from fwcli.methods.wind_switch import SwitchConfig, WindSwitch
+    from fwcli.perception.models import policy_encoder
+
+    cfg = manifest["config"]
+    models = torch.nn.ModuleDict({role: network(cfg[role]) for role in ("calm", "windy")})
+    load_weights(models, stem, manifest)
+    encoder = policy_encoder(manifest)  # one encoder: the switch refuses members of two
+    calm, windy = (_policy_method(f"{name}:{role}", models[role], cfg[role], encoder) for role in ("calm", "windy"))
+    return WindSwitch(name, calm, windy, SwitchConfig(**cfg["switch"]))
+
+
 def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ... --ship, or fwcli select RUN --ship"
                 ) -> LearnedMethod:
     """The policy ``name`` flies: the shipped one, or the weights at ``stem`` (a training run's).
@@ -75,23 +106,17 @@ def load_policy(name: str, stem: Path | None = None, how: str = "fwcli train ...
         raise UserError(f"no trained '{name}' policy is shipped (shipped: {have}); make one with '{how}'")
     manifest = read_manifest(stem)
     cfg = manifest["config"]
-    if "sb3" in cfg:
+    if "switch" in cfg:
+        method = _wind_switch(name, stem, manifest)
+    elif "sb3" in cfg:
         from fwcli.methods.sb3 import load_sb3_policy
 
         method = load_sb3_policy(name, stem, manifest, policy_encoder(manifest))
     else:
-        # An ensemble (fwcli ensemble) holds its members' actors; one member is one actor-critic.
-        members = [ActorCritic(cfg["state_dim"], cfg["n_actions"], cfg["hidden"], bool(cfg.get("normalize", False)))
-                   for _ in range(int(cfg.get("ensemble", 1)))]
-        model = Ensemble(members) if cfg.get("ensemble") else members[0]
+        model = network(cfg)
         load_weights(model, stem, manifest)
         # The latent must come from the encoder the policy was trained on.
-        method = PolicyMethod(name, model, policy_encoder(manifest), bool(cfg.get("memory", False)),
-                              bool(cfg.get("geometry", False)), bool(cfg.get("wind", False)))
-    if cfg.get("course_view"):  # trained (or shipped) to read the frame re-projected onto the course
-        from fwcli.perception.course_view import CourseView
-
-        method.course_view = CourseView()
+        method = _policy_method(name, model, cfg, policy_encoder(manifest))
     method.provenance = {"weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
                          **{k: manifest.get(k) for k in PROVENANCE_KEYS}}
     return method

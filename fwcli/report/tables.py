@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 
 import pandas as pd
+
 from fwcli.evaluate.metrics import mcnemar_p, wilson_interval
 from fwcli.mdp import OUTCOMES
 
