@@ -64,6 +64,7 @@ def train(
     from fwcli.errors import UserError
     from fwcli.learning.runs import SNAPSHOT_EVERY_EPISODES, check_recipe, method_of, run_tag
     from fwcli.learning.train import ENCODER_RUNTIMES, policy_stem, train_method, training_encoder
+    from fwcli.learning.train import teacher_config as taught_state
     from fwcli.learning.worlds import WORLD_MODES
     from fwcli.methods.ipo import IMITATION_MODES
     from fwcli.perception.noise import DrawnNoise
@@ -131,9 +132,7 @@ def train(
             raise UserError("--label-temperature and --label-aim weigh the expert's costs; a --teacher's choice is "
                             "the label itself")
         teacher_stem = policy_stem(teacher, option="--teacher ")
-        teacher_config = read_manifest(teacher_stem)["config"]
-        if "sb3" in teacher_config:
-            raise UserError(f"--teacher {teacher}: only our actor-critic students (dagger, ipo, ppo, their ensembles) teach")
+        teacher_config = taught_state(teacher, teacher_stem)
         for flag, key, wanted in (("memory", "memory", memory), ("geometry", "geometry", geometry),
                                   ("wind-state", "wind", wind_state)):
             if wanted and not teacher_config.get(key):

@@ -41,6 +41,7 @@ from torch import nn
 from fwcli.cluster import LOCAL, Backend
 from fwcli.learning.runs import TrainingRun
 from fwcli.learning.trainer import go_on_from, stream_positions, vector_env
+from fwcli.mdp import WIND_DIM, WIND_SCALE_MPS
 from fwcli.methods.ipo import ActorCritic
 
 LOG_FIELDS = ["iteration", "beta", "episodes", "steps", "successes", "batch_episodes", "success_rate",
@@ -168,6 +169,23 @@ def expert_labeller(temperature_m: float, aim_m: float = 0.0, aim_cap_m: float |
         return np.where(expert < 0, expert, np.argmin(np.nan_to_num(aimed, nan=np.inf), axis=1)), \
             soft_targets(aimed, temperature_m)
     return label
+
+
+class SwitchTeacher(nn.Module):
+    """A wind switch as one teacher: on each state, the wind student's choice where the state's
+    wind estimate is above ``above_mps``, else the calm policy's on the state without it. (The
+    switch that flies smooths the estimate; a label has one state, so this one reads it raw.)"""
+
+    def __init__(self, calm: nn.Module, windy: nn.Module, above_mps: float):
+        super().__init__()
+        self.calm, self.windy, self.above_mps = calm, windy, above_mps
+        self.n_actions = windy.n_actions
+
+    def pi(self, states: torch.Tensor) -> torch.Tensor:
+        wind = WIND_SCALE_MPS * torch.linalg.vector_norm(states[:, -WIND_DIM:], dim=-1)
+        calm = self.calm.pi(states[:, :-WIND_DIM]).softmax(-1)
+        windy = self.windy.pi(states).softmax(-1)
+        return torch.where((wind > self.above_mps)[:, None], windy, calm)
 
 
 def teacher_labeller(teacher: nn.Module) -> Labeller:

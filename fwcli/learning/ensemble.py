@@ -70,7 +70,7 @@ def build_switch(calm_ref: str, windy_ref: str, out: Path, above_mps: float, bel
     from fwcli.methods.wind_switch import SwitchConfig
     from fwcli.provenance import provenance
 
-    switch = SwitchConfig(above_mps, 0.7 * above_mps if below_mps is None else below_mps, smoothing_s)
+    switch = SwitchConfig(above_mps, round(0.7 * above_mps, 3) if below_mps is None else below_mps, smoothing_s)
     refs = {"calm": calm_ref, "windy": windy_ref}
     stems = {role: policy_stem(ref, option="") for role, ref in refs.items()}
     manifests = {role: read_manifest(stem) for role, stem in stems.items()}

@@ -29,20 +29,44 @@ def policy_stem(ref: str, option: str = "--init ") -> Path:
     raise UserError(f"{option}{ref}: neither a shipped policy nor a policy file (with its .json beside it)")
 
 
-def load_teacher(ref: str, stem: Path) -> tuple[nn.Module, bool, bool, dict]:
-    """A distillation teacher at ``stem``: its actor (one actor-critic or an ensemble), whether its
-    state has memory and geometry, and its record for the manifest."""
+def teacher_config(ref: str, stem: Path) -> dict:
+    """The state config a teacher's student reads: its own, or a wind switch's wind student's (whose
+    state is the calm policy's with the wind estimate after it; another pair is refused)."""
     from fwcli.errors import UserError
+
+    cfg = read_manifest(stem)["config"]
+    if "sb3" in cfg:
+        raise UserError(f"--teacher {ref}: only our actor-critic students (dagger, ipo, ppo, their ensembles) teach")
+    if "switch" not in cfg:
+        return cfg
+    calm, windy = cfg["calm"], cfg["windy"]
+    from fwcli.mdp import WIND_DIM
+
+    if (any(bool(calm.get(k)) != bool(windy.get(k)) for k in ("memory", "geometry", "course_view"))
+            or calm.get("wind") or calm["state_dim"] != windy["state_dim"] - WIND_DIM):
+        raise UserError(f"--teacher {ref}: a wind switch teaches one student only when its calm policy's state is "
+                        "its wind student's without the wind estimate (the same memory, geometry and view)")
+    return windy
+
+
+def load_teacher(ref: str, stem: Path) -> tuple[nn.Module, bool, bool, dict]:
+    """A distillation teacher at ``stem``: its actor (one actor-critic, an ensemble or a wind
+    switch's two), whether its state has memory and geometry, and its record for the manifest."""
     from fwcli.methods.policy import load_policy
 
     manifest = read_manifest(stem)
-    cfg = manifest["config"]
-    if "sb3" in cfg:
-        raise UserError(f"--teacher {ref}: only our actor-critic students (dagger, ipo, ppo, their ensembles) teach")
+    cfg = teacher_config(ref, stem)
     record = {"name": ref, "weights": str(beside(stem, ".pt")), "weights_sha256": manifest["weights_sha256"],
               **{k: manifest[k] for k in ("command", "seed", "git_revision") if k in manifest}}
-    return (load_policy(stem.name, stem).model, bool(cfg.get("memory", False)), bool(cfg.get("geometry", False)),
-            record)
+    policy = load_policy(stem.name, stem)
+    if "switch" in manifest["config"]:
+        from fwcli.learning.dagger import SwitchTeacher
+
+        record["switch"] = manifest["config"]["switch"]
+        actor = SwitchTeacher(policy.calm.model, policy.windy.model, policy.config.above_mps)
+    else:
+        actor = policy.model
+    return actor, bool(cfg.get("memory", False)), bool(cfg.get("geometry", False)), record
 
 
 ENCODER_RUNTIMES = ("torch", "onnx")
@@ -171,7 +195,7 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
         teacher_net = None
         if teacher_stem is not None:
             teacher_net, memory, geometry, manifest["teacher"] = load_teacher(teacher, teacher_stem)
-            taught = read_manifest(teacher_stem)["config"]
+            taught = teacher_config(teacher, teacher_stem)
             wind_state, course_view = bool(taught.get("wind", False)), bool(taught.get("course_view", False))
             label_temperature_m = 0.0  # the teacher's choice, one-hot
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
