@@ -84,3 +84,27 @@ def test_a_switch_of_shipped_policies_flies_as_its_calm_member_in_calm_air(cli, 
     # The wind student must read the wind: a calm-air policy in its place is refused in one line.
     r = cli("ensemble", "dagger-aim6", "dagger-aim6", "--wind-switch", "3", "--out", str(tmp_path / "bad"))
     assert r.code == 2 and "--wind-state" in r.err and len(r.err.strip().splitlines()) == 1
+
+
+def test_a_switch_teaches_the_wind_students_choice_in_wind_and_the_calm_policys_on_the_state_without_it():
+    import torch
+
+    from fwcli.learning.dagger import SwitchTeacher
+    from fwcli.mdp import WIND_SCALE_MPS
+
+    class Fixed(torch.nn.Module):
+        """An actor that always prefers one action, and checks the width of the state it reads."""
+
+        def __init__(self, action: int, width: int):
+            super().__init__()
+            self.action, self.width, self.n_actions = action, width, 8
+
+        def pi(self, x):
+            assert x.shape[1] == self.width
+            return torch.nn.functional.one_hot(torch.full((len(x),), self.action), 8).float() * 5.0
+
+    teacher = SwitchTeacher(Fixed(2, 10), Fixed(5, 12), above_mps=3.0)
+    states = torch.zeros((4, 12))
+    # Wind features in units of WIND_SCALE_MPS: 0, 2.9, 3.1 m/s and 10 m/s across.
+    states[1, -2], states[2, -1], states[3, -1] = 2.9 / WIND_SCALE_MPS, 3.1 / WIND_SCALE_MPS, 1.0
+    assert torch.argmax(teacher.pi(states), -1).tolist() == [2, 2, 5, 5]
