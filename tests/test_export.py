@@ -50,6 +50,18 @@ def int8_export(tmp_path_factory):
     return folder
 
 
+def test_quantising_and_flying_int8_print_no_onnxruntime_warnings(int8_export, tmp_path, capfd):
+    """onnxruntime's advice on pre-processing (Python logging) and the unused initialisers it
+    drops (its C++ logger, straight to the terminal) stay off a user's screen."""
+    from fwcli.deploy.onnxrt import session
+
+    capfd.readouterr()
+    ex.quantize(int8_export / "encoder.onnx", tmp_path / "e.onnx", {"memory": False, "geometry": False}, n_frames=8)
+    session(int8_export / "policy-int8.onnx")
+    err = capfd.readouterr().err
+    assert "WARNING" not in err and "[W:onnxruntime" not in err, err[:300]
+
+
 def test_int8_keeps_every_action_its_error_cannot_flip(int8_export):
     """Where torch's two best logits are further apart than twice int8's largest logit error,
     int8 must choose as torch does; and that error is small enough for most states to be such

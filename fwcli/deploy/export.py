@@ -13,6 +13,7 @@ SHA-256).
 from __future__ import annotations
 
 import json
+import logging
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -243,8 +244,19 @@ def quantize(fp32: Path, int8: Path, options: dict, quantized: Callable[[str], b
     keep = [n for n in names if not quantized(n)]
     if len(keep) == len(names):
         raise UserError(f"{fp32}: no node of the graph to quantise")
-    quantize_static(str(fp32), str(int8), Reader(), quant_format=QuantFormat.QOperator, per_channel=per_channel,
-                    activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8, nodes_to_exclude=keep)
+    # Its advice (pre-process the graph) and the unused initialisers its calibration session drops
+    # are notes for onnxruntime's developers, not for whoever exports: kept off the terminal.
+    _, ort = onnx_libs()
+    previous = logging.root.manager.disable
+    logging.disable(logging.WARNING)
+    ort.set_default_logger_severity(3)
+    try:
+        quantize_static(str(fp32), str(int8), Reader(), quant_format=QuantFormat.QOperator,
+                        per_channel=per_channel, activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8,
+                        nodes_to_exclude=keep)
+    finally:
+        logging.disable(previous)
+        ort.set_default_logger_severity(2)
 
 
 class _StateRecorder:

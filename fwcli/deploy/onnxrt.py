@@ -17,4 +17,5 @@ def session(path: Path):
     options = ort.SessionOptions()
     options.intra_op_num_threads = 1
     options.inter_op_num_threads = 1
+    options.log_severity_level = 3  # errors only: an int8 graph's unused initialisers are no news to a user
     return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
