@@ -255,7 +255,11 @@ def test_resume_refuses_other_settings_and_extends_to_more_episodes(world, tmp_p
     for flags in (("--method", "mpp"), ("--scene", str(scene)), ("--seed", "3")):
         r = cli("evaluate", "--resume", str(out), *flags)
         assert r.code == 2 and flags[0] in r.err and len(r.err.strip().splitlines()) == 1, r.err
-    assert cli("evaluate", "--resume", str(out), "--episodes", "1").code == 2  # a run only grows
+    # A run only grows; like a folder that is no run, it is refused in one line, with no bar drawn.
+    (tmp_path / "empty").mkdir()
+    for args in (["--resume", str(out), "--episodes", "1"], ["--resume", str(tmp_path / "empty")]):
+        r = cli("evaluate", *args)
+        assert r.code == 2 and len(r.err.strip().splitlines()) == 1 and "/?" not in r.err + r.out, r.err
     r = cli("evaluate", "--resume", str(out), "--episodes", "3")
     assert r.code == 0, r.err
     grown = deterministic_part(out / "episodes.csv")

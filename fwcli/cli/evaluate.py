@@ -46,7 +46,7 @@ def evaluate(
     from fwcli.errors import UserError
     from fwcli.evaluate.conditions import parse_settings
     from fwcli.evaluate.rundir import RunDir
-    from fwcli.evaluate.runner import default_run_dir, plan_run, run_evaluation
+    from fwcli.evaluate.runner import check_resume, default_run_dir, plan_run, run_evaluation
     from fwcli.methods.registry import default_method, method_options
 
     where = Backend(backend, address)
@@ -76,6 +76,8 @@ def evaluate(
                                      runtime or "torch")
         run_dir = out or default_run_dir(config, the_scene)
     run = RunDir(run_dir)
+    if resume is not None:
+        check_resume(run, episodes)  # before the bar: no '4/2' or '0/?' drawn above the error
     if resume is None or run.manifest_path.is_file():
         run.claim()  # before the bar: a directory another fwcli writes is refused in one line
     # The report's modules (matplotlib: half a second) load after the flights, unless a resumed

@@ -225,6 +225,15 @@ def save_scene_map(run: RunDir, scene: Scene, mission: Mission) -> None:
                         **{f"target_{p.name}": np.array(p.target_xy) for p in mission.paths})
 
 
+def check_resume(run: RunDir, extend_to: int | None) -> None:
+    """What a resume needs of a run directory, one line each: a manifest, and no fewer episodes."""
+    if not run.manifest_path.is_file():
+        raise UserError(f"{run.path}: not a run directory (no manifest.json) to resume")
+    episodes = run.read_manifest()["config"]["episodes"]
+    if extend_to is not None and extend_to < episodes:
+        raise UserError(f"--episodes {extend_to} is fewer than the run's {episodes}: a run only grows")
+
+
 def run_evaluation(
     config: RunConfig,
     out: Path,
@@ -239,15 +248,13 @@ def run_evaluation(
     ``backend``: where the episodes fly (``workers`` processes here, or Ray actors)."""
     run = RunDir(out)
     run.check()
-    if resume and not run.manifest_path.is_file():
-        raise UserError(f"{out}: not a run directory (no manifest.json) to resume")
+    if resume:
+        check_resume(run, extend_to)
     run.claim()
     if resume:
         m = run.read_manifest()
         config = RunConfig.from_dict(m["config"])
         if extend_to is not None and extend_to != config.episodes:
-            if extend_to < config.episodes:
-                raise UserError(f"--episodes {extend_to} is fewer than the run's {config.episodes}: a run only grows")
             config = dataclasses.replace(config, episodes=extend_to)
             run.write_manifest({**m, "config": dataclasses.asdict(config)})
     elif run.episodes_csv.exists():
