@@ -145,6 +145,20 @@ def test_a_cached_export_of_other_int8_stages_is_written_again(tmp_path):
         assert _current(manifest, stages) is current, written
 
 
+def test_runtime_onnx_flies_what_fwcli_export_wrote_if_it_is_of_the_same_weights(cli, tmp_path, monkeypatch):
+    from fwcli.deploy.runtime import _current, export_dir
+
+    monkeypatch.chdir(tmp_path)
+    assert cli("export", "--method", "dagger", "--check", "0").code == 0
+    assert export_dir("dagger", None, False) == (tmp_path / "runs" / "export" / "dagger").resolve()
+    assert not (tmp_path / "runs" / "onnx").exists()  # nothing exported twice
+    manifest = tmp_path / "runs" / "export" / "dagger" / "export.json"
+    source = json.loads(manifest.read_text())["source"]
+    mine = (source["policy"]["weights_sha256"], source["encoder_weights_sha256"])
+    assert _current(manifest, (2,), *mine) and not _current(manifest, (2,), "0" * 64, mine[1])
+    assert not _current(manifest, (2,), mine[0], "0" * 64)  # another encoder under the same actor
+
+
 def test_runtime_onnx_flies_the_same_episodes_as_torch(cli, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # the graphs are exported into ./runs/onnx
     for runtime in ("torch", "onnx"):

@@ -40,7 +40,9 @@ def export(
     from fwcli.methods.registry import default_method
 
     method = method or default_method()
-    folder = out or Path("runs/export") / method
+    from fwcli.deploy.runtime import USER_EXPORT_ROOT
+
+    folder = out or USER_EXPORT_ROOT / method
     weights_stem = None if weights is None else weights.with_suffix("")
     with err_console.status(f"exporting {method}") as status:
         manifest = run_export(method, folder, int8, weights_stem, on_step=status.update, stages=stages)

@@ -18,6 +18,8 @@ from fwcli.methods.base import LearnedMethod
 
 RUNTIMES = ("torch", "onnx", "onnx-int8")
 EXPORT_ROOT = Path("runs/onnx")
+USER_EXPORT_ROOT = Path("runs/export")
+"""Where ``fwcli export`` writes by default (``runs/export/METHOD``)."""
 
 
 class OnnxPolicy(LearnedMethod):
@@ -82,19 +84,30 @@ def export_dir(name: str, weights: str | None, int8: bool, on_step=lambda _: Non
     # Keyed by both weights: one actor over another encoder is another graph.
     folder = EXPORT_ROOT / f"{name}-{provenance['weights_sha256'][:8]}-{encoder_manifest['weights_sha256'][:8]}"
     need = "policy-int8.onnx" if int8 else "policy.onnx"
-    if not (folder / need).is_file() or not _current(folder / "export.json", int8_stages(name, stem)):
+    stages = int8_stages(name, stem)
+    # What `fwcli export` wrote to its default folder flies as it is, if it is of these weights.
+    exported = USER_EXPORT_ROOT / name
+    if (exported / need).is_file() and _current(exported / "export.json", stages, provenance["weights_sha256"],
+                                                encoder_manifest["weights_sha256"]):
+        return exported.resolve()
+    if not (folder / need).is_file() or not _current(folder / "export.json", stages):
         export(name, folder, int8=int8 or (folder / "policy-int8.onnx").is_file(), weights=stem, on_step=on_step)
     return folder.resolve()
 
 
-def _current(manifest: Path, stages: tuple[int, ...]) -> bool:
-    """Whether the cached export is of this version, and its int8 graph (if any) of ``stages``."""
+def _current(manifest: Path, stages: tuple[int, ...], weights_sha256: str | None = None,
+             encoder_sha256: str | None = None) -> bool:
+    """Whether the export is of this version, its int8 graph (if any) of ``stages``, and (when
+    given) of these policy and encoder weights."""
     from fwcli.deploy.export import EXPORT_VERSION
 
     if not manifest.is_file():
         return False
     m = json.loads(manifest.read_text())
-    return m.get("export_version") == EXPORT_VERSION and (m["int8"] is None or tuple(m["int8"]["stages"]) == stages)
+    source = m.get("source", {})
+    return (m.get("export_version") == EXPORT_VERSION and (m["int8"] is None or tuple(m["int8"]["stages"]) == stages)
+            and weights_sha256 in (None, source.get("policy", {}).get("weights_sha256"))
+            and encoder_sha256 in (None, source.get("encoder_weights_sha256")))
 
 
 def onnx_method(name: str, weights: str | None, int8: bool) -> OnnxPolicy:
