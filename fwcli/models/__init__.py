@@ -1,4 +1,4 @@
-"""The shipped weights (encoders, decoder, monocular depth, policies), each with its manifest, and
+"""The shipped weights (encoders, monocular depth, policies), each with its manifest, and
 where else policies are found.
 
 The package ships what the default, Table II's methods and the mono pipeline need. A policy is

@@ -40,6 +40,19 @@ def decoder_stem(encoder: Path) -> Path:
     return encoder.with_name(name.replace("encoder", "decoder", 1) if "encoder" in name else name + "-decoder")
 
 
+def find_decoder(encoder: Path) -> Path | None:
+    """The decoder of ``encoder`` beside it, else in the zoo's models (the shipped encoder's: it only
+    draws reconstructions, so the wheel leaves it out), else None."""
+    from fwcli.models import zoo_dir
+
+    stem = decoder_stem(encoder)
+    zoo = zoo_dir()
+    for candidate in (stem, *([zoo / "models" / stem.name] if zoo else [])):
+        if beside(candidate, ".json").is_file():
+            return candidate
+    return None
+
+
 class LatentEncoder:
     """(H, W) depth in metres -> (K,) float32 latent, the env's 256-d state."""
 
@@ -113,7 +126,10 @@ def preview(scene_ref: str, path: str | None) -> tuple[tuple[np.ndarray, ...], s
         est = load_mono()(torch.from_numpy(rgb).permute(2, 0, 1)[None].float())[0, 0].numpy()
         ae = AutoEncoder(EncoderConfig.from_dict({**read_manifest(ENCODER_STEM)["config"], "bands": 0}))
         load_weights(ae.encoder, ENCODER_STEM)
-        load_weights(ae.decoder, decoder_stem(ENCODER_STEM))
-        recon = ae.eval()(torch.from_numpy(depth)[None, None])[0, 0].numpy()
+        decoder = find_decoder(ENCODER_STEM)
+        recon = None
+        if decoder is not None:
+            load_weights(ae.decoder, decoder)
+            recon = ae.eval()(torch.from_numpy(depth)[None, None])[0, 0].numpy()
     errors = depth_errors(est, depth)
     return (rgb, depth, est, recon), f"{scene.name} / {p.name}: mono AbsRel {errors['abs_rel']:.3f}", errors

@@ -31,8 +31,12 @@ def plot_perception(rgb, depth, estimate, reconstruction, out_png: Path, title: 
     axes[0].set_title("rendered RGB")
     names = ("true depth (ray cast)", "monocular estimate", "autoencoder reconstruction")
     for ax, img, name in zip(axes[1:], (depth, estimate, reconstruction), names, strict=True):
-        im = ax.imshow(img, cmap="viridis_r", vmin=0, vmax=max_range_m)
         ax.set_title(name)
+        if img is None:  # the decoder is in the zoo, not in the wheel
+            ax.text(0.5, 0.5, "decoder not installed:\nit is in the repository's zoo/", ha="center", va="center",
+                    transform=ax.transAxes)
+            continue
+        im = ax.imshow(img, cmap="viridis_r", vmin=0, vmax=max_range_m)
     fig.colorbar(im, ax=axes[1:], label="depth (m)", shrink=0.85)
     for ax in axes:
         ax.set_xticks([])
