@@ -89,7 +89,8 @@ def build_switch(calm_ref: str, windy_ref: str, out: Path, above_mps: float, bel
     manifest = {
         **provenance(), **{k: windy[k] for k in ("method", "encoder", "air") if k in windy},
         "config": {"switch": dataclasses.asdict(switch), **{role: m["config"] for role, m in manifests.items()}},
-        "seed": {role: m.get("seed") for role, m in manifests.items()},
+        "seed": [s for m in manifests.values() for s in (m["seed"] if isinstance(m.get("seed"), list)
+                                                         else [m.get("seed")])],
         "members": [{"role": role, "ref": refs[role], "weights": str(beside(stems[role], ".pt").resolve()),
                      "weights_sha256": m["weights_sha256"], **{k: m[k] for k in (*MEMBER_KEYS, "members") if k in m}}
                     for role, m in manifests.items()],

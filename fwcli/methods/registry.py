@@ -248,7 +248,11 @@ def _recipe_help(name: str, mtime_ns: int | None) -> str:
     base, manifest = name.split("-")[0], policy_manifest(name) or {}
     if base not in _TABLE:
         return "a shipped policy"
+    switch = manifest.get("config", {}).get("switch")
     members = manifest.get("members")
+    if switch:
+        calm, windy = (m.get("ref", "?") for m in members)
+        return f"a wind switch: {calm} in calm air, {windy} once the wind estimate passes {switch['above_mps']:g} m/s"
     if members:
         recipes = Counter(recipe_flags(m.get("command", "")) or "defaults" for m in members)
         parts = [f"{n} x {r}" if n > 1 else r for r, n in recipes.items()]
