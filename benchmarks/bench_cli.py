@@ -74,7 +74,9 @@ def main() -> None:
     for args in (["--help"], ["methods"], ["scene", "list"]):
         t = wall([*fwcli, *args], a.repeats)
         print(f"| fwcli {' '.join(args)} | {t:.3f} | {t / python:.1f}x |")
-    for method in ("dagger-aim6", "mpp"):
+    from fwcli.methods.registry import default_method
+
+    for method in (default_method(), "mpp"):
         args = ["evaluate", "--scene", "city", "--method", method, "--episodes", "1", "--workers", "1"]
         t = first_episode(args, a.repeats)
         print(f"| fwcli {' '.join(args)}: to the first episode | {t:.3f} | {t / python:.1f}x |")
