@@ -373,11 +373,12 @@ def test_the_list_counts_triangles_from_the_glb_header_as_the_loaded_mesh_has_th
 
 def test_the_command_line_starts_without_the_simulation_stack():
     """``fwcli --help``, ``methods`` and ``scene list`` answer at once: none of them imports
-    trimesh, FCL, torch, Gymnasium, matplotlib or pandas (benchmarks/bench_cli.py times them)."""
+    numpy, JSBSim, trimesh, FCL, torch, Gymnasium, matplotlib or pandas (benchmarks/bench_cli.py
+    times them)."""
     import subprocess
     import sys
 
-    heavy = ("trimesh", "fcl", "torch", "gymnasium", "matplotlib", "pandas")
+    heavy = ("numpy", "jsbsim", "trimesh", "fcl", "torch", "gymnasium", "matplotlib", "pandas")
     for args in (["--help"], ["methods"], ["scene", "list"]):
         code = (f"import sys; from fwcli.cli import run; rc = run({args!r}); "
                 f"print([m for m in {heavy!r} if m in sys.modules])")

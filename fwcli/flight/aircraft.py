@@ -13,8 +13,6 @@ import os
 from dataclasses import dataclass
 from importlib import resources
 
-import jsbsim
-
 from fwcli.config import AIRSPEED_RANGE_MPS
 from fwcli.errors import SimError
 from fwcli.flight.autopilot import Autopilot, AutopilotGains, psi_to_heading
@@ -189,6 +187,8 @@ class X8:
         self.rates = rates
         # JSBSim prints a banner on stdout unless JSBSIM_DEBUG says otherwise; stdout is ours.
         os.environ.setdefault("JSBSIM_DEBUG", "0")
+        import jsbsim  # here: scenes and missions read GeoReference without JSBSim (and numpy)
+
         self._fdm = fdm = jsbsim.FGFDMExec(root_dir=aircraft_root())
         fdm.set_debug_level(0)
         if not fdm.load_model("x8"):

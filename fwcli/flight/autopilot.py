@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
-import jsbsim
+if TYPE_CHECKING:  # JSBSim (and numpy with it) loads with the aircraft, not with a mission's reading
+    import jsbsim
 
 
 @dataclass(frozen=True)

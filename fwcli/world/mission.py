@@ -10,14 +10,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from fwcli.config import AIRSPEED_RANGE_MPS, Table, read_toml
 from fwcli.errors import UserError
 from fwcli.flight.wind import TURBULENCE, Wind
 from fwcli.world.scene import Scene, load_scene, shipped_mission_dir, shipped_scene_dir
 
 if TYPE_CHECKING:  # built only by the geometry check: a mission is read without loading FCL or Embree
+    import numpy as np
+
     from fwcli.world.collision import CollisionWorld
     from fwcli.world.raycast import RayCaster
 
@@ -40,6 +40,8 @@ class MissionPath:
 
     @property
     def expected_array(self) -> np.ndarray:
+        import numpy as np  # here: fwcli scene list reads missions without numpy
+
         return np.asarray(self.expected, dtype=np.float64)
 
 
@@ -196,6 +198,8 @@ def check_geometry(mission: Mission, scene: Scene, world: CollisionWorld | None 
                    caster: RayCaster | None = None) -> None:
     """Refuse starts and targets outside the scene or inside/against an obstacle. ``world``
     and ``caster``: the scene's collision and ray-cast set-ups, when they are built already."""
+    import numpy as np
+
     from fwcli.world.collision import CollisionWorld
     from fwcli.world.raycast import RayCaster
 

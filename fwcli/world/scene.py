@@ -15,8 +15,6 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from fwcli.config import Table, read_toml
 from fwcli.errors import UserError
 from fwcli.flight.aircraft import GeoReference
@@ -71,6 +69,8 @@ class Scene:
 
 def geometry_sha256(mesh: trimesh.Trimesh) -> str:
     """Hash of the geometry as a GLB stores it (float32 vertices, int32 faces)."""
+    import numpy as np  # here and in load_mesh: fwcli scene list reads a scene's TOML without numpy
+
     h = hashlib.sha256()
     h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float32).tobytes())
     h.update(np.ascontiguousarray(mesh.faces, dtype=np.int32).tobytes())
@@ -85,6 +85,7 @@ def load_mesh(path: Path, units: str = "m") -> trimesh.Trimesh:
         raise UserError(f"{path}: unsupported mesh format '{path.suffix}' (use {', '.join(MESH_SUFFIXES)})")
     if units not in UNITS_TO_M:
         raise UserError(f"{path}: unknown units '{units}' (use one of {', '.join(UNITS_TO_M)})")
+    import numpy as np
     import trimesh
 
     try:
