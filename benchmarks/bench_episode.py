@@ -34,15 +34,15 @@ EPISODES = 6
 class Counting(Simulation):
     """A Simulation that counts what it asks of JSBSim, Embree and FCL."""
 
-    def reset(self, spec):
+    def reset(self, spec, render_depth=True):
         self.counts = {"steps": 0, "frames": 0, "checks": 0, "clearances": 0}
-        obs = super().reset(spec)
+        obs = super().reset(spec, render_depth)
         self.counts["clearances"] += 1
         return obs
 
-    def observe(self):
-        self.counts["frames"] += 1
-        return super().observe()
+    def observe(self, render_depth=True):
+        self.counts["frames"] += render_depth
+        return super().observe(render_depth)
 
     def advance(self, duration_s, command):
         before = self.aircraft.steps
