@@ -4,7 +4,7 @@ from ``fwcli evaluate`` to its first episode, and the run report of 100 episodes
 Each command runs in a fresh interpreter, as a user starts it; the raw counterpart is a bare
 ``python -c pass`` timed in the same run (what no Python tool can beat). Medians of --repeats.
 
-    python benchmarks/bench_cli.py [--repeats 5]
+    python benchmarks/bench_cli.py [--repeats 5] [--start-only]
 """
 
 from __future__ import annotations
@@ -65,6 +65,7 @@ def first_episode(args: list[str], repeats: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--start-only", action="store_true", help="the three quick commands alone")
     a = ap.parse_args()
     python = wall([sys.executable, "-c", "pass"], a.repeats)
     fwcli = [sys.executable, "-m", "fwcli"]
@@ -74,6 +75,8 @@ def main() -> None:
     for args in (["--help"], ["methods"], ["scene", "list"]):
         t = wall([*fwcli, *args], a.repeats)
         print(f"| fwcli {' '.join(args)} | {t:.3f} | {t / python:.1f}x |")
+    if a.start_only:
+        return
     from fwcli.methods.registry import default_method
 
     for method in (default_method(), "mpp"):

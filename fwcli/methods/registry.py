@@ -65,12 +65,22 @@ def shipped_variants() -> list[str]:
     return sorted(n for n in policy_names() if n not in _TABLE)
 
 
+_VARIANTS: dict[tuple, list[MethodEntry]] = {}
+
+
 def entries() -> list[MethodEntry]:
     """Every method, registered ones first (in registration order), then the shipped variants,
     then the installed packages' plug-ins (entry points ``fwcli.methods``)."""
     from fwcli.methods import plugins
+    from fwcli.models import policy_dirs
 
-    variants = [MethodEntry(n, _learned(n), _variant_help(n), "learned") for n in shipped_variants()]
+    # The CLI's help asks for the table dozens of times; the variants change only when a policy
+    # directory does (a file added or removed changes its mtime).
+    key = tuple((str(d), d.stat().st_mtime_ns) for _, d in policy_dirs())
+    if key not in _VARIANTS:
+        _VARIANTS.clear()
+        _VARIANTS[key] = [MethodEntry(n, _learned(n), _variant_help(n), "learned") for n in shipped_variants()]
+    variants = _VARIANTS[key]
     taken = {*_TABLE, *(v.name for v in variants)}  # a plug-in cannot take a built-in's name
     installed = [_plugin_entry(n, ref) for n, ref in plugins.entry_point_methods().items() if n not in taken]
     return [*_TABLE.values(), *variants, *installed]
