@@ -81,6 +81,9 @@ def test_a_switch_of_shipped_policies_flies_as_its_calm_member_in_calm_air(cli, 
     assert runs["switch"].switch_windy_share.tolist() == [0.0]
     same = [c for c in runs["calm"].columns if not c.startswith("time_")]
     pd.testing.assert_frame_equal(runs["switch"][same], runs["calm"][same])
+    # One ONNX graph cannot hold it: export says so in one line.
+    r = cli("export", "--method", "dagger", "--weights", str(tmp_path / "sw.pt"), "--out", str(tmp_path / "x"))
+    assert r.code == 2 and "wind switch" in r.err and len(r.err.strip().splitlines()) == 1, r.err
     # The wind student must read the wind: a calm-air policy in its place is refused in one line.
     r = cli("ensemble", "dagger-aim6", "dagger-aim6", "--wind-switch", "3", "--out", str(tmp_path / "bad"))
     assert r.code == 2 and "--wind-state" in r.err and len(r.err.strip().splitlines()) == 1

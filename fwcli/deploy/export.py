@@ -63,6 +63,9 @@ def policy_parts(name: str, weights: Path | None = None):
     from fwcli.perception.weights import read_manifest
 
     method = make_method(name, options={} if weights is None else {"weights": str(weights)})
+    if hasattr(method, "calm") and hasattr(method, "windy"):  # a wind switch: two graphs, not one (yet)
+        raise UserError(f"--method {name}: a wind switch is two policies and exports as each of them "
+                        "(--method with its calm policy, then its wind student; fwcli methods names them)")
     if not isinstance(method, PolicyMethod):
         raise UserError(f"--method {name}: only our actor-critic policies (ipo, ppo, dagger and their variants) "
                         "export; this one is not")
