@@ -84,6 +84,11 @@ def stall_config(world, tmp_path, **options) -> RunConfig:
                      method_options=options)
 
 
+# Out of the default run since 2026-12-24: on two xdist workers of the full suite its worker has
+# twice been ended by a KeyboardInterrupt that no code of ours raises (Ray's core worker
+# interrupts its driver's main thread), never alone nor in a single process; the cause is open.
+# Ray still flies episodes in the default run: the killed-worker test below, and dagger's training.
+@pytest.mark.slow
 def test_ray_flies_the_episodes_of_the_local_pool_through_the_cli(cli, world, tmp_path):
     scene, mission = world
     local = run_evaluation(RunConfig(scene=str(scene), mission=str(mission), method="mpp", episodes=2, seed=3),
