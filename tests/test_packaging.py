@@ -10,7 +10,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-WHEEL_MAX_BYTES = 21_000_000
+WHEEL_MAX_BYTES = 19_000_000
 """What the wheel may weigh: its code, the shipped scenes and the weights the default, Table II's
 methods and the mono pipeline read (docs/methods.md, where trained policies live)."""
 
