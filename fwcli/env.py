@@ -10,7 +10,7 @@ the distance in metres; DESIGN.md explains why): r = r_target + r_collision + r_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import gymnasium as gym
@@ -97,6 +97,8 @@ class FixedWingAvoidEnv(gym.Env):
     wind : with an encoder, append ``fwcli.mdp.wind_features`` (the wind estimate, course frame)
     course_view : with an encoder, encode the depth frame re-projected onto the ground course
         (``fwcli.perception.course_view``), as a policy that flies so reads it
+    geofence : with an encoder, draw the mission's bounds into the depth frame as walls first
+        (``fwcli.perception.geofence``), as a policy that flies so reads it
     labels : put the privileged expert's action for every observation in ``info["expert_action"]``
         (DAgger's labels; -1 after the episode's end) and its per-action costs in
         ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end), with how far each
@@ -127,11 +129,12 @@ class FixedWingAvoidEnv(gym.Env):
         geometry: bool = False,
         wind: bool = False,
         course_view: bool = False,
+        geofence: bool = False,
     ):
         super().__init__()
-        if (memory or geometry or wind or course_view) and encoder is None:
-            raise ValueError("memory, geometry, wind features and the course view are the encoder's state: "
-                             "pass an encoder")
+        if (memory or geometry or wind or course_view or geofence) and encoder is None:
+            raise ValueError("memory, geometry, wind features, the course view and the geofence are the "
+                             "encoder's state: pass an encoder")
         the_scene = scene if isinstance(scene, Scene) else load_scene(scene)
         if isinstance(mission, Mission):
             the_mission = mission
@@ -159,6 +162,11 @@ class FixedWingAvoidEnv(gym.Env):
             from fwcli.perception.course_view import CourseView
 
             self._course_view = CourseView(camera)
+        self._geofence = None
+        if geofence:
+            from fwcli.perception.geofence import Geofence
+
+            self._geofence = Geofence(camera)
         self._previous: int | None = None
         self._expert = None
         if labels:
@@ -175,6 +183,8 @@ class FixedWingAvoidEnv(gym.Env):
             # Pixels without an estimate (NaN, from the noisy source) read 0.
             return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target_features(obs)}
         extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
+        if self._geofence is not None:
+            obs = replace(obs, depth=self._geofence.of(obs))
         depth = obs.depth if self._course_view is None else self._course_view.of(obs)
         return policy_state(self.encoder(depth), obs, extra)
 
@@ -263,12 +273,12 @@ class MultiWorldEnv(FixedWingAvoidEnv):
 
     def __init__(self, worlds, reward: RewardConfig = RewardConfig(), camera: CameraConfig = CameraConfig(),
                  encoder=None, depth_source: str = "oracle", memory: bool = False, labels: bool = False,
-                 geometry: bool = False, wind: bool = False, course_view: bool = False):
+                 geometry: bool = False, wind: bool = False, course_view: bool = False, geofence: bool = False):
         if not worlds:
             raise ValueError("MultiWorldEnv needs at least one (scene, mission)")
         scene, mission = worlds[0]
         super().__init__(scene, mission, reward, camera, encoder, depth_source, memory, labels, geometry, wind,
-                         course_view)
+                         course_view, geofence)
         self._sims = [self.sim] + [Simulation(s, m, camera, depth_source=depth_source) for s, m in worlds[1:]]
         self._missions = [mission] + [m for _, m in worlds[1:]]
 

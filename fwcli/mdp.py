@@ -74,6 +74,9 @@ class Observation:
     goal_radius_m: float
     ground_speed_mps: float | None = None
     """Speed over the ground (GPS); None: an observation made without it, taken as the airspeed."""
+    bounds_xy: tuple[float, float, float, float] | None = None
+    """The mission's area (x_lo, y_lo, x_hi, y_hi), the autopilot's geofence: leaving it ends the
+    episode; None: not known."""
 
     @property
     def distance_m(self) -> float:

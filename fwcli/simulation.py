@@ -96,6 +96,8 @@ class Simulation:
         self.gains = gains
         self.camera = DepthCamera(scene.mesh, camera)
         self.collision = CollisionWorld(scene.mesh)
+        lo, hi = scene.bounds_min, scene.bounds_max
+        self._bounds_xy = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
         self.depth_source = make_depth_source(depth_source) if noise is None else NoisyDepth(noise)
         """Turns the ray-cast depth into the estimate a method sees (None: the oracle); a
         ``NoiseConfig`` as ``noise`` makes it the error model with those parameters."""
@@ -150,6 +152,7 @@ class Simulation:
             heading_rad=s.heading_rad, bank_rad=s.roll_rad,
             pitch_rad=s.pitch_rad, airspeed_mps=s.airspeed_mps, target_xy=self.spec.target_xy,
             goal_radius_m=self.mission.goal_radius_m, ground_speed_mps=math.hypot(s.v_east_mps, s.v_north_mps),
+            bounds_xy=self._bounds_xy,
         )
 
     def _rgb(self, pose) -> np.ndarray:

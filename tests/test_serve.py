@@ -128,10 +128,11 @@ def test_an_answer_says_how_long_the_server_took_to_decide(running):
 
 def test_a_geometry_policy_flies_the_same_episodes_in_process_on_onnx_and_through_a_server(
         cli, tmp_path, running, monkeypatch):
-    """A student with the memory and geometry options (``fwcli train --method dagger --memory
-    --geometry``): onnxruntime and the policy server build its 13 extra features as the torch
-    policy does, so the same episodes come out (an untrained network: any mix-up of the features
-    changes its actions)."""
+    """A student with the memory and geometry options and the geofence in its frame (``fwcli
+    train --method dagger --memory --geometry --geofence``): onnxruntime and the policy server's
+    client build its 13 extra features and its frame as the torch policy does, so the same
+    episodes come out (an untrained network: any mix-up of the features or the frame changes its
+    actions; without the fence it flies other ones)."""
     import json
 
     import torch
@@ -142,12 +143,13 @@ def test_a_geometry_policy_flies_the_same_episodes_in_process_on_onnx_and_throug
 
     monkeypatch.chdir(tmp_path)  # the graphs are exported into ./runs/onnx
     manifest = json.loads((find_policy("dagger").with_name("dagger.json")).read_text())
-    config = {**manifest["config"], "state_dim": 256 + 2 + 9 + 4, "memory": True, "geometry": True}
+    config = {**manifest["config"], "state_dim": 256 + 2 + 9 + 4, "memory": True, "geometry": True, "geofence": True}
     torch.manual_seed(0)
     model = ActorCritic(config["state_dim"], 8, config["hidden"], bool(config.get("normalize", False)))
     save_weights(model, tmp_path / "geo", {**manifest, "config": config})
     server = server_for("dagger", weights=str(tmp_path / "geo"))
     assert server.n_features == 15 and server.state_options == {"memory": True, "geometry": True}
+    assert server.views == ("geofence",)
     endpoint = running(server)
     flights = {"torch": ("--method", "dagger", "--weights", str(tmp_path / "geo")),
                "onnx": ("--method", "dagger", "--weights", str(tmp_path / "geo"), "--runtime", "onnx"),
@@ -159,3 +161,26 @@ def test_a_geometry_policy_flies_the_same_episodes_in_process_on_onnx_and_throug
     keep = [c for c in a.columns if not c.startswith("time_")]
     for b in others:
         pd.testing.assert_frame_equal(a[keep], b[keep])
+
+
+def test_the_client_draws_the_views_the_server_names_into_the_frame_it_sends(running):
+    """A server says which views its policy reads (here the geofence); the client, which has the
+    observation, sends the frame with the walls drawn in: 120 m ahead, the east wall."""
+    from types import SimpleNamespace
+
+    from fwcli.mdp import EpisodeSpec, Observation
+    from fwcli.methods.remote import RemotePolicy
+
+    frames = []
+
+    def decide(depth, features):
+        frames.append(depth)
+        return np.zeros((1, 8), dtype=np.float32)
+
+    client = RemotePolicy(running(PolicyServer("fenced", decide, 2, views=("geofence",))))
+    client.reset(SimpleNamespace(waypoint_distance_m=60.0), EpisodeSpec(0, "p", (0.0, 0.0), 0.0, (500.0, 0.0)))
+    obs = Observation(depth=np.full((224, 224), 200.0, dtype=np.float32), t_s=0.0, position=(0.0, 0.0, 50.0),
+                      course_rad=0.0, heading_rad=0.0, bank_rad=0.0, pitch_rad=0.0, airspeed_mps=30.0,
+                      target_xy=(500.0, 0.0), goal_radius_m=30.0, bounds_xy=(-1000.0, -1000.0, 120.0, 1000.0))
+    client.act(obs)
+    assert np.allclose(frames[0], 120.0, atol=1e-3)

@@ -29,6 +29,7 @@ def train(
     geometry: Annotated[bool, typer.Option(help="dagger: add the target in turn radii (x, y ahead and to the left, and its distance from either minimum-radius turn circle) to the state.")] = False,
     wind_state: Annotated[bool, typer.Option(help="dagger: add the wind estimate (ground velocity less air velocity, in the course frame, as an autopilot's estimator gives it) to the state.")] = False,
     course_view: Annotated[bool, typer.Option(help="dagger: the student reads the depth frame re-projected onto the ground course, as a camera along the track would see it (in a crosswind the nose, and the camera, point upwind of the track).")] = False,
+    geofence: Annotated[bool, typer.Option(help="dagger: the student reads the depth frame with the mission's bounds drawn in as walls, where nearer than what the camera sees (leaving them ends an episode; an autopilot knows them as its geofence).")] = False,
     label_temperature: Annotated[float | None, typer.Option(help="dagger: T in metres of the soft targets, exp(-(cost - best) / T) over the expert's per-action costs (default 1); 0: the expert's action alone.", min=0.0)] = None,
     label_aim: Annotated[float | None, typer.Option(help="dagger: metres added to an action's cost in the labels per radian the course is off the target after it (e.g. 10): over open ground, where the expert's costs tie, the labels then aim at the target; default: none.", min=0.0)] = None,
     label_aim_cap: Annotated[float | None, typer.Option(help="With --label-aim: the most the aim adds to a cost, metres (it saturates smoothly, so every large error costs about the cap); default: no cap.", min=0.01)] = None,
@@ -121,10 +122,10 @@ def train(
         raise UserError("--entropy applies to --method ipo or ppo only")
     if (label_aim_cap is not None or label_aim_ties is not None) and not label_aim:
         raise UserError("--label-aim-cap and --label-aim-ties shape --label-aim; give --label-aim too")
-    if (memory or geometry or wind_state or course_view or label_temperature is not None
+    if (memory or geometry or wind_state or course_view or geofence or label_temperature is not None
             or label_aim is not None) and method != "dagger":
-        raise UserError("--memory, --geometry, --wind-state, --course-view, --label-temperature and --label-aim apply "
-                        "to --method dagger only")
+        raise UserError("--memory, --geometry, --wind-state, --course-view, --geofence, --label-temperature and "
+                        "--label-aim apply to --method dagger only")
     if teacher is not None:
         if method != "dagger":
             raise UserError("--teacher applies to --method dagger only")
@@ -143,6 +144,10 @@ def train(
             raise UserError(f"--course-view: the --teacher {teacher} reads the frame as seen; the student reads its "
                             "teacher's")
         course_view = bool(teacher_config.get("course_view"))
+        if geofence and not teacher_config.get("geofence"):
+            raise UserError(f"--geofence: the --teacher {teacher} reads the frame without it; the student reads its "
+                            "teacher's")
+        geofence = bool(teacher_config.get("geofence"))
     if (init is not None or imitation != "none") and method not in ("ipo", "ppo"):
         raise UserError("--init and --imitation apply to --method ipo or ppo only")
     where = Backend(backend, address)
@@ -172,7 +177,8 @@ def train(
         training_encoder(encoder, teacher_stem, option="--teacher")
     tag = run_tag(method, entropy, distance_only, memory, finetuned=init is not None, imitation=imitation,
                   hard_labels=label_temperature == 0, geometry=geometry, distilled=teacher is not None,
-                  aimed=bool(label_aim), int8=int8_consistency > 0, wind=wind_state, course_view=course_view)
+                  aimed=bool(label_aim), int8=int8_consistency > 0, wind=wind_state, course_view=course_view,
+                  geofence=geofence)
     ship_name = method_of(tag)  # the method's own name, or the variant's (e.g. ipo-distonly)
     run = out or Path("runs/train") / f"{tag}-s{seed}"
     claim_output_dir(run, "training run directory")
@@ -187,6 +193,7 @@ def train(
         **({"gust_mps": gust_mps} if gust_mps > 0 else {}), **({"latency_ms": latency_ms} if latency_ms > 0 else {}),
         **({"wind_draw": wind_draw} if wind_draw != "speed" else {}),
         **({"wind_state": True} if wind_state else {}), **({"course_view": True} if course_view else {}),
+        **({"geofence": True} if geofence else {}),
         "turbulence": turbulence, "altitudes": altitudes, "near_starts": near_starts,
         "near_kinds": None if near_kind_list is None else list(near_kind_list), "encoder": encoder,
         "without_kinds": list(held_out) or None, **({"depth_noise": True} if depth_noise else {}),
@@ -215,7 +222,7 @@ def train(
                              encoder_runtime, geometry, altitudes, teacher, near_starts, near_kind_list, label_aim,
                              label_aim_cap, label_aim_ties, rollouts=rollouts, without_kinds=held_out,
                              int8_consistency=int8_consistency, wind_state=wind_state, course_view=course_view,
-                             depth_noise=DrawnNoise() if depth_noise else None)
+                             depth_noise=DrawnNoise() if depth_noise else None, geofence=geofence)
     png = plot_reward_curves({tag: run / "log.csv"}, run / "reward_curve.png", f"{tag}: training")
     trained = read_manifest(final.with_suffix(""))
     out_console.print(f"trained {trained['episodes']} episodes ({trained['steps']} env steps; asked for {episodes}: "

@@ -105,7 +105,8 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
     from fwcli.provenance import provenance
 
     encoder, actor, policy, encoder_manifest, options = policy_parts(name, weights)
-    course_view = bool(read_manifest(Path(policy["weights"]).with_suffix(""))["config"].get("course_view"))
+    policy_config = read_manifest(Path(policy["weights"]).with_suffix(""))["config"]
+    course_view, geofence = bool(policy_config.get("course_view")), bool(policy_config.get("geofence"))
     stages = check_stages(stages or int8_stages(name, weights), encoder)
     encoder, actor = encoder.eval(), actor.eval()
     cfg = encoder.config
@@ -132,7 +133,9 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
         "inputs": {"depth": {"shape": ["batch", 1, h, w], "dtype": "float32",
                              "units": f"metres of z-depth; NaN: no estimate; beyond {cfg.max_range_m:g} m reads as it",
                              **({"course_view": "the frame re-projected onto the ground course "
-                                                "(fwcli.perception.course_view)"} if course_view else {})},
+                                                "(fwcli.perception.course_view)"} if course_view else {}),
+                             **({"geofence": "the mission's bounds drawn in as walls where nearer, before the course "
+                                             "view (fwcli.perception.geofence)"} if geofence else {})},
                    "features": {"shape": ["batch", n_features], "dtype": "float32",
                                 "order": feature_names(**options), "state_options": options},
                    "state (actor.onnx)": {"shape": ["batch", encoder.latent_dim + n_features], "dtype": "float32",

@@ -122,5 +122,9 @@ def onnx_method(name: str, weights: str | None, int8: bool) -> OnnxPolicy:
         from fwcli.perception.course_view import CourseView
 
         method.course_view = CourseView()
+    if manifest["inputs"]["depth"].get("geofence"):
+        from fwcli.perception.geofence import Geofence
+
+        method.geofence = Geofence()
     method.provenance = {**manifest["source"]["policy"], "onnx": str(graph), "runtime": "onnx-int8" if int8 else "onnx"}
     return method

@@ -30,10 +30,13 @@ class PolicyServer:
     """Answers decisions for one policy: ``decide(depth (1,1,H,W), features (1,E)) -> logits``."""
 
     def __init__(self, name: str, decide: Callable[[np.ndarray, np.ndarray], np.ndarray], n_features: int,
-                 state_options: dict | None = None):
+                 state_options: dict | None = None, views: tuple[str, ...] = ()):
         self.name, self.decide, self.n_features = name, decide, n_features
         self.state_options = state_options or {"memory": n_features > 2, "geometry": False}
         """Which features the policy's state has beyond the target's (the client builds them)."""
+        self.views = views
+        """What the client does to the frame first (``course_view``, ``geofence``: the policy's
+        ``LearnedMethod.view``), as the policy was trained."""
         self.served = 0
 
     def answer(self, raw: bytes) -> dict:
@@ -51,7 +54,7 @@ class PolicyServer:
             return {"v": VERSION, "error": f"protocol version {msg.get('v')!r}; this server speaks {VERSION}"}
         if msg.get("hello"):
             return {"v": VERSION, "name": self.name, "features": self.n_features, "shape": list(FRAME_SHAPE),
-                    "state_options": self.state_options}
+                    "state_options": self.state_options, "views": list(self.views)}
         try:
             depth, features = self._parse(msg)
         except ValueError as exc:
@@ -107,8 +110,11 @@ def server_for(name: str, runtime: str = "torch", weights: str | None = None) ->
 
     from fwcli.deploy.export import PolicyGraph, policy_parts
     from fwcli.mdp import extra_dim
+    from fwcli.perception.weights import read_manifest
 
-    encoder, actor, _, _, options = policy_parts(name, None if weights is None else Path(weights))
+    encoder, actor, policy, _, options = policy_parts(name, None if weights is None else Path(weights))
+    cfg = read_manifest(Path(policy["weights"]).with_suffix(""))["config"]
+    views = tuple(k for k in ("course_view", "geofence") if cfg.get(k))
     n_features = 2 + extra_dim(**options)
     if runtime == "torch":
         import torch
@@ -128,4 +134,4 @@ def server_for(name: str, runtime: str = "torch", weights: str | None = None) ->
 
         def decide(depth, features):
             return s.run(None, {"depth": depth, "features": features})[0]
-    return PolicyServer(name, decide, n_features, options)
+    return PolicyServer(name, decide, n_features, options, views)

@@ -64,6 +64,9 @@ class DaggerConfig:
     course_view: bool = False
     """The student reads the depth frame re-projected onto the ground course (its envs' view;
     recorded so that it flies so)."""
+    geofence: bool = False
+    """The student reads the depth frame with the mission's bounds drawn in as walls (its envs'
+    view; recorded so that it flies so)."""
     epochs: int = 4
     """Passes over the aggregated labels after each iteration."""
     lr: float = 1e-3
@@ -347,7 +350,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     policy_config = {"state_dim": state_dim, "n_actions": n_actions, "hidden": model.hidden,
                      "memory": config.memory, "geometry": config.geometry, "normalize": config.normalize,
                      **({"wind": True} if config.wind else {}),
-                     **({"course_view": True} if config.course_view else {})}
+                     **({"course_view": True} if config.course_view else {}),
+                     **({"geofence": True} if config.geofence else {})}
     opt = torch.optim.AdamW(model.pi.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     generator = torch.Generator().manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)

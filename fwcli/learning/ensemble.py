@@ -18,7 +18,7 @@ from fwcli.learning.train import policy_stem
 from fwcli.methods.ipo import ActorCritic, Ensemble
 from fwcli.perception.weights import beside, load_weights, read_manifest, save_weights
 
-SAME = ("state_dim", "n_actions", "hidden", "memory", "geometry", "normalize", "wind", "course_view")
+SAME = ("state_dim", "n_actions", "hidden", "memory", "geometry", "normalize", "wind", "course_view", "geofence")
 """What every member's network and state must share."""
 MEMBER_KEYS = ("command", "seed", "git_revision", "episodes", "steps", "selected_checkpoint", "selected_at_episodes")
 

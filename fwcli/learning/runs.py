@@ -25,15 +25,17 @@ LATE_EPISODES = 500
 def run_tag(method: str, entropy: float | None = None, distance_only: bool = False, memory: bool = False,
             finetuned: bool = False, imitation: str = "none", hard_labels: bool = False,
             geometry: bool = False, distilled: bool = False, aimed: bool = False, int8: bool = False,
-            wind: bool = False, course_view: bool = False) -> str:
+            wind: bool = False, course_view: bool = False, geofence: bool = False) -> str:
     """'ipo', 'ppo-ent0.001', 'ipo-distonly', 'dagger-memory', 'ipo-ft-imexpert', ...: the run
     directory's name before '-sSEED' ('-ft': started from another policy; '-hard': dagger on
     the expert's actions alone, not soft targets; '-aim': on labels aimed at the target;
     '-distill': dagger taught by a trained policy; '-int8': with the int8 consistency term;
-    '-wind': with the wind estimate in its state; '-cv': reading the course view)."""
+    '-wind': with the wind estimate in its state; '-cv': reading the course view; '-gf': with the
+    geofence drawn in)."""
     return (method + ("-ft" if finetuned else "") + (f"-ent{entropy:g}" if entropy is not None else "")
             + ("-distonly" if distance_only else "") + ("-memory" if memory else "")
             + ("-geometry" if geometry else "") + ("-wind" if wind else "") + ("-cv" if course_view else "")
+            + ("-gf" if geofence else "")
             + ("-hard" if hard_labels else "")
             + ("-aim" if aimed else "")
             + ("-distill" if distilled else "") + ("-int8" if int8 else "")

@@ -27,7 +27,7 @@ class StreamEnv(FixedWingAvoidEnv):
                  memory: bool = False, labels: bool = False, air=None, geometry: bool = False,
                  altitudes: str = "uniform", near_starts: float = 0.0,
                  near_kinds: tuple[str, ...] | None = None, wind: bool = False, course_view: bool = False,
-                 depth_noise=None):
+                 depth_noise=None, geofence: bool = False):
         if episodes_per_world < 1:
             raise ValueError("episodes_per_world must be >= 1")
         if not 0.0 <= near_starts <= 1.0:
@@ -39,7 +39,7 @@ class StreamEnv(FixedWingAvoidEnv):
                                   air=air or CALM, altitudes=altitudes)
         self.world, sim = next(self.worlds)
         super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels,
-                         geometry, wind, course_view)
+                         geometry, wind, course_view, geofence)
         self.sim = sim  # the stream's, already set up (the one super() built is dropped)
         self.worlds.expert = self._expert  # checks the next worlds with the labeller's cached maps
         self.episodes_per_world = episodes_per_world

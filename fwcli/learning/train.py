@@ -42,7 +42,7 @@ def teacher_config(ref: str, stem: Path) -> dict:
     calm, windy = cfg["calm"], cfg["windy"]
     from fwcli.mdp import WIND_DIM
 
-    if (any(bool(calm.get(k)) != bool(windy.get(k)) for k in ("memory", "geometry", "course_view"))
+    if (any(bool(calm.get(k)) != bool(windy.get(k)) for k in ("memory", "geometry", "course_view", "geofence"))
             or calm.get("wind") or calm["state_dim"] != windy["state_dim"] - WIND_DIM):
         raise UserError(f"--teacher {ref}: a wind switch teaches one student only when its calm policy's state is "
                         "its wind student's without the wind estimate (the same memory, geometry and view)")
@@ -115,13 +115,15 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                  label_aim_m: float | None = None, label_aim_cap_m: float | None = None,
                  label_aim_ties_m: float | None = None, rollouts: str = "lockstep",
                  without_kinds: tuple[str, ...] = (), int8_consistency: float = 0.0,
-                 wind_state: bool = False, course_view: bool = False, depth_noise=None) -> Path:
+                 wind_state: bool = False, course_view: bool = False, depth_noise=None,
+                 geofence: bool = False) -> Path:
     """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
     training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
     returns the final policy's path. ``memory``: dagger's state with the bank and the previous
     action; ``geometry``: with the target in turn radii (``fwcli.mdp.geometry_features``);
     ``wind_state``: with the wind estimate (``fwcli.mdp.wind_features``); ``course_view``:
-    reading the frame re-projected onto the course (``fwcli.perception.course_view``). ``init``
+    reading the frame re-projected onto the course (``fwcli.perception.course_view``);
+    ``geofence``: with the mission's bounds drawn into it (``fwcli.perception.geofence``). ``init``
     (ipo, ppo): a shipped policy's name or a weights stem to start from, the critic trained alone
     for ``critic_warmup`` updates first; ``imitation``: IPO's soft imitation term ('buffer',
     'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``: dagger's soft targets
@@ -197,15 +199,16 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
             teacher_net, memory, geometry, manifest["teacher"] = load_teacher(teacher, teacher_stem)
             taught = teacher_config(teacher, teacher_stem)
             wind_state, course_view = bool(taught.get("wind", False)), bool(taught.get("course_view", False))
+            geofence = bool(taught.get("geofence", False))
             label_temperature_m = 0.0  # the teacher's choice, one-hot
         env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
                             encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
                             near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds,
                             int8_graph=int8_graph, wind=wind_state, course_view=course_view,
-                            depth_noise=depth_noise)
+                            depth_noise=depth_noise, geofence=geofence)
                    for i in range(n_envs)]
         config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry, wind=wind_state,
-                              course_view=course_view,
+                              course_view=course_view, geofence=geofence,
                               episodes_per_world=episodes_per_world, seed=seed, int8_consistency=int8_consistency)
         if label_temperature_m is not None:
             config = replace(config, label_temperature_m=label_temperature_m)
@@ -234,8 +237,8 @@ def train_method(method: str, episodes: int, seed: int, out: Path, entropy: floa
                      init=init_stem, backend=backend, rollouts=rollouts)
     if backend.is_ray:
         raise ValueError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines' train in local processes")
-    if wind_state or course_view:
-        raise ValueError("--wind-state and --course-view are dagger's options")
+    if wind_state or course_view or geofence:
+        raise ValueError("--wind-state, --course-view and --geofence are dagger's options")
     if (memory or geometry or label_temperature_m is not None or label_aim_m is not None
             or label_aim_cap_m is not None or label_aim_ties_m is not None or init is not None or imitation != "none"):
         raise ValueError("--memory, --geometry, --label-temperature and --label-aim are dagger's options; "

@@ -43,7 +43,8 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
              altitudes: str = "uniform", near_starts: float = 0.0,
              near_kinds: tuple[str, ...] | None = None,
              without_kinds: tuple[str, ...] = (), int8_graph: Path | None = None,
-             wind: bool = False, course_view: bool = False, depth_noise=None) -> Callable[[], gym.Env]:
+             wind: bool = False, course_view: bool = False, depth_noise=None,
+             geofence: bool = False) -> Callable[[], gym.Env]:
     """A thunk for training env process ``index``, the encoder at ``encoder`` (None: the shipped
     one) in it: a stream (its own stream of fresh worlds, from the run's seed; ``stream-hard``
     adds the hard tier's kinds; each world in air drawn within ``air``, a ``DrawnAir``, its height
@@ -51,7 +52,8 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
     worlds of ``near_kinds`` only if given; none of ``without_kinds``; each episode's depth error
     drawn within ``depth_noise``, a ``DrawnNoise``, if given) or the
     fixed nine worlds, or the three shipped scenes (``shipped``);
-    ``memory``, ``geometry``, ``wind``, ``course_view`` and ``labels`` as ``FixedWingAvoidEnv`` takes them;
+    ``memory``, ``geometry``, ``wind``, ``course_view``, ``geofence`` and ``labels`` as
+    ``FixedWingAvoidEnv`` takes them;
     ``encoder_graph``: that encoder exported to ONNX, run on onnxruntime instead of torch (the same
     latent, cheaper); ``int8_graph``: the encoder on its int8 path, run beside it for each frame
     (``fwcli.deploy.runtime.Int8TwinEncoder``: ``info["int8_latent"]``)."""
@@ -75,14 +77,15 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
             latent = Int8TwinEncoder(latent, int8_graph)
         if worlds == "shipped":
             return MultiWorldEnv(shipped_worlds(), reward=reward_config, encoder=latent, memory=memory, labels=labels,
-                                 geometry=geometry, wind=wind, course_view=course_view)
+                                 geometry=geometry, wind=wind, course_view=course_view, geofence=geofence)
         if worlds != "fixed":
             return StreamEnv(seed, index, episodes_per_world, stream_kinds(worlds, without_kinds), reward=reward_config,
                              encoder=latent, memory=memory, labels=labels, air=air, geometry=geometry,
                              altitudes=altitudes, near_starts=near_starts, near_kinds=near_kinds, wind=wind,
-                             course_view=course_view, depth_noise=depth_noise)
+                             course_view=course_view, depth_noise=depth_noise, geofence=geofence)
         return MultiWorldEnv(training_worlds(TRAIN_SEEDS), reward=reward_config, encoder=latent,
-                             memory=memory, labels=labels, geometry=geometry, wind=wind, course_view=course_view)
+                             memory=memory, labels=labels, geometry=geometry, wind=wind, course_view=course_view,
+                             geofence=geofence)
     return thunk
 
 

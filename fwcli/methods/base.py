@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -72,6 +73,9 @@ class LearnedMethod:
         self.course_view = None
         """A ``fwcli.perception.course_view.CourseView``: the frame re-projected onto the ground
         course before the encoder (what a calm-air policy saw, in a crosswind); None: as seen."""
+        self.geofence = None
+        """A ``fwcli.perception.geofence.Geofence``: the mission's bounds drawn into the frame as
+        walls (before the course view); None: the frame as the camera gives it."""
         self.provenance: dict = {}
         """Which weights fly (path, hash, the command and seed that trained them), for manifests."""
 
@@ -88,7 +92,10 @@ class LearnedMethod:
         return self._waypoint
 
     def view(self, obs: Observation) -> np.ndarray:
-        """The depth frame the policy reads: as seen, or re-projected onto the course."""
+        """The depth frame the policy reads: as seen, with the geofence drawn in, re-projected
+        onto the course, as the policy is set."""
+        if self.geofence is not None:
+            obs = replace(obs, depth=self.geofence.of(obs))
         if self.course_view is None:
             return obs.depth
         return self.course_view.of(obs)

@@ -71,6 +71,10 @@ def _policy_method(name: str, model: ActorCritic | Ensemble, cfg: dict, encoder)
         from fwcli.perception.course_view import CourseView
 
         method.course_view = CourseView()
+    if cfg.get("geofence"):  # trained to see the mission's bounds as walls
+        from fwcli.perception.geofence import Geofence
+
+        method.geofence = Geofence()
     return method
 
 

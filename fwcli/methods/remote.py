@@ -43,6 +43,16 @@ class RemotePolicy(LearnedMethod):
         options = hello.get("state_options", {"memory": hello["features"] > 2, "geometry": False})
         super().__init__(f"remote:{hello['name']}", encoder=None, **options)
         self.n_features = int(hello["features"])
+        # The frame as the policy reads it is made here, where the observation is (a server from
+        # before the views says none).
+        if "course_view" in hello.get("views", ()):
+            from fwcli.perception.course_view import CourseView
+
+            self.course_view = CourseView()
+        if "geofence" in hello.get("views", ()):
+            from fwcli.perception.geofence import Geofence
+
+            self.geofence = Geofence()
         self.provenance = {"endpoint": endpoint, "server_policy": hello["name"], "timeout_ms": timeout_ms}
         self.round_trips_ms: list[float] = []
 
@@ -65,7 +75,7 @@ class RemotePolicy(LearnedMethod):
     def act(self, obs: Observation) -> Command:
         features = state_features(obs, self._previous, self.memory, self.geometry, self.wind)
         t0 = time.perf_counter()
-        reply = self._ask({"v": VERSION, "depth": np.ascontiguousarray(obs.depth, dtype="<f4").tobytes(),
+        reply = self._ask({"v": VERSION, "depth": np.ascontiguousarray(self.view(obs), dtype="<f4").tobytes(),
                            "shape": list(obs.depth.shape), "features": [float(v) for v in features]})
         self.round_trips_ms.append(1e3 * (time.perf_counter() - t0))
         action = int(reply["action"])

@@ -56,6 +56,11 @@ class WindSwitch:
         self.calm, self.windy, self.config = calm, windy, config
         self.provenance: dict = {}
 
+    @property
+    def members(self) -> tuple[LearnedMethod, LearnedMethod]:
+        """The two policies, which a view option (``course_view``, ``geofence``) sets alike."""
+        return self.calm, self.windy
+
     def reset(self, mission: Mission, spec: EpisodeSpec) -> None:
         self.calm.reset(mission, spec)
         self.windy.reset(mission, spec)
