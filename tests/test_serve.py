@@ -184,3 +184,27 @@ def test_the_client_draws_the_views_the_server_names_into_the_frame_it_sends(run
                       target_xy=(500.0, 0.0), goal_radius_m=30.0, bounds_xy=(-1000.0, -1000.0, 120.0, 1000.0))
     client.act(obs)
     assert np.allclose(frames[0], 120.0, atol=1e-3)
+
+
+def test_a_wind_switch_is_served_as_its_two_policies_and_flies_its_episodes_through_the_server(
+        cli, tmp_path, running):
+    """The client runs the switch's rule where the wind estimate is; the server answers for the
+    policy each request names. In a 10 m/s wind the wind student takes over: the same episode
+    as in-process, handed over at the same decision."""
+    r = cli("ensemble", "dagger-aim6", "dagger-wind-ens3", "--wind-switch", "3", "--out", str(tmp_path / "sw"))
+    assert r.code == 0, r.err
+    server = server_for("dagger", weights=str(tmp_path / "sw.pt"))
+    assert set(server.members) == {"calm", "windy"} and server.members["windy"].state_options["wind"]
+    assert ask(endpoint := running(server), msgpack.packb({"v": VERSION, "features": [0.0]}))["error"].startswith(
+        "member None")
+    wind = ("--set", "wind.speed_mps=10", "--set", "wind.from_deg=0")
+    flights = {"local": ("--method", "dagger", "--weights", str(tmp_path / "sw.pt")),
+               "remote": ("--policy-endpoint", endpoint)}
+    for out, args in flights.items():
+        r = cli("evaluate", "--scene", "city", *args, *wind, "--episodes", "1", "--workers", "1",
+                "--out", str(tmp_path / out))
+        assert r.code == 0, r.err
+    local, remote = (pd.read_csv(tmp_path / out / "episodes.csv") for out in flights)
+    assert local.switch_windy_share[0] > 0.5
+    keep = [c for c in local.columns if not c.startswith("time_")]
+    pd.testing.assert_frame_equal(local[keep], remote[keep])

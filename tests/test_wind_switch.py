@@ -3,6 +3,7 @@ built from shipped policies flying exactly as its calm member in calm air."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import pandas as pd
@@ -68,7 +69,8 @@ def test_the_switch_hands_over_above_the_threshold_and_back_below_the_lower_one(
     assert switch.episode_stats()["switch_windy_share"] == pytest.approx(flown.count(6.0) / len(flown))
 
 
-def test_a_switch_of_shipped_policies_flies_as_its_calm_member_in_calm_air(cli, tmp_path):
+def test_a_switch_of_shipped_policies_flies_as_its_calm_member_in_calm_air(cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # --runtime onnx exports into ./runs/onnx
     r = cli("ensemble", "dagger-aim6", "dagger-wind-ens3", "--wind-switch", "3", "--out", str(tmp_path / "sw"))
     assert r.code == 0, r.err
     runs = {}
@@ -81,9 +83,20 @@ def test_a_switch_of_shipped_policies_flies_as_its_calm_member_in_calm_air(cli, 
     assert runs["switch"].switch_windy_share.tolist() == [0.0]
     same = [c for c in runs["calm"].columns if not c.startswith("time_")]
     pd.testing.assert_frame_equal(runs["switch"][same], runs["calm"][same])
-    # One ONNX graph cannot hold it: export says so in one line.
-    r = cli("export", "--method", "dagger", "--weights", str(tmp_path / "sw.pt"), "--out", str(tmp_path / "x"))
-    assert r.code == 2 and "wind switch" in r.err and len(r.err.strip().splitlines()) == 1, r.err
+    # Exported, each policy into its own folder with the rule beside them, and flown on
+    # onnxruntime: the same episode (the graphs agree with torch to ~1e-5 in the logits).
+    r = cli("export", "--method", "dagger", "--weights", str(tmp_path / "sw.pt"), "--check", "4",
+            "--out", str(tmp_path / "x"))
+    assert r.code == 0, r.err
+    top = json.loads((tmp_path / "x" / "export.json").read_text())
+    assert top["switch"]["above_mps"] == 3.0 and top["members"] == {"calm": "calm/export.json",
+                                                                  "windy": "windy/export.json"}
+    windy = json.loads((tmp_path / "x" / "windy" / "export.json").read_text())
+    assert windy["inputs"]["features"]["state_options"]["wind"] and "course_view" in windy["inputs"]["depth"]
+    r = cli("evaluate", "--scene", "city", "--method", "dagger", "--weights", str(tmp_path / "sw.pt"),
+            "--runtime", "onnx", "--episodes", "1", "--workers", "1", "--out", str(tmp_path / "onnx"))
+    assert r.code == 0, r.err
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "onnx" / "episodes.csv")[same], runs["calm"][same])
     # The wind student must read the wind: a calm-air policy in its place is refused in one line.
     r = cli("ensemble", "dagger-aim6", "dagger-aim6", "--wind-switch", "3", "--out", str(tmp_path / "bad"))
     assert r.code == 2 and "--wind-state" in r.err and len(r.err.strip().splitlines()) == 1

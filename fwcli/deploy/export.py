@@ -12,6 +12,7 @@ SHA-256).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -28,10 +29,10 @@ from fwcli.mdp import BANK_SCALE_RAD, D_MAX_M, Observation, extra_dim, feature_n
 
 OPSET = 17
 CALIBRATION_FRAMES = 150
-EXPORT_VERSION = 5
+EXPORT_VERSION = 6
 """Bumped when the graphs an export writes change (2: int8 in the last encoder stages only; 3: no
 full-size constant frames, one NaN pass; 4: a policy's own int8 stages; 5: export.json says when
-the depth input is the course view), so that cached exports
+the depth input is the course view; 6: and the geofence, and a wind switch exports), so that cached exports
 (``fwcli.deploy.runtime``) are written again."""
 INT8_STAGES = (2, 3)
 """The encoder stages quantised to int8 unless a policy names its own: the last two, at 1/16 and
@@ -54,23 +55,56 @@ class PolicyGraph(nn.Module):
         return self.actor(torch.cat([self.encoder(depth), features], dim=1))
 
 
-def policy_parts(name: str, weights: Path | None = None):
-    """(encoder module, actor module, the policy's provenance, the encoder's manifest, its state
-    options ``{"memory": bool, "geometry": bool}``, with ``"wind": True`` when its state has the
-    wind estimate) of a shipped policy or of the weights at ``weights``."""
+def exportable(name: str, weights: Path | None = None):
+    """The shipped policy ``name`` (or the weights at ``weights``) as it flies: one of our
+    actor-critic policies (``PolicyMethod``), or a wind switch of two of them."""
     from fwcli.methods.policy import PolicyMethod
     from fwcli.methods.registry import make_method
-    from fwcli.perception.weights import read_manifest
 
     method = make_method(name, options={} if weights is None else {"weights": str(weights)})
-    if hasattr(method, "calm") and hasattr(method, "windy"):  # a wind switch: two graphs, not one (yet)
-        raise UserError(f"--method {name}: a wind switch is two policies and exports as each of them "
-                        "(--method with its calm policy, then its wind student; fwcli methods names them)")
+    if is_switch(method):
+        return method
     if not isinstance(method, PolicyMethod):
         raise UserError(f"--method {name}: only our actor-critic policies (ipo, ppo, dagger and their variants) "
                         "export; this one is not")
+    return method
+
+
+def is_switch(method) -> bool:
+    return hasattr(method, "calm") and hasattr(method, "windy")
+
+
+SWITCH_ROLES = ("calm", "windy")
+"""A wind switch's policies, each exported into the sub-folder of its name."""
+
+
+def method_parts(method):
+    """(encoder module, actor module, the policy's provenance, the encoder's manifest, its state
+    options ``{"memory": bool, "geometry": bool}``, with ``"wind": True`` when its state has the
+    wind estimate) of a ``PolicyMethod``."""
+    from fwcli.perception.weights import read_manifest
+
     return (method.encoder.encoder, method.model.pi, method.provenance, read_manifest(method.encoder.stem),
             {"memory": method.memory, "geometry": method.geometry, **({"wind": True} if method.wind else {})})
+
+
+def policy_parts(name: str, weights: Path | None = None):
+    """``method_parts`` of a shipped policy or of the weights at ``weights`` (one policy: a wind
+    switch's parts are its two policies')."""
+    method = exportable(name, weights)
+    if is_switch(method):
+        raise UserError(f"--method {name}: a wind switch is two policies; this takes one (its calm policy or its "
+                        "wind student: fwcli methods names them)")
+    return method_parts(method)
+
+
+def export_key(name: str, weights: Path | None = None) -> tuple[str, str]:
+    """(the policy's weights SHA-256, its encoder's): what an export of it is of."""
+    from fwcli.perception.weights import read_manifest
+
+    method = exportable(name, weights)
+    one = method.calm if is_switch(method) else method
+    return method.provenance["weights_sha256"], read_manifest(one.encoder.stem)["weights_sha256"]
 
 
 def int8_stages(name: str, weights: Path | None = None) -> tuple[int, ...]:
@@ -99,15 +133,41 @@ def check_stages(stages: tuple[int, ...], encoder: nn.Module) -> tuple[int, ...]
 def export(name: str, out: Path, int8: bool = False, weights: Path | None = None,
            on_step=lambda _: None, stages: tuple[int, ...] | None = None) -> dict:
     """Write the graphs and export.json for policy ``name`` into ``out``; returns the manifest.
-    ``stages``: the encoder stages of the int8 graph (default: ``int8_stages``)."""
+    ``stages``: the encoder stages of the int8 graph (default: ``int8_stages``). A wind switch
+    writes each of its policies into ``out/calm`` and ``out/windy`` and its rule into ``out``."""
     onnx_libs()  # not installed: the install hint, before any work
-    from fwcli.perception.weights import read_manifest
     from fwcli.provenance import provenance
 
-    encoder, actor, policy, encoder_manifest, options = policy_parts(name, weights)
-    policy_config = read_manifest(Path(policy["weights"]).with_suffix(""))["config"]
-    course_view, geofence = bool(policy_config.get("course_view")), bool(policy_config.get("geofence"))
-    stages = check_stages(stages or int8_stages(name, weights), encoder)
+    method = exportable(name, weights)
+    stages = stages or int8_stages(name, weights)
+    if not is_switch(method):
+        return _export_policy(method, out, int8, stages, on_step)
+    members = {role: _export_policy(getattr(method, role), out / role, int8, stages, on_step,
+                                    {**method.provenance, "role": role}) for role in SWITCH_ROLES}
+    calm = members["calm"]
+    manifest = {
+        **provenance(), "method": name, "opset": OPSET, "export_version": EXPORT_VERSION,
+        "graphs": [f"{role}/{g}" for role in SWITCH_ROLES for g in members[role]["graphs"]],
+        "switch": {**dataclasses.asdict(method.config),
+                   "rule": "fly calm/ until the wind estimate (ground velocity less air velocity), smoothed over "
+                           "smoothing_s, passes above_mps; windy/ until it falls below below_mps "
+                           "(fwcli.methods.wind_switch)"},
+        "members": {role: f"{role}/export.json" for role in SWITCH_ROLES},
+        "source": {"policy": method.provenance, "encoder_weights_sha256": calm["source"]["encoder_weights_sha256"]},
+        "int8": calm["int8"],
+    }
+    (out / "export.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def _export_policy(method, out: Path, int8: bool, stages: tuple[int, ...], on_step,
+                   provenance_of: dict | None = None) -> dict:
+    """The three graphs (and the int8 one) of one ``PolicyMethod`` and their export.json."""
+    from fwcli.provenance import provenance
+
+    encoder, actor, policy, encoder_manifest, options = method_parts(method)
+    policy = provenance_of or policy
+    stages = check_stages(stages, encoder)
     encoder, actor = encoder.eval(), actor.eval()
     cfg = encoder.config
     h = w = cfg.image_px
@@ -128,14 +188,14 @@ def export(name: str, out: Path, int8: bool = False, weights: Path | None = None
                  lambda node: in_int8_stages(node, stages))
     manifest = {
         **provenance(),
-        "method": name, "opset": OPSET, "export_version": EXPORT_VERSION,
+        "method": method.name, "opset": OPSET, "export_version": EXPORT_VERSION,
         "graphs": sorted(p.name for p in out.glob("*.onnx")),
         "inputs": {"depth": {"shape": ["batch", 1, h, w], "dtype": "float32",
                              "units": f"metres of z-depth; NaN: no estimate; beyond {cfg.max_range_m:g} m reads as it",
-                             **({"course_view": "the frame re-projected onto the ground course "
-                                                "(fwcli.perception.course_view)"} if course_view else {}),
                              **({"geofence": "the mission's bounds drawn in as walls where nearer, before the course "
-                                             "view (fwcli.perception.geofence)"} if geofence else {})},
+                                             "view (fwcli.perception.geofence)"} if method.geofence else {}),
+                             **({"course_view": "the frame re-projected onto the ground course "
+                                                "(fwcli.perception.course_view)"} if method.course_view else {})},
                    "features": {"shape": ["batch", n_features], "dtype": "float32",
                                 "order": feature_names(**options), "state_options": options},
                    "state (actor.onnx)": {"shape": ["batch", encoder.latent_dim + n_features], "dtype": "float32",
@@ -334,8 +394,18 @@ def parity(name: str, folder: Path, frames: np.ndarray, per_frame: int = 10, wei
     """Torch against the exported graphs on ``len(frames)`` x ``per_frame`` states (each frame
     with random state features): the largest logit difference and the share of equal actions,
     fp32 and (if exported) int8, and the median gap between torch's two largest logits (how
-    near a tie the policy's choices are, which is what an int8 error can flip)."""
-    encoder, actor, _, _, options = policy_parts(name, weights)
+    near a tie the policy's choices are, which is what an int8 error can flip). A wind switch:
+    the worse of its two policies' figures, each on its own graphs."""
+    method = exportable(name, weights)
+    if not is_switch(method):
+        return _parity(method, folder, frames, per_frame)
+    each = [_parity(getattr(method, role), folder / role, frames, per_frame) for role in SWITCH_ROLES]
+    worse = {k: (max if "diff" in k else min)(r[k] for r in each) for k in each[0] if k != "states"}
+    return {**worse, "states": sum(r["states"] for r in each)}
+
+
+def _parity(method, folder: Path, frames: np.ndarray, per_frame: int) -> dict:
+    encoder, actor, _, _, options = method_parts(method)
     with torch.no_grad():  # torch's latent once per frame, its actor once per state
         latent = torch.cat([encoder.eval()(torch.from_numpy(np.nan_to_num(frames[i:i + 32], nan=0.0)))
                             for i in range(0, len(frames), 32)])

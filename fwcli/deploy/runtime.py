@@ -77,22 +77,28 @@ def check_runtime(runtime: str) -> None:
 
 def export_dir(name: str, weights: str | None, int8: bool, on_step=lambda _: None) -> Path:
     """The folder of the policy's exported graphs, exporting them first when they are missing."""
-    from fwcli.deploy.export import export, int8_stages, policy_parts
+    from fwcli.deploy.export import export, export_key, int8_stages
 
     stem = None if weights is None else Path(weights)
-    _, _, provenance, encoder_manifest, _ = policy_parts(name, stem)
+    weights_sha256, encoder_sha256 = export_key(name, stem)
     # Keyed by both weights: one actor over another encoder is another graph.
-    folder = EXPORT_ROOT / f"{name}-{provenance['weights_sha256'][:8]}-{encoder_manifest['weights_sha256'][:8]}"
+    folder = EXPORT_ROOT / f"{name}-{weights_sha256[:8]}-{encoder_sha256[:8]}"
     need = "policy-int8.onnx" if int8 else "policy.onnx"
     stages = int8_stages(name, stem)
     # What `fwcli export` wrote to its default folder flies as it is, if it is of these weights.
     exported = USER_EXPORT_ROOT / name
-    if (exported / need).is_file() and _current(exported / "export.json", stages, provenance["weights_sha256"],
-                                                encoder_manifest["weights_sha256"]):
+    if _has(exported, need) and _current(exported / "export.json", stages, weights_sha256, encoder_sha256):
         return exported.resolve()
-    if not (folder / need).is_file() or not _current(folder / "export.json", stages):
+    if not _has(folder, need) or not _current(folder / "export.json", stages):
         export(name, folder, int8=int8 or (folder / "policy-int8.onnx").is_file(), weights=stem, on_step=on_step)
     return folder.resolve()
+
+
+def _has(folder: Path, graph: str) -> bool:
+    """Whether ``folder`` holds the graph (a wind switch's: each of its policies' folders)."""
+    from fwcli.deploy.export import SWITCH_ROLES
+
+    return (folder / graph).is_file() or all((folder / role / graph).is_file() for role in SWITCH_ROLES)
 
 
 def _current(manifest: Path, stages: tuple[int, ...], weights_sha256: str | None = None,
@@ -110,9 +116,25 @@ def _current(manifest: Path, stages: tuple[int, ...], weights_sha256: str | None
             and encoder_sha256 in (None, source.get("encoder_weights_sha256")))
 
 
-def onnx_method(name: str, weights: str | None, int8: bool) -> OnnxPolicy:
+def onnx_method(name: str, weights: str | None, int8: bool):
+    """Policy ``name`` flown on its exported graphs (a wind switch: each of its policies on its own)."""
     folder = export_dir(name, weights, int8)
     manifest = json.loads((folder / "export.json").read_text())
+    if "switch" not in manifest:
+        return _onnx_policy(name, folder, manifest, int8)
+    from fwcli.deploy.export import SWITCH_ROLES
+    from fwcli.methods.wind_switch import SwitchConfig, WindSwitch
+
+    calm, windy = (_onnx_policy(f"{name}:{role}", folder / role,
+                                json.loads((folder / role / "export.json").read_text()), int8)
+                   for role in SWITCH_ROLES)
+    rule = {k: v for k, v in manifest["switch"].items() if k != "rule"}
+    switch = WindSwitch(name, calm, windy, SwitchConfig(**rule))
+    switch.provenance = {**manifest["source"]["policy"], "onnx": str(folder), "runtime": calm.provenance["runtime"]}
+    return switch
+
+
+def _onnx_policy(name: str, folder: Path, manifest: dict, int8: bool) -> OnnxPolicy:
     features = manifest["inputs"]["features"]
     # An export from before the geometry option: more than the two target features is memory.
     options = features.get("state_options", {"memory": features["shape"][1] > 2, "geometry": False})

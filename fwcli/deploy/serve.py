@@ -12,13 +12,19 @@ server goes on; the client gives up after a deadline and the episode ends as ``s
     request  {"v": 1, "depth": <bytes>, "shape": [224, 224], "features": [d, bearing, ...]}
     answer   {"v": 1, "action": 3, "logits": [...], "decide_ms": 2.9}   or   {"v": 1, "error": "why"}
     hello    {"v": 1, "hello": true}  ->  {"v": 1, "name": "dagger", "features": 11}
+
+A wind switch is served as its two policies: its hello says the rule ("switch") and each policy's
+features and views ("members"), the client runs the rule where the wind estimate is, and each
+request names the policy it chose ("member": "calm" or "windy").
 """
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -52,9 +58,16 @@ class PolicyServer:
             return {"v": VERSION, "error": "the message must be a map"}
         if msg.get("v") != VERSION:
             return {"v": VERSION, "error": f"protocol version {msg.get('v')!r}; this server speaks {VERSION}"}
+        return self.respond(msg)
+
+    def hello(self) -> dict:
+        return {"v": VERSION, "name": self.name, "features": self.n_features, "shape": list(FRAME_SHAPE),
+                "state_options": self.state_options, "views": list(self.views)}
+
+    def respond(self, msg: dict) -> dict:
+        """The answer to one decoded request of this protocol version."""
         if msg.get("hello"):
-            return {"v": VERSION, "name": self.name, "features": self.n_features, "shape": list(FRAME_SHAPE),
-                    "state_options": self.state_options, "views": list(self.views)}
+            return self.hello()
         try:
             depth, features = self._parse(msg)
         except ValueError as exc:
@@ -103,34 +116,72 @@ class PolicyServer:
             socket.close()
 
 
+class SwitchServer(PolicyServer):
+    """Answers for a wind switch's two policies (``members``), each request to the one it names."""
+
+    def __init__(self, name: str, members: dict[str, PolicyServer], rule: dict):
+        self.name, self.members, self.rule = name, members, rule
+        self.n_features = max(m.n_features for m in members.values())
+        self.served = 0
+
+    def hello(self) -> dict:
+        return {"v": VERSION, "name": self.name, "switch": self.rule, "shape": list(FRAME_SHAPE),
+                "features": self.n_features,
+                "members": {role: {k: v for k, v in m.hello().items() if k not in ("v", "name", "shape")}
+                            for role, m in self.members.items()}}
+
+    def respond(self, msg: dict) -> dict:
+        if msg.get("hello"):
+            return self.hello()
+        member = self.members.get(msg.get("member"))
+        if member is None:
+            return {"v": VERSION, "error": f"member {msg.get('member')!r}: this wind switch serves "
+                                           f"{' and '.join(self.members)}"}
+        reply = member.respond(msg)
+        self.served = sum(m.served for m in self.members.values())
+        return reply
+
+
 def server_for(name: str, runtime: str = "torch", weights: str | None = None) -> PolicyServer:
     """A server of the shipped policy ``name`` (or of the method's policy file ``weights``), on
-    torch or its exported ONNX graph."""
-    from pathlib import Path
+    torch or its exported ONNX graphs; a wind switch's serves its two policies."""
+    from fwcli.deploy.export import SWITCH_ROLES, exportable, is_switch
 
-    from fwcli.deploy.export import PolicyGraph, policy_parts
+    method = exportable(name, None if weights is None else Path(weights))
+    graph = None
+    if runtime != "torch":
+        from fwcli.deploy.runtime import export_dir
+
+        folder = export_dir(name, weights, runtime == "onnx-int8")
+        graph = Path("policy-int8.onnx" if runtime == "onnx-int8" else "policy.onnx")
+    if not is_switch(method):
+        return _server(name, method, None if graph is None else folder / graph)
+    members = {role: _server(f"{name}:{role}", getattr(method, role), None if graph is None else folder / role / graph)
+               for role in SWITCH_ROLES}
+    return SwitchServer(name, members, dataclasses.asdict(method.config))
+
+
+def _server(name: str, method, graph: Path | None) -> PolicyServer:
+    """One ``PolicyMethod``'s server: on torch, or on its exported ``graph`` with onnxruntime."""
+    from fwcli.deploy.export import PolicyGraph, method_parts
     from fwcli.mdp import extra_dim
-    from fwcli.perception.weights import read_manifest
 
-    encoder, actor, policy, _, options = policy_parts(name, None if weights is None else Path(weights))
-    cfg = read_manifest(Path(policy["weights"]).with_suffix(""))["config"]
-    views = tuple(k for k in ("course_view", "geofence") if cfg.get(k))
+    encoder, actor, _, _, options = method_parts(method)
+    views = tuple(k for k in ("course_view", "geofence") if getattr(method, k) is not None)
     n_features = 2 + extra_dim(**options)
-    if runtime == "torch":
+    if graph is None:
         import torch
 
         torch.set_num_threads(1)
-        graph = PolicyGraph(encoder.eval(), actor.eval())
+        module = PolicyGraph(encoder.eval(), actor.eval())
 
         def decide(depth, features):
             with torch.no_grad():
-                return graph(torch.from_numpy(depth.copy()), torch.from_numpy(features)).numpy()
+                return module(torch.from_numpy(depth.copy()), torch.from_numpy(features)).numpy()
     else:
         from fwcli.deploy.onnxrt import session
-        from fwcli.deploy.runtime import export_dir
 
-        s = session(export_dir(name, weights, runtime == "onnx-int8") /
-                    ("policy-int8.onnx" if runtime == "onnx-int8" else "policy.onnx"))
+        s = session(graph)
 
         def decide(depth, features):
             return s.run(None, {"depth": depth, "features": features})[0]

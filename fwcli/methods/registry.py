@@ -306,13 +306,13 @@ register("mpp-still", lambda options, camera: _planner({"knows_wind": False, **o
 register("expert", _expert, "privileged: sees the whole scene and flies the 8 actions by look-ahead over a "
          "cost-to-go map (a teacher and a ceiling, not a competitor)", kind="privileged")
 def _remote(options: dict[str, Any], camera: CameraConfig) -> Method:
-    from fwcli.methods.remote import RemotePolicy
+    from fwcli.methods.remote import remote_policy
 
     unknown = set(options) - {"endpoint", "timeout_ms"}
     if unknown or "endpoint" not in options:
         raise UserError("method 'remote' takes 'endpoint' (tcp://HOST:PORT) and 'timeout_ms'; "
                         "fly it with fwcli evaluate --policy-endpoint")
-    return RemotePolicy(str(options["endpoint"]), int(options.get("timeout_ms", 2000)))
+    return remote_policy(str(options["endpoint"]), int(options.get("timeout_ms", 2000)))
 
 
 register("remote", _remote, "a policy answered by a policy server (fwcli serve; evaluate --policy-endpoint)",

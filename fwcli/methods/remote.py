@@ -23,10 +23,10 @@ def _libs():
     return require("deploy", "zmq", "msgpack")
 
 
-class RemotePolicy(LearnedMethod):
-    """A policy flown through a server: the frame and the features go out, the action comes
-    back. A server that does not answer within ``timeout_ms`` ends the episode (``sim_error``,
-    with the reason in errors.log); the next episode connects afresh."""
+class Link:
+    """One request-reply socket to a policy server, and what the server said it serves
+    (``hello``). A server that does not answer within ``timeout_ms`` raises; the socket is then
+    opened afresh for the next request."""
 
     def __init__(self, endpoint: str, timeout_ms: int = 2000):
         zmq, _ = _libs()
@@ -36,27 +36,11 @@ class RemotePolicy(LearnedMethod):
         self._context = zmq.Context.instance()
         self._socket = None
         try:
-            hello = self._ask({"v": VERSION, "hello": True})
+            self.hello = self.ask({"v": VERSION, "hello": True})
         except RuntimeError as exc:
             raise UserError(f"{exc}; start one with: fwcli serve --bind {endpoint}") from None
-        # A server from before the geometry option says only how many features it takes.
-        options = hello.get("state_options", {"memory": hello["features"] > 2, "geometry": False})
-        super().__init__(f"remote:{hello['name']}", encoder=None, **options)
-        self.n_features = int(hello["features"])
-        # The frame as the policy reads it is made here, where the observation is (a server from
-        # before the views says none).
-        if "course_view" in hello.get("views", ()):
-            from fwcli.perception.course_view import CourseView
 
-            self.course_view = CourseView()
-        if "geofence" in hello.get("views", ()):
-            from fwcli.perception.geofence import Geofence
-
-            self.geofence = Geofence()
-        self.provenance = {"endpoint": endpoint, "server_policy": hello["name"], "timeout_ms": timeout_ms}
-        self.round_trips_ms: list[float] = []
-
-    def _ask(self, msg: dict) -> dict:
+    def ask(self, msg: dict) -> dict:
         zmq, msgpack = _libs()
         if self._socket is None:
             self._socket = self._context.socket(zmq.REQ)
@@ -72,13 +56,61 @@ class RemotePolicy(LearnedMethod):
             raise RuntimeError(f"the policy server at {self.endpoint} refused the request: {reply['error']}")
         return reply
 
+
+class RemotePolicy(LearnedMethod):
+    """A policy flown through a server: the frame and the features go out, the action comes
+    back. A server that does not answer ends the episode (``sim_error``, with the reason in
+    errors.log); the next episode connects afresh. ``member``: one of a wind switch's two
+    policies on the server, named in each request."""
+
+    def __init__(self, endpoint: str | Link, timeout_ms: int = 2000, member: str | None = None):
+        self.link = endpoint if isinstance(endpoint, Link) else Link(endpoint, timeout_ms)
+        self.member = member
+        served = self.link.hello
+        if member is None and "switch" in served:
+            raise UserError(f"{self.link.endpoint} serves a wind switch: fly it with remote_policy()")
+        hello = served if member is None else served["members"][member]
+        # A server from before the geometry option says only how many features it takes.
+        options = hello.get("state_options", {"memory": hello["features"] > 2, "geometry": False})
+        super().__init__(f"remote:{served['name']}" + (f":{member}" if member else ""), encoder=None, **options)
+        self.n_features = int(hello["features"])
+        # The frame as the policy reads it is made here, where the observation is (a server from
+        # before the views says none).
+        if "course_view" in hello.get("views", ()):
+            from fwcli.perception.course_view import CourseView
+
+            self.course_view = CourseView()
+        if "geofence" in hello.get("views", ()):
+            from fwcli.perception.geofence import Geofence
+
+            self.geofence = Geofence()
+        self.provenance = {"endpoint": self.link.endpoint, "server_policy": served["name"],
+                           "timeout_ms": self.link.timeout_ms}
+        self.round_trips_ms: list[float] = []
+
     def act(self, obs: Observation) -> Command:
         features = state_features(obs, self._previous, self.memory, self.geometry, self.wind)
         t0 = time.perf_counter()
-        reply = self._ask({"v": VERSION, "depth": np.ascontiguousarray(self.view(obs), dtype="<f4").tobytes(),
-                           "shape": list(obs.depth.shape), "features": [float(v) for v in features]})
+        reply = self.link.ask({"v": VERSION, "depth": np.ascontiguousarray(self.view(obs), dtype="<f4").tobytes(),
+                               "shape": list(obs.depth.shape), "features": [float(v) for v in features],
+                               **({"member": self.member} if self.member else {})})
         self.round_trips_ms.append(1e3 * (time.perf_counter() - t0))
         action = int(reply["action"])
         self._previous = action
         self._waypoint = action_to_waypoint(action, obs, self._waypoint, self._distance)
         return self._waypoint
+
+
+def remote_policy(endpoint: str, timeout_ms: int = 2000):
+    """What the server at ``endpoint`` serves, flown from here: one policy, or a wind switch whose
+    rule runs here, where the observation (and with it the wind estimate) is, over its two
+    policies on the server."""
+    link = Link(endpoint, timeout_ms)
+    if "switch" not in link.hello:
+        return RemotePolicy(link)
+    from fwcli.methods.wind_switch import SwitchConfig, WindSwitch
+
+    calm, windy = (RemotePolicy(link, member=role) for role in ("calm", "windy"))
+    switch = WindSwitch(f"remote:{link.hello['name']}", calm, windy, SwitchConfig(**link.hello["switch"]))
+    switch.provenance = calm.provenance
+    return switch
