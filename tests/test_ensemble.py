@@ -15,7 +15,7 @@ from torch import nn
 from fwcli.methods.ipo import ActorCritic, MeanPolicy
 from fwcli.methods.policy import load_policy
 from fwcli.models import find_policy
-from fwcli.perception.weights import save_weights
+from fwcli.perception.weights import load_weights, save_weights
 
 
 def constant(logits: list[float]) -> nn.Module:
@@ -44,7 +44,7 @@ def members(tmp_path):
     manifest = json.loads((find_policy("dagger-hard").with_name("dagger-hard.json")).read_text())
     cfg = manifest["config"]
     model = ActorCritic(cfg["state_dim"], 8, cfg["hidden"], cfg["normalize"])
-    model.load_state_dict(torch.load(find_policy("dagger-hard").with_name("dagger-hard.pt"), weights_only=True))
+    load_weights(model, find_policy("dagger-hard"))
     torch.manual_seed(0)
     with torch.no_grad():
         for p in model.pi.parameters():

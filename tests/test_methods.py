@@ -113,3 +113,33 @@ def test_no_condition_help_holds_brackets_that_rich_markup_would_eat():
     from fwcli.evaluate.conditions import PARAMETERS
 
     assert not [name for name, p in PARAMETERS.items() if "[" in p.help]
+
+
+def test_weights_trimmed_for_flight_fly_as_before_and_refuse_any_other_missing_part(tmp_path):
+    """A policy without its critic (``trim_for_flight``) chooses exactly as with it; a file that
+    lacks more than its manifest says was dropped is refused in one line."""
+    import json
+
+    import torch
+
+    from fwcli.errors import UserError
+    from fwcli.methods.ipo import ActorCritic
+    from fwcli.perception.weights import load_weights, save_weights, trim_for_flight
+
+    torch.manual_seed(0)
+    model = ActorCritic(20, 8, 32)
+    save_weights(model, tmp_path / "p", {"config": {}})
+    whole = tmp_path.joinpath("p.pt").stat().st_size
+    manifest = trim_for_flight(tmp_path / "p")
+    assert manifest["trimmed"]["dropped"] == ["v."] and tmp_path.joinpath("p.pt").stat().st_size < 0.6 * whole
+    flying = ActorCritic(20, 8, 32)
+    load_weights(flying, tmp_path / "p")
+    x = torch.randn(64, 20)
+    assert torch.equal(flying.pi(x), model.pi(x))
+    state = torch.load(tmp_path / "p.pt", weights_only=True)
+    torch.save({k: v for k, v in state.items() if not k.startswith("pi.4")}, tmp_path / "p.pt")
+    from fwcli.perception.weights import sha256
+
+    tmp_path.joinpath("p.json").write_text(json.dumps({**manifest, "weights_sha256": sha256(tmp_path / "p.pt")}))
+    with pytest.raises(UserError, match="do not fit"):
+        load_weights(ActorCritic(20, 8, 32), tmp_path / "p")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -10,9 +11,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-WHEEL_MAX_BYTES = 19_000_000
+WHEEL_MAX_BYTES = 16_000_000
 """What the wheel may weigh: its code, the shipped scenes and the weights the default, Table II's
-methods and the mono pipeline read (docs/methods.md, where trained policies live)."""
+methods and the mono pipeline read (docs/methods.md, where trained policies live), the policies
+without their critics (``fwcli.perception.weights.trim_for_flight``)."""
 
 
 def test_a_wheel_carries_the_shipped_data_and_finds_it_installed(tmp_path):
@@ -35,6 +37,8 @@ def test_a_wheel_carries_the_shipped_data_and_finds_it_installed(tmp_path):
     assert f"fwcli/models/policies/{DEFAULT_POLICY}.pt" in names and "fwcli/models/policies/ipo.pt" in names
     assert not [n for n in names if n.startswith("zoo/") or any(n.endswith(f"/{z}.pt") for z in ZOO_POLICIES)]
     assert wheel.stat().st_size <= WHEEL_MAX_BYTES, wheel.stat().st_size
+    assert all("trimmed" in json.loads((ROOT / "fwcli/models/policies" / f"{p}.json").read_text())
+               for p in ("ipo", "ppo", "trpo", "a3c", "dqn", "ddpg"))
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(tmp_path / "site"),
                     str(wheel)], check=True, capture_output=True)
     probe = ("import fwcli, fwcli.world.scene as s, fwcli.world.mission as m, fwcli.flight.aircraft as a;"

@@ -17,7 +17,7 @@ from fwcli.errors import UserError
 from fwcli.methods.base import LearnedMethod
 from fwcli.methods.ipo import ActorCritic, Ensemble
 from fwcli.models import ZOO_HINT, ZOO_POLICIES, find_policy, policy_names, user_policy_dir, zoo_dir
-from fwcli.perception.weights import beside, load_weights, read_manifest
+from fwcli.perception.weights import beside, load_weights, read_manifest, trim_for_flight
 
 
 class PolicyMethod(LearnedMethod):
@@ -35,12 +35,14 @@ class PolicyMethod(LearnedMethod):
 
 def ship_policy(stem: Path, name: str, curve_png: Path | None = None, to: Path | None = None) -> Path:
     """Copy trained weights and their manifest into ``to`` (default: the user's policy directory,
-    ``fwcli.models.user_policy_dir``, never the installed package) as policy ``name``."""
+    ``fwcli.models.user_policy_dir``, never the installed package) as policy ``name``, without
+    what only training needs (``trim_for_flight``: the critic, the target networks)."""
     to = to or user_policy_dir()
     to.mkdir(parents=True, exist_ok=True)
     shutil.copy(beside(stem, ".pt"), to / f"{name}.pt")
     manifest = read_manifest(stem)
     (to / f"{name}.json").write_text(json.dumps({**manifest, "weights_file": f"{name}.pt"}, indent=2))
+    trim_for_flight(to / name)
     if curve_png is not None and curve_png.is_file():
         shutil.copy(curve_png, to / f"{name}_reward_curve.png")
     return to / f"{name}.pt"

@@ -3,7 +3,9 @@
 The manifest records the command, seed, data, git revision, config, metrics and training curve,
 and the SHA-256 of the weights file. Loading checks that hash (a tampered or swapped file is
 refused), loads with ``torch.load(weights_only=True)`` (no pickled code runs), and loads the
-state dict strictly (a file of the wrong shape is refused), each with a one-line message.
+state dict strictly (a file of the wrong shape is refused), each with a one-line message. Weights
+trimmed for flight (``trim_for_flight``: a shipped policy without its critic and target networks)
+may lack exactly the parameters their manifest says were dropped, and nothing else.
 """
 
 from __future__ import annotations
@@ -35,6 +37,32 @@ def save_weights(module: torch.nn.Module, stem: Path, manifest: dict) -> tuple[P
     js.write_text(json.dumps({**manifest, "weights_file": pt.name, "weights_sha256": sha256(pt)}, indent=2,
                              default=str))
     return pt, js
+
+
+FLIGHT_ONLY_DROPS = ("v.", "mlp_extractor.value_net.", "value_net.", "q_net_target.", "actor_target.", "critic.",
+                     "critic_target.")
+"""Prefixes of the parameters a policy learns with but never flies with: our actor-critic's critic
+(``v``), the SB3 baselines' value networks and their target networks (DQN's, DDPG's) and DDPG's
+critic. A shipped policy's weights go without them (half of most baselines' file)."""
+
+
+def trim_for_flight(stem: Path) -> dict:
+    """Drop ``FLIGHT_ONLY_DROPS`` from ``stem.pt`` in place; the manifest gains what was dropped
+    (``trimmed``: the prefixes, the parameter count and the untrimmed file's hash) and the new
+    hash. Returns the manifest; weights with nothing to drop are left as they are."""
+    manifest = read_manifest(stem)
+    pt = beside(stem, ".pt")
+    state = torch.load(pt, map_location="cpu", weights_only=True)
+    dropped = {k for k in state if k.startswith(FLIGHT_ONLY_DROPS)}
+    if not dropped:
+        return manifest
+    prefixes = sorted({p for p in FLIGHT_ONLY_DROPS for k in dropped if k.startswith(p)})
+    before = sha256(pt)
+    torch.save({k: v for k, v in state.items() if k not in dropped}, pt)
+    trimmed = {"dropped": prefixes, "parameters": int(sum(state[k].numel() for k in dropped)), "from_sha256": before}
+    manifest = {**manifest, "weights_sha256": sha256(pt), "trimmed": trimmed}
+    beside(stem, ".json").write_text(json.dumps(manifest, indent=2, default=str))
+    return manifest
 
 
 def same_weights(a: Path, b: Path) -> bool:
@@ -70,8 +98,15 @@ def load_weights(module: torch.nn.Module, stem: Path, manifest: dict | None = No
         state = torch.load(pt, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for a bad file; all mean "unreadable"
         raise UserError(f"{pt}: cannot load weights ({type(exc).__name__}: {exc})") from None
+    dropped = tuple(manifest.get("trimmed", {}).get("dropped", ()))
     try:
-        module.load_state_dict(state, strict=True)
+        if dropped:  # trimmed for flight: exactly those parameters may be missing (left as initialised)
+            missing, unexpected = module.load_state_dict(state, strict=False)
+            wrong = unexpected + [k for k in missing if not k.startswith(dropped)]
+            if wrong:
+                raise RuntimeError(f"unexpected or missing keys: {', '.join(wrong[:5])}")
+        else:
+            module.load_state_dict(state, strict=True)
     except RuntimeError as exc:
         first = str(exc).strip().splitlines()
         detail = " ".join(line.strip() for line in first[:3])
