@@ -22,6 +22,7 @@ def collect(
     count: Annotated[int, typer.Option(help="stream: worlds to fly, the kinds in turn.", min=1)] = 40,
     methods: Annotated[str, typer.Option(help="stream: methods that fly one episode each in every world.")] = "expert",
     every: Annotated[int, typer.Option(help="stream: keep every n-th decision's frame.", min=1)] = 1,
+    appearance: Annotated[str, typer.Option(help="fixed: how the worlds look in RGB: shipped (one palette per kind) or drawn (each world its own palette, texture, sun, haze, exposure, sensor noise and blur, from its seed).")] = "shipped",
 ) -> None:
     """Render depth frames (and RGB, for --worlds fixed) for training perception, never in the
     shipped or validation worlds unless --seeds says 0."""
@@ -30,11 +31,15 @@ def collect(
     from fwcli.errors import UserError
     from fwcli.learning.collect import FlownConfig, collect_flown
     from fwcli.learning.worlds import WORLD_MODES, stream_kinds
-    from fwcli.perception.dataset import CollectConfig
+    from fwcli.perception.dataset import APPEARANCES, CollectConfig
     from fwcli.perception.dataset import collect as collect_frames
 
+    if appearance not in APPEARANCES:
+        raise UserError(f"--appearance must be one of {', '.join(APPEARANCES)}, got '{appearance}'")
     if worlds not in WORLD_MODES:
         raise UserError(f"--worlds must be one of {', '.join(WORLD_MODES)}, got '{worlds}'")
+    if appearance != "shipped" and worlds != "fixed":
+        raise UserError("--appearance colours the RGB frames of --worlds fixed; the stream's frames are depth only")
     if worlds == "fixed":
         try:
             seed_list = tuple(int(s) for s in seeds.split(",") if s.strip())
@@ -42,7 +47,8 @@ def collect(
             raise UserError(f"--seeds must be comma-separated whole numbers, got '{seeds}'") from None
         if not seed_list or any(s < 0 for s in seed_list):
             raise UserError("--seeds needs at least one seed >= 0")
-        config = CollectConfig(seeds=seed_list, frames_per_scene=frames, sample_seed=sample_seed)
+        config = CollectConfig(seeds=seed_list, frames_per_scene=frames, sample_seed=sample_seed,
+                               appearance=appearance)
         with progress() as bar:
             task = bar.add_task("frames", total=len(config.kinds) * len(seed_list) * frames)
             data = collect_frames(config, on_frame=lambda k: bar.advance(task, k))
@@ -144,12 +150,13 @@ def show(
     scene: Annotated[str, typer.Option(help="A shipped scene or a scene path.")] = "city",
     path: Annotated[str | None, typer.Option(help="Flight path whose start is the pose (default: the first).")] = None,
     out: Annotated[Path, typer.Option(help="PNG to write.")] = Path("runs/perception/show.png"),
+    look: Annotated[int | None, typer.Option(help="Render the RGB frame under the appearance drawn from this seed (palette, texture, sun, haze, exposure, noise, blur: what --appearance drawn gives a world) instead of the scene's shipped look.", min=0)] = None,
 ) -> None:
     """RGB, true depth, estimated (mono) depth and the autoencoder's reconstruction, side by side."""
     from fwcli.perception.models import preview
     from fwcli.report.training_plot import plot_perception
 
-    (rgb, depth, est, recon), title, errors = preview(scene, path)
+    (rgb, depth, est, recon), title, errors = preview(scene, path, look)
     png = out if out.suffix == ".png" else out.with_name(out.name + ".png")
     png.parent.mkdir(parents=True, exist_ok=True)
     plot_perception(rgb, depth, est, recon, png, title)

@@ -19,7 +19,7 @@ from fwcli.world.camera import CameraConfig
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
 from fwcli.world.generators import SCENE_KINDS
-from fwcli.world.render import RgbCamera
+from fwcli.world.render import Appearance, RgbCamera
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,12 @@ class CollectConfig:
     pitch_deg: float = 6.0
     altitude_m: float = 8.0
     sample_seed: int = 0
+    appearance: str = "shipped"
+    """How the worlds look: ``shipped`` (one palette per kind, as before) or ``drawn`` (each
+    world's own, ``Appearance.for_world``: palette, texture, sun, haze, exposure, noise, blur)."""
+
+
+APPEARANCES = ("shipped", "drawn")
 
 
 def collect(config: CollectConfig, camera: CameraConfig = CameraConfig(),
@@ -47,7 +53,8 @@ def collect(config: CollectConfig, camera: CameraConfig = CameraConfig(),
             gen = generate(kind, seed)
             mission = mission_from(gen, scene_name(kind, seed), scene_name(kind, seed))
             world = CollisionWorld(gen.mesh)
-            cam = RgbCamera(gen.mesh, camera, kind=kind, seed=seed)
+            look = Appearance.for_world(kind, seed) if config.appearance == "drawn" else None
+            cam = RgbCamera(gen.mesh, camera, kind=kind, seed=seed, appearance=look)
             names.append(scene_name(kind, seed))
             made = 0
             while made < config.frames_per_scene:

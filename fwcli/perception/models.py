@@ -103,15 +103,16 @@ def load_mono(stem: Path = MONO_STEM) -> MonoDepthNet:
     return net.eval()
 
 
-def preview(scene_ref: str, path: str | None) -> tuple[tuple[np.ndarray, ...], str, dict]:
+def preview(scene_ref: str, path: str | None, look: int | None = None) -> tuple[tuple[np.ndarray, ...], str, dict]:
     """(RGB, true depth, mono depth, the autoencoder's reconstruction) from a flight path's start,
     a title naming the pose, and the mono estimate's errors on that frame (``fwcli perception
-    show`` draws them side by side)."""
+    show`` draws them side by side). ``look``: the RGB frame under the appearance drawn from this
+    seed (``Appearance.for_world``); None: the scene's shipped look."""
     from fwcli.errors import UserError
     from fwcli.perception.encoder import AutoEncoder, EncoderConfig
     from fwcli.perception.mono import depth_errors
     from fwcli.world.mission import load_mission
-    from fwcli.world.render import RgbCamera, scene_kind
+    from fwcli.world.render import Appearance, RgbCamera, scene_kind
     from fwcli.world.scene import load_scene
 
     scene = load_scene(scene_ref)
@@ -120,8 +121,10 @@ def preview(scene_ref: str, path: str | None) -> tuple[tuple[np.ndarray, ...], s
     if path is not None and path not in names:
         raise UserError(f"no flight path '{path}' (paths: {', '.join(names)})")
     p = mission.path(path or names[0])
-    rgb, depth = RgbCamera(scene.mesh, kind=scene_kind(scene)).render((*p.start_xy, mission.altitude_m), 0.0, 0.0,
-                                                                      math.radians(p.heading_deg))
+    kind = scene_kind(scene)
+    appearance = None if look is None else Appearance.for_world(kind, look)
+    rgb, depth = RgbCamera(scene.mesh, kind=kind, appearance=appearance).render(
+        (*p.start_xy, mission.altitude_m), 0.0, 0.0, math.radians(p.heading_deg))
     with torch.no_grad():
         est = load_mono()(torch.from_numpy(rgb).permute(2, 0, 1)[None].float())[0, 0].numpy()
         ae = AutoEncoder(EncoderConfig.from_dict({**read_manifest(ENCODER_STEM)["config"], "bands": 0}))
@@ -132,4 +135,5 @@ def preview(scene_ref: str, path: str | None) -> tuple[tuple[np.ndarray, ...], s
             load_weights(ae.decoder, decoder)
             recon = ae.eval()(torch.from_numpy(depth)[None, None])[0, 0].numpy()
     errors = depth_errors(est, depth)
-    return (rgb, depth, est, recon), f"{scene.name} / {p.name}: mono AbsRel {errors['abs_rel']:.3f}", errors
+    seen = "" if look is None else f", look {look}"
+    return (rgb, depth, est, recon), f"{scene.name} / {p.name}{seen}: mono AbsRel {errors['abs_rel']:.3f}", errors
