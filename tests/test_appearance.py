@@ -3,6 +3,7 @@ moves the frame as set (against closed forms on a flat ground)."""
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 
@@ -43,6 +44,12 @@ def test_each_world_draws_its_own_look_and_always_the_same_one():
     assert 15.0 <= min(elevations) and max(elevations) <= 80.0
     assert all(abs(np.linalg.norm(d.sun) - 1) < 1e-9 for d in draws)
     assert 0.6 <= min(d.exposure for d in draws) and max(d.exposure for d in draws) <= 1.5
+    # What a frame set records of each world's look: every field, the sun in degrees too.
+    record = json.loads(json.dumps(a.record()))
+    assert record["sun_elevation_deg"] == pytest.approx(math.degrees(math.asin(a.sun[2])), abs=0.01)
+    assert record["palette"]["facade"] == list(a.palette["facade"]) and record["exposure"] == a.exposure
+    shipped = json.loads(json.dumps(Appearance.shipped("valley").record()))
+    assert shipped["sun_elevation_deg"] == pytest.approx(60.1, abs=0.1) and shipped["haze_m"] == 350.0
 
 
 @pytest.mark.parametrize("elevation_deg", [20.0, 45.0, 75.0])

@@ -8,6 +8,7 @@ shipped scenes stay a held-out test. The frames methods see while flying are col
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -44,9 +45,9 @@ APPEARANCES = ("shipped", "drawn")
 
 def collect(config: CollectConfig, camera: CameraConfig = CameraConfig(),
             on_frame: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
-    """Render frames; returns arrays depth (N, H, W) float16, rgb (N, H, W, 3) uint8, and the
-    scene index and pose of each frame."""
-    depth, rgb, scene_ids, poses, names = [], [], [], [], []
+    """Render frames; returns arrays depth (N, H, W) float16, rgb (N, H, W, 3) uint8, the scene
+    index and pose of each frame, and each scene's name and look (``Appearance.record``, JSON)."""
+    depth, rgb, scene_ids, poses, names, looks = [], [], [], [], [], []
     rng = np.random.default_rng(config.sample_seed)
     for kind in config.kinds:
         for seed in config.seeds:
@@ -56,6 +57,7 @@ def collect(config: CollectConfig, camera: CameraConfig = CameraConfig(),
             look = Appearance.for_world(kind, seed) if config.appearance == "drawn" else None
             cam = RgbCamera(gen.mesh, camera, kind=kind, seed=seed, appearance=look)
             names.append(scene_name(kind, seed))
+            looks.append(json.dumps(cam.appearance.record()))
             made = 0
             while made < config.frames_per_scene:
                 pose = _pose(rng, mission, config)
@@ -71,7 +73,7 @@ def collect(config: CollectConfig, camera: CameraConfig = CameraConfig(),
                 if on_frame is not None:
                     on_frame(1)
     return {"depth": np.stack(depth), "rgb": np.stack(rgb), "scene": np.array(scene_ids, np.int16),
-            "pose": np.array(poses, np.float32), "scene_names": np.array(names)}
+            "pose": np.array(poses, np.float32), "scene_names": np.array(names), "appearance": np.array(looks)}
 
 
 def _pose(rng: np.random.Generator, mission, c: CollectConfig) -> tuple[float, ...]:
