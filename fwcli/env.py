@@ -10,7 +10,7 @@ the distance in metres; DESIGN.md explains why): r = r_target + r_collision + r_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
@@ -32,6 +32,7 @@ from fwcli.mdp import (
     state_bounds,
     target_features,
 )
+from fwcli.methods.base import frame_as_read, frame_view
 from fwcli.simulation import Simulation, episode_spec
 from fwcli.world.camera import CameraConfig
 from fwcli.world.mission import Mission, load_mission, own_mission
@@ -157,16 +158,8 @@ class FixedWingAvoidEnv(gym.Env):
         self.memory = memory
         self.geometry = geometry
         self.wind = wind
-        self._course_view = None
-        if course_view:
-            from fwcli.perception.course_view import CourseView
-
-            self._course_view = CourseView(camera)
-        self._geofence = None
-        if geofence:
-            from fwcli.perception.geofence import Geofence
-
-            self._geofence = Geofence(camera)
+        self._course_view = frame_view("course_view", camera) if course_view else None
+        self._geofence = frame_view("geofence", camera) if geofence else None
         self._previous: int | None = None
         self._expert = None
         if labels:
@@ -183,10 +176,7 @@ class FixedWingAvoidEnv(gym.Env):
             # Pixels without an estimate (NaN, from the noisy source) read 0.
             return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target_features(obs)}
         extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
-        if self._geofence is not None:
-            obs = replace(obs, depth=self._geofence.of(obs))
-        depth = obs.depth if self._course_view is None else self._course_view.of(obs)
-        return policy_state(self.encoder(depth), obs, extra)
+        return policy_state(self.encoder(frame_as_read(obs, self._geofence, self._course_view)), obs, extra)
 
     def _distance(self, obs: Observation) -> float:
         d = obs.distance_m

@@ -14,7 +14,7 @@ import numpy as np
 from fwcli.deploy.onnxrt import session
 from fwcli.errors import UserError
 from fwcli.mdp import Command, Observation, action_to_waypoint, state_features
-from fwcli.methods.base import LearnedMethod
+from fwcli.methods.base import VIEWS, LearnedMethod, frame_view
 
 RUNTIMES = ("torch", "onnx", "onnx-int8")
 EXPORT_ROOT = Path("runs/onnx")
@@ -140,13 +140,8 @@ def _onnx_policy(name: str, folder: Path, manifest: dict, int8: bool) -> OnnxPol
     options = features.get("state_options", {"memory": features["shape"][1] > 2, "geometry": False})
     graph = folder / ("policy-int8.onnx" if int8 else "policy.onnx")
     method = OnnxPolicy(name, graph, **options)
-    if manifest["inputs"]["depth"].get("course_view"):
-        from fwcli.perception.course_view import CourseView
-
-        method.course_view = CourseView()
-    if manifest["inputs"]["depth"].get("geofence"):
-        from fwcli.perception.geofence import Geofence
-
-        method.geofence = Geofence()
+    for key in VIEWS:
+        if manifest["inputs"]["depth"].get(key):
+            setattr(method, key, frame_view(key))
     method.provenance = {**manifest["source"]["policy"], "onnx": str(graph), "runtime": "onnx-int8" if int8 else "onnx"}
     return method

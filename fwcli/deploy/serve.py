@@ -165,9 +165,10 @@ def _server(name: str, method, graph: Path | None) -> PolicyServer:
     """One ``PolicyMethod``'s server: on torch, or on its exported ``graph`` with onnxruntime."""
     from fwcli.deploy.export import PolicyGraph, method_parts
     from fwcli.mdp import extra_dim
+    from fwcli.methods.base import VIEWS
 
     encoder, actor, _, _, options = method_parts(method)
-    views = tuple(k for k in ("course_view", "geofence") if getattr(method, k) is not None)
+    views = tuple(k for k in VIEWS if getattr(method, k) is not None)
     n_features = 2 + extra_dim(**options)
     if graph is None:
         import torch

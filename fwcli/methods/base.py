@@ -54,6 +54,33 @@ class Direct:
         return {}
 
 
+VIEWS = ("geofence", "course_view")
+"""What a learned policy may do to the camera's frame before its encoder, in this order: draw
+the mission's bounds in as walls, then re-project the frame onto the ground course."""
+
+
+def frame_view(key: str, camera=None):
+    """The view ``key`` (one of ``VIEWS``) for ``camera`` (default: the shipped camera)."""
+    from fwcli.world.camera import CameraConfig
+
+    camera = camera or CameraConfig()
+    if key == "course_view":
+        from fwcli.perception.course_view import CourseView
+
+        return CourseView(camera)
+    from fwcli.perception.geofence import Geofence
+
+    return Geofence(camera)
+
+
+def frame_as_read(obs: Observation, geofence=None, course_view=None) -> np.ndarray:
+    """The depth frame a policy reads: as seen, with the geofence drawn in, re-projected onto the
+    course, as it is set (None: not that view)."""
+    if geofence is not None:
+        obs = replace(obs, depth=geofence.of(obs))
+    return obs.depth if course_view is None else course_view.of(obs)
+
+
 class LearnedMethod:
     """A policy over the paper's state and actions: depth -> encoder latent -> ``policy_state``
     -> one of the 8 actions -> waypoint. Subclasses say only how a state becomes an action."""
@@ -92,13 +119,8 @@ class LearnedMethod:
         return self._waypoint
 
     def view(self, obs: Observation) -> np.ndarray:
-        """The depth frame the policy reads: as seen, with the geofence drawn in, re-projected
-        onto the course, as the policy is set."""
-        if self.geofence is not None:
-            obs = replace(obs, depth=self.geofence.of(obs))
-        if self.course_view is None:
-            return obs.depth
-        return self.course_view.of(obs)
+        """The depth frame the policy reads (``frame_as_read``, with its own views)."""
+        return frame_as_read(obs, self.geofence, self.course_view)
 
     def action(self, state: np.ndarray) -> int:
         raise NotImplementedError

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from fwcli.errors import UserError
-from fwcli.methods.base import LearnedMethod
+from fwcli.methods.base import VIEWS, LearnedMethod, frame_view
 from fwcli.methods.ipo import ActorCritic, Ensemble
 from fwcli.models import ZOO_HINT, ZOO_POLICIES, find_policy, policy_names, user_policy_dir, zoo_dir
 from fwcli.perception.weights import beside, load_weights, read_manifest, trim_for_flight
@@ -69,14 +69,9 @@ def network(cfg: dict) -> ActorCritic | Ensemble:
 def _policy_method(name: str, model: ActorCritic | Ensemble, cfg: dict, encoder) -> PolicyMethod:
     method = PolicyMethod(name, model, encoder, bool(cfg.get("memory", False)), bool(cfg.get("geometry", False)),
                           bool(cfg.get("wind", False)))
-    if cfg.get("course_view"):  # trained (or shipped) to read the frame re-projected onto the course
-        from fwcli.perception.course_view import CourseView
-
-        method.course_view = CourseView()
-    if cfg.get("geofence"):  # trained to see the mission's bounds as walls
-        from fwcli.perception.geofence import Geofence
-
-        method.geofence = Geofence()
+    for key in VIEWS:  # trained (or shipped) to read the frame so
+        if cfg.get(key):
+            setattr(method, key, frame_view(key))
     return method
 
 

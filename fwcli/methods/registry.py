@@ -196,30 +196,15 @@ def _direct(options: dict[str, Any], camera: CameraConfig) -> Method:
     return Direct()
 
 
-def _course_view(camera: CameraConfig):
-    from fwcli.perception.course_view import CourseView
-
-    return CourseView(camera)
-
-
-def _geofence(camera: CameraConfig):
-    from fwcli.perception.geofence import Geofence
-
-    return Geofence(camera)
-
-
-_VIEWS = {"course_view": _course_view, "geofence": _geofence}
-"""A learned policy's options on the frame it reads (``LearnedMethod.view``), and what builds each."""
-
-
 def _learned(name: str) -> Factory:
     """A trained policy's factory. One option: which weights fly (default: the shipped ones;
     e.g. a training run's policy, another seed's)."""
 
     def factory(options: dict[str, Any], camera: CameraConfig) -> Method:
+        from fwcli.methods.base import VIEWS, frame_view
         from fwcli.methods.policy import load_policy
 
-        if set(options) - {"weights", *_VIEWS}:
+        if set(options) - {"weights", *VIEWS}:
             raise UserError(f"method '{name}' takes 'weights' (a policy file; default: the shipped one), "
                             "'course_view' (true: the depth frame re-projected onto the ground course) and "
                             "'geofence' (true: the mission's bounds drawn into the depth frame as walls)")
@@ -229,7 +214,7 @@ def _learned(name: str) -> Factory:
         trainable = name in _TABLE and _TABLE[name].trainable
         method = (load_policy(name, weights, f"fwcli train --method {name} --ship") if trainable
                   else load_policy(name, weights))
-        for key in set(options) & set(_VIEWS):
+        for key in set(options) & set(VIEWS):
             if not isinstance(options[key], bool):
                 raise UserError(f"method '{name}': {key} is true or false, got {options[key]!r}")
             policies = [p for p in (method, *getattr(method, "members", ())) if hasattr(p, key)]
@@ -237,7 +222,7 @@ def _learned(name: str) -> Factory:
                 what = key.replace("_", " ")
                 raise UserError(f"method '{name}' is not one of our learned policies: it has no {what}")
             for p in policies:
-                setattr(p, key, _VIEWS[key](camera) if options[key] else None)
+                setattr(p, key, frame_view(key, camera) if options[key] else None)
         return method
 
     return factory

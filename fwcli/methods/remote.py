@@ -11,7 +11,7 @@ import numpy as np
 
 from fwcli.errors import UserError, require
 from fwcli.mdp import Command, Observation, action_to_waypoint, state_features
-from fwcli.methods.base import LearnedMethod
+from fwcli.methods.base import VIEWS, LearnedMethod, frame_view
 
 VERSION = 1
 MAX_MESSAGE_BYTES = 4 * 224 * 224 * 4
@@ -76,14 +76,8 @@ class RemotePolicy(LearnedMethod):
         self.n_features = int(hello["features"])
         # The frame as the policy reads it is made here, where the observation is (a server from
         # before the views says none).
-        if "course_view" in hello.get("views", ()):
-            from fwcli.perception.course_view import CourseView
-
-            self.course_view = CourseView()
-        if "geofence" in hello.get("views", ()):
-            from fwcli.perception.geofence import Geofence
-
-            self.geofence = Geofence()
+        for key in set(hello.get("views", ())) & set(VIEWS):
+            setattr(self, key, frame_view(key))
         self.provenance = {"endpoint": self.link.endpoint, "server_policy": served["name"],
                            "timeout_ms": self.link.timeout_ms}
         self.round_trips_ms: list[float] = []
