@@ -164,6 +164,26 @@ def test_collect_and_train_encoder_cli(cli, tmp_path):
     assert cli("perception", "collect", "--seeds", "x").code == 2
 
 
+def test_train_encoder_takes_several_data_files_as_one_set(cli, tmp_path):
+    from fwcli.perception.train import load_frames
+
+    files = [tmp_path / "a.npz", tmp_path / "b.npz"]
+    for seed, f in zip(("1", "2"), files, strict=True):
+        assert cli("perception", "collect", "--seeds", seed, "--frames", "2", "--out", str(f)).code == 0
+    frames = load_frames(files)
+    assert list(frames["scene_names"]) == [f"{k}-s{s}" for s in (1, 2) for k in ("city", "line-cruising", "valley")]
+    # Each frame keeps its own world: the second file's are counted on from the first's three.
+    assert list(frames["scene"]) == [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5]
+    np.testing.assert_array_equal(frames["depth"][6:], np.load(files[1])["depth"])
+    r = cli("perception", "train-encoder", "--data", str(files[0]), "--data", str(files[1]), "--epochs", "1",
+            "--batch", "4", "--out", str(tmp_path / "enc"))
+    assert r.code == 0, r.err
+    data = json.loads((tmp_path / "enc.json").read_text())["data"]
+    assert data["frames"] == 12 and [d["file"] for d in data["files"]] == [str(f) for f in files]
+    r = cli("perception", "train-encoder", "--data", str(files[0]), "--data", str(tmp_path / "nope.npz"))
+    assert r.code == 2 and "nope.npz: no such data file" in r.err
+
+
 def test_the_shipped_encoders_load_and_encode():
     from fwcli.perception.models import encoder_stem, load_encoder
 

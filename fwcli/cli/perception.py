@@ -70,7 +70,7 @@ def collect(
     out_console.print(f"wrote {len(data['depth'])} frames from {len(data['scene_names'])} worlds to {out}")
 
 
-def _train(kind: str, data: Path, held_out: Path | None, epochs: int, batch: int, lr: float, seed: int, out: Path,
+def _train(kind: str, data: list[Path], held_out: Path | None, epochs: int, batch: int, lr: float, seed: int, out: Path,
            encoder_config=None, band_weight: float = 1.0) -> None:
     import numpy as np
 
@@ -80,11 +80,15 @@ def _train(kind: str, data: Path, held_out: Path | None, epochs: int, batch: int
     from fwcli.perception.weights import read_manifest
     from fwcli.report.training_plot import plot_curve
 
-    if not data.is_file():
-        raise UserError(f"{data}: no such data file (make one with 'fwcli perception collect')")
+    data = data or [TRAIN_DATA]
+    for f in data:
+        if not f.is_file():
+            raise UserError(f"{f}: no such data file (make one with 'fwcli perception collect')")
     config = TrainConfig(epochs=epochs, batch=batch, lr=lr, seed=seed, band_weight=band_weight)
-    with np.load(data) as frames:
-        n = len(frames["depth"])
+    n = 0
+    for f in data:
+        with np.load(f) as frames:
+            n += len(frames["depth"])
     with progress() as bar:
         task = bar.add_task(f"training {kind}", total=steps_per_run(n, config))
         written, metrics = train_model(kind, data, held_out, config, out, on_batch=lambda e, v: bar.update(
@@ -106,7 +110,7 @@ def format_metrics(metrics: dict, prefix: str = "") -> str:
     return ", ".join(parts)
 
 
-Data = Annotated[Path, typer.Option(help="Frames from 'fwcli perception collect'.", dir_okay=False)]
+Data = Annotated[list[Path] | None, typer.Option(help="Frames from 'fwcli perception collect' (default runs/perception/train.npz); give it again to train on several files as one set.", dir_okay=False)]
 HeldOut = Annotated[Path | None, typer.Option(help="Frames of the shipped scenes, for the held-out figures.", dir_okay=False)]
 Epochs = Annotated[int, typer.Option(min=1)]
 Batch = Annotated[int, typer.Option(min=1)]
@@ -118,7 +122,7 @@ TRAIN_DATA = Path("runs/perception/train.npz")
 
 @app.command("train-encoder")
 def train_encoder(
-    data: Data = TRAIN_DATA, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16, lr: Rate = 2e-3,
+    data: Data = None, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16, lr: Rate = 2e-3,
     seed: Seed = 0, out: Stem = Path("runs/perception/encoder"),
     input_pool: Annotated[int, typer.Option(help="Shrink the 224 px frame by this factor, keeping each block's nearest return, before the network (2: a 112 px network, ~4x cheaper).", min=1)] = 1,
     bands: Annotated[int, typer.Option(help="Also train a read-out of the nearest surface in this many column bands from the latent (0: the autoencoder alone).", min=0)] = 0,
@@ -138,7 +142,7 @@ def train_encoder(
 
 
 @app.command("train-depth")
-def train_depth(data: Data = TRAIN_DATA, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16,
+def train_depth(data: Data = None, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16,
                 lr: Rate = 2e-3, seed: Seed = 0, out: Stem = Path("runs/perception/mono_depth")) -> None:
     """Train the monocular depth network on rendered RGB / depth pairs (resumes from its checkpoint);
     with --held-out, reports AbsRel, RMSE and delta < 1.25 on each shipped scene."""

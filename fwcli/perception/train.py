@@ -7,7 +7,7 @@ run resumes where it stopped) and a per-epoch curve for the manifest and the los
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -136,25 +136,39 @@ def rgb_depth_batches(rgb: np.ndarray, depth: np.ndarray) -> Callable[[np.ndarra
     return get
 
 
-def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfig, out: Path,
+def load_frames(files: Sequence[Path], rgb: bool = False) -> dict[str, np.ndarray]:
+    """The frames of ``files`` (from ``fwcli perception collect``) as one set: depth (and rgb if
+    asked), each frame's world index counted over all files, and the worlds' names."""
+    from fwcli.errors import UserError
+
+    parts = []
+    for f in files:
+        if not f.is_file():
+            raise UserError(f"{f}: no such data file (make one with 'fwcli perception collect')")
+        with np.load(f) as frames:
+            if rgb and "rgb" not in frames:
+                raise UserError(f"{f}: no RGB frames (collect them with --worlds fixed)")
+            parts.append({k: frames[k] for k in ("depth", "scene", "scene_names") + (("rgb",) if rgb else ())})
+    offsets = np.cumsum([0] + [len(p["scene_names"]) for p in parts[:-1]])
+    out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0] if k != "scene"}
+    out["scene"] = np.concatenate([p["scene"] + o for p, o in zip(parts, offsets, strict=True)]).astype(np.int32)
+    return out
+
+
+def train_model(kind: str, data: Sequence[Path], held_out: Path | None, config: TrainConfig, out: Path,
                 on_batch: Callable[[int, float], None] | None = None,
                 encoder_config: EncoderConfig = EncoderConfig()) -> tuple[list[Path], dict]:
     """Train the encoder (``kind`` 'encoder', as a depth autoencoder, of ``encoder_config``) or
-    the monocular depth net ('mono') on frames from ``fwcli perception collect``; write ``out``
-    .pt / .json (and the decoder beside the encoder; the loss curve is in the manifest). Returns
-    the files written and the metrics."""
-    from fwcli.errors import UserError
+    the monocular depth net ('mono') on the frames of ``data`` (files from ``fwcli perception
+    collect``, taken as one set); write ``out`` .pt / .json (and the decoder beside the encoder;
+    the loss curve is in the manifest). Returns the files written and the metrics."""
     from fwcli.perception.encoder import AutoEncoder, parameter_count
     from fwcli.perception.mono import MonoConfig, MonoDepthNet, depth_errors
     from fwcli.perception.weights import save_weights
     from fwcli.provenance import file_sha256, provenance
 
-    if not data.is_file():
-        raise UserError(f"{data}: no such data file (make one with 'fwcli perception collect')")
-    frames = np.load(data)
+    frames = load_frames(data, rgb=kind != "encoder")
     depth = frames["depth"]
-    if kind != "encoder" and "rgb" not in frames:
-        raise UserError(f"{data}: no RGB frames (collect them with --worlds fixed)")
     torch.manual_seed(config.seed)
     if kind == "encoder":
         model = AutoEncoder(encoder_config)
@@ -188,7 +202,7 @@ def train_model(kind: str, data: Path, held_out: Path | None, config: TrainConfi
     module = model.encoder if kind == "encoder" else model
     manifest = {
         **provenance(), "seed": config.seed,
-        "data": {"file": str(data), "sha256": file_sha256(data), "frames": int(len(depth)),
+        "data": {"files": [{"file": str(f), "sha256": file_sha256(f)} for f in data], "frames": int(len(depth)),
                  "scenes": [str(s) for s in frames["scene_names"]]},
         "held_out_data": None if held_out is None else {"file": str(held_out), "sha256": file_sha256(held_out)},
         "train_config": config.__dict__, "config": module.config.to_dict(),
