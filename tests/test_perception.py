@@ -324,6 +324,17 @@ def test_collect_flies_methods_through_the_training_stream(cli, tmp_path):
     assert cli("perception", "collect", "--worlds", "everywhere", "--out", str(out)).code == 2
 
 
+def test_collect_draws_only_the_kinds_asked_and_never_a_held_out_one(cli, tmp_path):
+    out = tmp_path / "k.npz"
+    r = cli("perception", "collect", "--worlds", "stream-wide", "--kinds", "clutter", "--count", "2",
+            "--methods", "direct", "--out", str(out))
+    assert r.code == 0, r.err
+    assert [str(n).rsplit("-s", 1)[0] for n in np.load(out)["scene_names"]] == ["stream-clutter"] * 2
+    for kinds in ("canyons", "clutter,nonesuch", ","):
+        r = cli("perception", "collect", "--worlds", "stream-wide", "--kinds", kinds, "--out", str(out))
+        assert r.code == 2 and "--kinds" in r.err
+
+
 def test_a_policy_flies_with_the_encoder_its_manifest_names_and_no_other(tmp_path):
     import shutil
 

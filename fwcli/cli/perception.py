@@ -15,13 +15,14 @@ app = typer.Typer(help="Depth frames, the StarNet-style encoder and monocular de
 @app.command("collect")
 def collect(
     out: Annotated[Path, typer.Option(help="Where to write the frames (.npz).")] = Path("runs/perception/train.npz"),
-    worlds: Annotated[str, typer.Option(help="fixed: poses along the paths of generated worlds of --seeds (depth and RGB); stream or stream-hard: the frames --methods see flying --count worlds of the training stream (depth only).")] = "fixed",
+    worlds: Annotated[str, typer.Option(help="fixed: poses along the paths of generated worlds of --seeds (depth and RGB); stream, stream-hard or stream-wide: the frames --methods see flying --count worlds of the training stream (depth only).")] = "fixed",
     seeds: Annotated[str, typer.Option(help="fixed: generator seeds of the worlds, comma-separated (0 = the shipped scenes, held out).")] = "1,2,3",
     frames: Annotated[int, typer.Option(help="fixed: frames per scene.", min=1)] = 300,
     sample_seed: Annotated[int, typer.Option(help="fixed: seed of the pose sampling; stream: the stream's seed.", min=0)] = 0,
     count: Annotated[int, typer.Option(help="stream: worlds to fly, the kinds in turn.", min=1)] = 40,
     methods: Annotated[str, typer.Option(help="stream: methods that fly one episode each in every world.")] = "expert",
     every: Annotated[int, typer.Option(help="stream: keep every n-th decision's frame.", min=1)] = 1,
+    kinds: Annotated[str | None, typer.Option(help="stream: only these of the stream's kinds, comma-separated (e.g. terrain,clutter: more frames of the kinds a first collection had fewest of); default: all of them.")] = None,
     appearance: Annotated[str, typer.Option(help="fixed: how the worlds look in RGB: shipped (one palette per kind) or drawn (each world its own palette, texture, sun, haze, exposure, sensor noise and blur, from its seed).")] = "shipped",
 ) -> None:
     """Render depth frames (and RGB, for --worlds fixed) for training perception, never in the
@@ -60,7 +61,15 @@ def collect(
             raise UserError("--methods needs at least one method")
         for m in method_list:
             make_method(m)  # a one-line error for an unknown one, before any flying
-        flown = FlownConfig(kinds=stream_kinds(worlds), worlds=count, methods=method_list, every=every,
+        kind_list = stream_kinds(worlds)
+        if kinds is not None:
+            asked = tuple(k.strip() for k in kinds.split(",") if k.strip())
+            unknown = [k for k in asked if k not in kind_list]
+            if unknown or not asked:
+                raise UserError(f"--kinds: {', '.join(unknown) or 'none given'}: --worlds {worlds} draws only "
+                                f"{', '.join(kind_list)}")
+            kind_list = tuple(k for k in kind_list if k in asked)
+        flown = FlownConfig(kinds=kind_list, worlds=count, methods=method_list, every=every,
                             run_seed=sample_seed)
         with progress() as bar:
             task = bar.add_task("stream worlds", total=count)
