@@ -363,8 +363,8 @@ def test_train_redraws_its_curve_at_every_snapshot_mark(cli, tmp_path, monkeypat
     run = tmp_path / "run"
     seen = []
 
-    def fake_train_method(method, episodes, seed, out, *args, **kwargs):
-        on_update = args[3]  # after entropy, distance_only and envs
+    def fake_train_method(request, on_update):
+        out = request.run_dir
         rows = [(10, 200, 1, 10, 1.0), (18, 400, 2, 8, 2.0), (26, 600, 3, 8, 3.0)]  # the mark at 20 crossed last
         for n in range(1, len(rows) + 1):
             write_training_log(out, rows[:n])

@@ -129,8 +129,8 @@ def test_an_ensemble_exports_and_matches_torch(tmp_path, members, cli):
 
 
 def test_a_split_ensemble_gives_back_its_members_as_seeds_of_their_runs(cli, tmp_path, members):
+    from fwcli.learning.request import policy_stem
     from fwcli.learning.runs import finished_runs, run_method
-    from fwcli.learning.train import policy_stem
 
     assert cli("ensemble", *members, "--out", str(tmp_path / "ens")).code == 0
     r = cli("ensemble", str(tmp_path / "ens.pt"), "--split", "--out", str(tmp_path / "runs"))

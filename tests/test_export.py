@@ -227,6 +227,7 @@ def test_a_training_env_on_onnxruntime_sees_torchs_latent(tmp_path):
     exports its encoder once, into its folder, and its manifest says where the latent ran."""
     from fwcli.deploy.runtime import OnnxLatentEncoder
     from fwcli.env import FixedWingAvoidEnv
+    from fwcli.learning.request import TrainRequest
     from fwcli.learning.train import train_method, training_graph
     from fwcli.perception.models import encoder_stem, load_encoder
     from tests.worlds import write_world
@@ -255,12 +256,12 @@ def test_a_training_env_on_onnxruntime_sees_torchs_latent(tmp_path):
     (a, end_a), (b, end_b) = flights
     assert a.shape == b.shape and len(a) > 5 and end_a == end_b
     np.testing.assert_allclose(b, a, rtol=0, atol=1e-4)
-    final = train_method("dagger", episodes=1, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream",
-                         episodes_per_world=1, encoder="encoder-stream", encoder_runtime="onnx")
+    final = train_method(TrainRequest(method="dagger", episodes=1, out=tmp_path / "run", envs=1, worlds="stream",
+                                      episodes_per_world=1, encoder="encoder-stream", encoder_runtime="onnx"))
     assert json.loads(final.with_suffix(".json").read_text())["encoder_runtime"] == "onnx"
     assert [p.name for p in (tmp_path / "run").glob("encoder-*.onnx")] == [training_graph(stem, tmp_path / "run").name]
-    with pytest.raises(ValueError, match="encoder_runtime"):
-        train_method("dagger", 1, 0, tmp_path / "other", encoder_runtime="tensorrt")
+    with pytest.raises(ValueError, match="--encoder-runtime must be one of"):
+        train_method(TrainRequest(method="dagger", episodes=1, out=tmp_path / "other", encoder_runtime="tensorrt"))
 
 
 def test_export_and_serve_default_to_the_method_evaluate_flies(cli, tmp_path):

@@ -220,18 +220,19 @@ def test_the_survey_writes_its_table(cli, tmp_path):
 def test_training_runs_on_the_stream_and_says_so(tmp_path):
     import json
 
+    from fwcli.learning.request import TrainRequest
     from fwcli.learning.train import train_method
     from fwcli.perception.models import ENCODER_STEM, encoder_record
 
-    final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream-hard",
-                         episodes_per_world=1)
+    final = train_method(TrainRequest(method="ppo", episodes=2, out=tmp_path / "run", envs=1, worlds="stream-hard",
+                                      episodes_per_world=1))
     manifest = json.loads(final.with_suffix(".json").read_text())
     assert manifest["worlds"] == "stream-hard" and manifest["episodes_per_world"] == 1
     assert manifest["kinds"] == list(STREAM_KINDS) and stream_kinds("stream") == BASE_KINDS
     assert manifest["episodes"] >= 2
     assert manifest["encoder"] == encoder_record(ENCODER_STEM)  # the one its envs read, by name and hash
-    with pytest.raises(ValueError, match="worlds"):
-        train_method("ppo", 1, 0, tmp_path / "other", worlds="everywhere")
+    with pytest.raises(ValueError, match="--worlds must be one of"):
+        train_method(TrainRequest(method="ppo", episodes=1, out=tmp_path / "other", worlds="everywhere"))
 
 
 def test_a_windy_stream_draws_each_worlds_wind_from_its_seed():
@@ -318,6 +319,7 @@ def test_kinds_held_out_of_training_are_never_flown_and_the_manifest_says_so(tmp
 
     import pandas as pd
 
+    from fwcli.learning.request import TrainRequest
     from fwcli.learning.train import train_method
     from fwcli.learning.trainer import make_env
     from fwcli.learning.worlds import stream_kinds
@@ -327,10 +329,10 @@ def test_kinds_held_out_of_training_are_never_flown_and_the_manifest_says_so(tmp
     assert stream_kinds("stream-hard", held_out) == ("open",)
     assert stream_kinds("stream", ("city", "valley")) == ("line-cruising", "open", "field")
     with pytest.raises(ValueError, match="no kind"):
-        train_method("ppo", episodes=1, seed=0, out=tmp_path / "none", n_envs=1, worlds="stream",
-                     without_kinds=("city", "line-cruising", "valley", "open", "field"))
-    final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="stream-hard",
-                         without_kinds=held_out, episodes_per_world=1)
+        train_method(TrainRequest(method="ppo", episodes=1, out=tmp_path / "none", envs=1, worlds="stream",
+                                  without_kinds="city,line-cruising,valley,open,field"))
+    final = train_method(TrainRequest(method="ppo", episodes=2, out=tmp_path / "run", envs=1, worlds="stream-hard",
+                                      without_kinds=",".join(held_out), episodes_per_world=1))
     manifest = json.loads(final.with_suffix(".json").read_text())
     assert manifest["kinds"] == ["open"] and manifest["without_kinds"] == list(held_out)
     log = pd.read_csv(tmp_path / "run" / "log.csv")
@@ -386,6 +388,7 @@ def test_a_run_resumes_only_with_the_options_it_started_with(cli, tmp_path):
 def test_training_on_the_shipped_scenes_is_the_papers_protocol_and_is_labelled_so(tmp_path):
     import json
 
+    from fwcli.learning.request import TrainRequest
     from fwcli.learning.train import train_method
     from fwcli.learning.worlds import shipped_worlds
     from fwcli.methods.policy import load_policy
@@ -394,7 +397,7 @@ def test_training_on_the_shipped_scenes_is_the_papers_protocol_and_is_labelled_s
     worlds = shipped_worlds()
     assert [s.name for s, _ in worlds] == ["city", "line-cruising", "valley"]
     assert all(s.mesh_path.name == f"{s.name}.glb" and m.name == s.name for s, m in worlds)  # the files, as flown
-    final = train_method("ppo", episodes=2, seed=0, out=tmp_path / "run", n_envs=1, worlds="shipped")
+    final = train_method(TrainRequest(method="ppo", episodes=2, out=tmp_path / "run", envs=1, worlds="shipped"))
     manifest = json.loads(final.with_suffix(".json").read_text())
     assert manifest["worlds"] == "shipped" and manifest["seen_scenes"] is True
     flown = load_policy("ppo", final.with_suffix(""))

@@ -14,7 +14,7 @@ import re
 from pathlib import Path
 
 from fwcli.errors import UserError
-from fwcli.learning.train import policy_stem
+from fwcli.learning.request import policy_stem
 from fwcli.methods.ipo import ActorCritic, Ensemble
 from fwcli.perception.weights import beside, load_weights, read_manifest, save_weights
 

@@ -2,51 +2,21 @@
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from fwcli.cluster import LOCAL, Backend
-from fwcli.learning.worlds import TRAIN_SEEDS, WORLD_MODES, stream_kinds
+from fwcli.learning.request import TrainRequest, policy_stem, teacher_config, training_encoder
+from fwcli.learning.worlds import TRAIN_SEEDS, stream_kinds
 from fwcli.perception.weights import beside, read_manifest
 from fwcli.world.generators import SCENE_KINDS
 
 if TYPE_CHECKING:
     from torch import nn
 
-
-def policy_stem(ref: str, option: str = "--init ") -> Path:
-    """A policy to start from: a shipped policy's name (e.g. 'dagger') or a weights path;
-    ``option`` begins the message when it is neither."""
-    from fwcli.errors import UserError
-    from fwcli.models import find_policy
-
-    path = Path(ref)
-    stem = path.with_name(path.stem) if path.suffix in (".pt", ".json") else path
-    for candidate in (find_policy(ref), stem):
-        if candidate is not None and beside(candidate, ".json").is_file() and beside(candidate, ".pt").is_file():
-            return candidate
-    raise UserError(f"{option}{ref}: neither a shipped policy nor a policy file (with its .json beside it)")
-
-
-def teacher_config(ref: str, stem: Path) -> dict:
-    """The state config a teacher's student reads: its own, or a wind switch's wind student's (whose
-    state is the calm policy's with the wind estimate after it; another pair is refused)."""
-    from fwcli.errors import UserError
-
-    cfg = read_manifest(stem)["config"]
-    if "sb3" in cfg:
-        raise UserError(f"--teacher {ref}: only our actor-critic students (dagger, ipo, ppo, their ensembles) teach")
-    if "switch" not in cfg:
-        return cfg
-    calm, windy = cfg["calm"], cfg["windy"]
-    from fwcli.mdp import WIND_DIM
-
-    if (any(bool(calm.get(k)) != bool(windy.get(k)) for k in ("memory", "geometry", "course_view", "geofence"))
-            or calm.get("wind") or calm["state_dim"] != windy["state_dim"] - WIND_DIM):
-        raise UserError(f"--teacher {ref}: a wind switch teaches one student only when its calm policy's state is "
-                        "its wind student's without the wind estimate (the same memory, geometry and view)")
-    return windy
+Trainer = Callable[["Training"], Path]
 
 
 def load_teacher(ref: str, stem: Path) -> tuple[nn.Module, bool, bool, dict]:
@@ -69,10 +39,6 @@ def load_teacher(ref: str, stem: Path) -> tuple[nn.Module, bool, bool, dict]:
     return actor, bool(cfg.get("memory", False)), bool(cfg.get("geometry", False)), record
 
 
-ENCODER_RUNTIMES = ("torch", "onnx")
-"""Where a training env runs its frozen encoder (``fwcli train --encoder-runtime``)."""
-
-
 def training_graph(encoder: Path, out: Path, int8: bool = False) -> Path:
     """The run's encoder exported once into its folder (with ``int8``: quantised as a policy's
     int8 graph is), named by the weights' hash (a resumed run finds it there)."""
@@ -86,166 +52,127 @@ def training_graph(encoder: Path, out: Path, int8: bool = False) -> Path:
     return (export_int8_encoder if int8 else export_encoder)(load_encoder(encoder).encoder, path)
 
 
-def training_encoder(encoder: str | None, init: Path | None, option: str = "--init") -> Path:
-    """The weights stem of the encoder a run trains on: ``encoder`` (a shipped name or a path;
-    None: the shipped one), or with ``init`` the one that policy reads (another is refused: a
-    fine-tuned policy keeps its encoder, a distilled one reads its teacher's); ``option`` names
-    ``init`` in the message."""
-    from fwcli.errors import UserError
-    from fwcli.perception.models import encoder_record, encoder_stem, policy_encoder
+@dataclass(frozen=True)
+class Training:
+    """What a method's trainer is handed (``register(..., trainer=...)``): the request, checked and
+    with its teacher's state filled in; the run directory; the manifest's part every trainer writes
+    (provenance, the worlds, the encoder); the encoder's weights and, with ``--encoder-runtime onnx``
+    or the int8 term, its exported graphs; the progress callback, called with each log row."""
 
-    if init is None:
-        return encoder_stem(encoder)
-    own = policy_encoder(read_manifest(init)).stem
-    if encoder is not None and encoder_record(encoder_stem(encoder)) != encoder_record(own):
-        raise UserError(f"--encoder {encoder}: the policy of {option} {init.name} reads another encoder "
-                        f"({own.name}); a fine-tuned policy keeps its encoder, a distilled one reads its teacher's")
-    return own
+    request: TrainRequest
+    out: Path
+    manifest: dict
+    encoder: Path
+    graph: Path | None = None
+    int8_graph: Path | None = None
+    on_update: Callable[[dict], None] | None = None
+
+    def env_fns(self, labels: bool = False, memory: bool = False, geometry: bool = False, **state) -> list:
+        """One env thunk per ``--envs``, on the request's worlds, air, heights, starts, kinds and depth
+        error, the encoder in each; ``labels``: the expert's labels in each step's info; ``memory``,
+        ``geometry`` and ``state`` (wind, course_view, geofence, int8_graph) as ``make_env`` takes them."""
+        from fwcli.env import RewardConfig
+        from fwcli.learning.trainer import make_env
+
+        r = self.request
+        reward = RewardConfig(distance=1.0, track=0.0) if r.distance_only else RewardConfig()
+        return [make_env(r.worlds, i, r.seed, reward, r.episodes_per_world, memory, labels=labels, encoder=self.encoder,
+                         air=r.air, encoder_graph=self.graph, geometry=geometry, altitudes=r.altitudes,
+                         near_starts=r.near_starts, near_kinds=r.near_kind_list, without_kinds=r.held_out,
+                         depth_noise=r.noise, **state)
+                for i in range(r.envs)]
 
 
-def train_method(method: str, episodes: int, seed: int, out: Path, entropy: float | None = None,
-                 distance_only: bool = False, n_envs: int = 2,
-                 on_update: Callable[[dict], None] | None = None, worlds: str = "stream",
-                 episodes_per_world: int = 4, memory: bool = False, init: str | None = None,
-                 imitation: str = "none", imitation_weight: float = 0.1, critic_warmup: int = 5,
-                 label_temperature_m: float | None = None, backend: Backend = LOCAL,
-                 encoder: str | None = None, air=None, encoder_runtime: str = "torch",
-                 geometry: bool = False, altitudes: str = "uniform", teacher: str | None = None,
-                 near_starts: float = 0.0, near_kinds: tuple[str, ...] | None = None,
-                 label_aim_m: float | None = None, label_aim_cap_m: float | None = None,
-                 label_aim_ties_m: float | None = None, rollouts: str = "lockstep",
-                 without_kinds: tuple[str, ...] = (), int8_consistency: float = 0.0,
-                 wind_state: bool = False, course_view: bool = False, depth_noise=None,
-                 geofence: bool = False) -> Path:
-    """Train ``method`` (one of the method table's trainable ones) for ``episodes`` episodes on the
-    training worlds (``worlds``: one of ``WORLD_MODES``) into ``out`` (resuming a run there);
-    returns the final policy's path. ``memory``: dagger's state with the bank and the previous
-    action; ``geometry``: with the target in turn radii (``fwcli.mdp.geometry_features``);
-    ``wind_state``: with the wind estimate (``fwcli.mdp.wind_features``); ``course_view``:
-    reading the frame re-projected onto the course (``fwcli.perception.course_view``);
-    ``geofence``: with the mission's bounds drawn into it (``fwcli.perception.geofence``). ``init``
-    (ipo, ppo): a shipped policy's name or a weights stem to start from, the critic trained alone
-    for ``critic_warmup`` updates first; ``imitation``: IPO's soft imitation term ('buffer',
-    'expert' or 'none') at ``imitation_weight``. ``label_temperature_m``: dagger's soft targets
-    (None: ``DaggerConfig``'s; 0: the expert's action alone); ``label_aim_m``, ``label_aim_cap_m``,
-    ``label_aim_ties_m``: its labels' aim, the most it adds and where (``DaggerConfig``).
-    ``backend``: where dagger's, ipo's and ppo's envs run (the baselines' are always local
-    processes). ``encoder``: the encoder the policy reads (a shipped one's name or a weights path;
-    None: the shipped 'encoder', or with ``init`` the one that policy reads), named in the manifest.
-    ``air``: on a stream, each world's wind and turbulence are drawn within it (a ``DrawnAir``;
-    None: calm air); ``altitudes``: how its open and field worlds draw their height
-    (``fwcli.world.stream.ALTITUDE_DRAWS``); ``near_starts``: the share of its episodes that start
-    late on their path, near the target (in the worlds of ``near_kinds`` only, if given);
-    ``without_kinds``: stream kinds held out of training; ``depth_noise``: each stream episode's
-    depth error drawn within it (a ``DrawnNoise``; None: the depth as cast).
-    ``encoder_runtime``: 'onnx' runs the frozen encoder in the envs on onnxruntime (exported once
-    into ``out``); the policy is the same torch policy either way. ``teacher`` (dagger): a trained
-    policy (name or weights stem) whose actions are the labels in the expert's place; the state
-    (memory, geometry, encoder) is the teacher's. ``rollouts`` (ipo, ppo): how the envs collect a
-    batch (``fwcli.learning.rollouts``). ``int8_consistency`` (dagger): ``DaggerConfig``'s, the envs'
-    encoder twinned with its int8 path (exported once into ``out``)."""
-    from dataclasses import replace
-
-    from fwcli.env import RewardConfig
-    from fwcli.learning.trainer import make_env, method_config
+def train_method(request: TrainRequest, on_update: Callable[[dict], None] | None = None) -> Path:
+    """Train what ``request`` asks for (checked here: a ``UserError`` for a wrong option) into its run
+    directory, resuming a run there, by the trainer its method registered; returns the final
+    policy's path. The manifest records the worlds (``fwcli.learning.worlds``), the air and depth
+    error drawn on a stream, and the encoder the policy reads, by name and hash."""
+    from fwcli.methods.registry import entry
     from fwcli.perception.models import encoder_record
     from fwcli.provenance import provenance
     from fwcli.world.stream import CALM
 
-    init_stem = None if init is None else policy_stem(init)
-    teacher_stem = None if teacher is None else policy_stem(teacher, option="--teacher ")
-    enc = (training_encoder(encoder, init_stem) if teacher_stem is None
-           else training_encoder(encoder, teacher_stem, option="--teacher"))
-
-    reward = RewardConfig(distance=1.0, track=0.0) if distance_only else RewardConfig()
-    if worlds not in WORLD_MODES:
-        raise ValueError(f"worlds must be one of {WORLD_MODES}, got '{worlds}'")
-    air = air or CALM
-    if worlds in ("fixed", "shipped") and (not air.calm or altitudes != "uniform" or near_starts > 0 or without_kinds
-                                           or depth_noise is not None):
-        raise ValueError("drawn air, heights, near starts, depth noise and held-out kinds are for stream worlds: the "
-                         "fixed and shipped worlds stay as built")
-    if not stream_kinds(worlds, without_kinds):
-        raise ValueError(f"without_kinds {without_kinds} leaves no kind of {worlds} to train on")
-    if worlds == "fixed":
+    r = request.validated()
+    stem = (policy_stem(r.teacher, option="--teacher ") if r.teacher is not None
+            else None if r.init is None else policy_stem(r.init))
+    enc = training_encoder(r.encoder, stem, option="--teacher" if r.teacher is not None else "--init")
+    if r.worlds == "fixed":
         where = {"worlds": "fixed", "training_worlds_seeds": list(TRAIN_SEEDS)}
-    elif worlds == "shipped":
+    elif r.worlds == "shipped":
         where = {"worlds": "shipped", "training_scenes": list(SCENE_KINDS), "seen_scenes": True}
     else:
-        where = {"worlds": worlds, "kinds": list(stream_kinds(worlds, without_kinds)),
-                 **({"without_kinds": list(without_kinds)} if without_kinds else {}),
-                 "episodes_per_world": episodes_per_world,
-                 "stream_seed": seed, "air": air.record(),
-                 "altitudes": altitudes, **({"near_starts": near_starts} if near_starts > 0 else {}),
-                 **({"near_kinds": list(near_kinds)} if near_starts > 0 and near_kinds is not None else {}),
-                 **({"depth_noise": depth_noise.record()} if depth_noise is not None else {})}
-    if encoder_runtime not in ENCODER_RUNTIMES:
-        raise ValueError(f"encoder_runtime must be one of {ENCODER_RUNTIMES}, got '{encoder_runtime}'")
-    manifest = {**provenance(), "seed": seed, "reward": "distance-only" if distance_only else "full", **where,
-                "encoder": encoder_record(enc), "encoder_runtime": encoder_runtime}
-    graph = None if encoder_runtime == "torch" else training_graph(enc, out)
-    if int8_consistency > 0 and method != "dagger":
-        raise ValueError("int8_consistency is dagger's")
-    int8_graph = training_graph(enc, out, int8=True) if int8_consistency > 0 else None
+        where = {"worlds": r.worlds, "kinds": list(stream_kinds(r.worlds, r.held_out)),
+                 **({"without_kinds": list(r.held_out)} if r.held_out else {}),
+                 "episodes_per_world": r.episodes_per_world, "stream_seed": r.seed, "air": (r.air or CALM).record(),
+                 "altitudes": r.altitudes, **({"near_starts": r.near_starts} if r.near_starts > 0 else {}),
+                 **({"near_kinds": list(r.near_kind_list)} if r.near_starts > 0 and r.near_kinds is not None else {}),
+                 **({"depth_noise": r.noise.record()} if r.noise is not None else {})}
+    out = r.run_dir
+    manifest = {**provenance(), "seed": r.seed, "reward": "distance-only" if r.distance_only else "full", **where,
+                "encoder": encoder_record(enc), "encoder_runtime": r.encoder_runtime}
+    graph = None if r.encoder_runtime == "torch" else training_graph(enc, out)
+    int8_graph = training_graph(enc, out, int8=True) if r.int8_consistency > 0 else None
     if int8_graph is not None:
         manifest["int8_twin"] = {"graph": int8_graph.name, "quantised": "as fwcli export --int8 quantises the policy"}
-    if rollouts != "lockstep" and method not in ("ipo", "ppo"):
-        raise ValueError(f"rollouts '{rollouts}' collect ipo's and ppo's batches only")
-    if method == "dagger":
-        from fwcli.learning.dagger import DaggerConfig, train_dagger
+    return trainer_of(entry(r.method).trainer)(Training(r, out, manifest, enc, graph, int8_graph, on_update))
 
-        teacher_net = None
-        if teacher_stem is not None:
-            teacher_net, memory, geometry, manifest["teacher"] = load_teacher(teacher, teacher_stem)
-            taught = teacher_config(teacher, teacher_stem)
-            wind_state, course_view = bool(taught.get("wind", False)), bool(taught.get("course_view", False))
-            geofence = bool(taught.get("geofence", False))
-            label_temperature_m = 0.0  # the teacher's choice, one-hot
-        env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=teacher_net is None,
-                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
-                            near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds,
-                            int8_graph=int8_graph, wind=wind_state, course_view=course_view,
-                            depth_noise=depth_noise, geofence=geofence)
-                   for i in range(n_envs)]
-        config = DaggerConfig(episodes=episodes, memory=memory, geometry=geometry, wind=wind_state,
-                              course_view=course_view, geofence=geofence,
-                              episodes_per_world=episodes_per_world, seed=seed, int8_consistency=int8_consistency)
-        if label_temperature_m is not None:
-            config = replace(config, label_temperature_m=label_temperature_m)
-        if label_aim_m is not None:
-            config = replace(config, label_aim_m=label_aim_m)
-        if label_aim_cap_m is not None:
-            config = replace(config, label_aim_cap_m=label_aim_cap_m)
-        if label_aim_ties_m is not None:
-            config = replace(config, label_aim_ties_m=label_aim_ties_m)
-        return train_dagger(config, out, env_fns, on_update, manifest, backend, teacher_net)
-    if method in ("ipo", "ppo"):
-        from fwcli.learning.trainer import train
 
-        if init_stem is not None:
-            init_config = read_manifest(init_stem)["config"]
-            memory, geometry = bool(init_config.get("memory", False)), bool(init_config.get("geometry", False))
-        config = method_config(method, episodes, seed, entropy)
-        config = replace(config, imitation=imitation, imitation_weight=imitation_weight if imitation != "none" else 0.0,
-                         critic_warmup_updates=critic_warmup if init_stem is not None else 0)
-        env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, memory, labels=imitation == "expert",
-                            encoder=enc, air=air, encoder_graph=graph, geometry=geometry, altitudes=altitudes,
-                            near_starts=near_starts, near_kinds=near_kinds, without_kinds=without_kinds,
-                            depth_noise=depth_noise)
-                   for i in range(n_envs)]
-        return train(config, out, env_fns=env_fns, on_update=on_update, manifest={**manifest, "rollouts": rollouts},
-                     init=init_stem, backend=backend, rollouts=rollouts)
-    if backend.is_ray:
-        raise ValueError("--backend ray runs dagger's, ipo's and ppo's envs; the baselines' train in local processes")
-    if wind_state or course_view or geofence:
-        raise ValueError("--wind-state, --course-view and --geofence are dagger's options")
-    if (memory or geometry or label_temperature_m is not None or label_aim_m is not None
-            or label_aim_cap_m is not None or label_aim_ties_m is not None or init is not None or imitation != "none"):
-        raise ValueError("--memory, --geometry, --label-temperature and --label-aim are dagger's options; "
-                         "--init and --imitation are ipo's and ppo's")
-    env_fns = [make_env(worlds, i, seed, reward, episodes_per_world, encoder=enc, air=air, encoder_graph=graph,
-                        altitudes=altitudes, near_starts=near_starts, near_kinds=near_kinds,
-                        without_kinds=without_kinds, depth_noise=depth_noise) for i in range(n_envs)]
+def trainer_of(ref: Trainer | str) -> Trainer:
+    """A registered trainer: the callable, or one named 'module:function' (as the method table names
+    the built-in ones, so that the table stays free of the trainers' imports), imported now."""
+    if callable(ref):
+        return ref
+    module, _, name = ref.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def dagger_trainer(training: Training) -> Path:
+    """DAgger: the student taught by the privileged expert's labels on its own states, or by a
+    trained policy's choices (``--teacher``: distillation, on hard labels)."""
+    from fwcli.learning.dagger import DaggerConfig, train_dagger
+
+    r, manifest = training.request, dict(training.manifest)
+    teacher_net = None
+    if r.teacher is not None:
+        teacher_net, _, _, manifest["teacher"] = load_teacher(r.teacher, policy_stem(r.teacher, option="--teacher "))
+    env_fns = training.env_fns(labels=teacher_net is None, memory=r.memory, geometry=r.geometry,
+                               int8_graph=training.int8_graph, wind=r.wind_state, course_view=r.course_view,
+                               geofence=r.geofence)
+    config = DaggerConfig(episodes=r.episodes, memory=r.memory, geometry=r.geometry, wind=r.wind_state,
+                          course_view=r.course_view, geofence=r.geofence, episodes_per_world=r.episodes_per_world,
+                          seed=r.seed, int8_consistency=r.int8_consistency)
+    # Unset label options keep DaggerConfig's defaults; a teacher's choice is the label, one-hot.
+    labels = {"label_temperature_m": 0.0 if r.teacher is not None else r.label_temperature,
+              "label_aim_m": r.label_aim, "label_aim_cap_m": r.label_aim_cap, "label_aim_ties_m": r.label_aim_ties}
+    config = replace(config, **{k: v for k, v in labels.items() if v is not None})
+    return train_dagger(config, training.out, env_fns, training.on_update, manifest, r.backend_place, teacher_net)
+
+
+def ppo_trainer(training: Training) -> Path:
+    """IPO and PPO (our code): on the request's worlds, from ``--init``'s policy if given (its state
+    then the student's), with the soft imitation term if asked."""
+    from fwcli.learning.trainer import method_config, train
+
+    r = training.request
+    init = None if r.init is None else policy_stem(r.init)
+    memory, geometry = r.memory, r.geometry
+    if init is not None:
+        init_config = read_manifest(init)["config"]
+        memory, geometry = bool(init_config.get("memory", False)), bool(init_config.get("geometry", False))
+    config = replace(method_config(r.method, r.episodes, r.seed, r.entropy), imitation=r.imitation,
+                     imitation_weight=r.imitation_weight if r.imitation != "none" else 0.0,
+                     critic_warmup_updates=r.critic_warmup if init is not None else 0)
+    env_fns = training.env_fns(labels=r.imitation == "expert", memory=memory, geometry=geometry)
+    return train(config, training.out, env_fns=env_fns, on_update=training.on_update,
+                 manifest={**training.manifest, "rollouts": r.rollouts}, init=init, backend=r.backend_place,
+                 rollouts=r.rollouts)
+
+
+def sb3_trainer(training: Training) -> Path:
+    """The RL baselines of Table II (Stable-Baselines3 and sb3-contrib), in local processes."""
     from fwcli.learning.baselines import train_baseline
 
-    return train_baseline(method, env_fns, episodes, seed, out, on_update=on_update, manifest=manifest)
+    r = training.request
+    return train_baseline(r.method, training.env_fns(), r.episodes, r.seed, training.out,
+                          on_update=training.on_update, manifest=training.manifest)

@@ -1,8 +1,9 @@
 """The method table: every name ``--method`` takes, what it is, and how it is built.
 
-Adding a method is one class and one ``register`` line; the CLI's choices and help, the list of
-trainable methods, ``fwcli methods`` and the shipped variants (policies such as ``ipo-distonly``,
-which fly as methods of their own) all come from this table.
+Adding a method is one class and one ``register`` line, and making it trainable is its trainer in
+that line (``trainer=``); the CLI's choices and help, the list of trainable methods, ``fwcli
+methods`` and the shipped variants (policies such as ``ipo-distonly``, which fly as methods of
+their own) all come from this table.
 """
 
 from __future__ import annotations
@@ -35,18 +36,27 @@ class MethodEntry:
     kind: str
     """'learned', 'planner', 'privileged' (sees the scene: a teacher and a ceiling, not a
     competitor), 'reference' (a floor) or 'plug-in' (someone's own, ``fwcli.methods.plugins``)."""
-    trainable: bool = False
-    """``fwcli train --method NAME`` makes it."""
+    trainer: Callable[[Any], Path] | str | None = None
+    """What ``fwcli train --method NAME`` calls with the checked request (a
+    ``fwcli.learning.train.Training``) to train it, returning the policy's path; a callable, or
+    'module:function', imported when training starts (the built-in ones are named so: the table
+    stays free of the trainers' imports). None: not trainable."""
+
+    @property
+    def trainable(self) -> bool:
+        return self.trainer is not None
 
 
 _TABLE: dict[str, MethodEntry] = {}
 
 
-def register(name: str, factory: Factory, help: str, *, kind: str = "planner", trainable: bool = False) -> None:
-    """Add a method; ``factory(options, camera)`` builds it, ``options`` from --method-config."""
+def register(name: str, factory: Factory, help: str, *, kind: str = "planner",
+             trainer: Callable[[Any], Path] | str | None = None) -> None:
+    """Add a method; ``factory(options, camera)`` builds it, ``options`` from --method-config;
+    ``trainer`` (``MethodEntry.trainer``) makes it trainable by ``fwcli train``."""
     if name in _TABLE:
         raise ValueError(f"method '{name}' is registered already")
-    _TABLE[name] = MethodEntry(name, factory, help, kind, trainable)
+    _TABLE[name] = MethodEntry(name, factory, help, kind, trainer)
 
 
 def unregister(name: str) -> None:
@@ -273,17 +283,17 @@ def _recipe_help(name: str, mtime_ns: int | None) -> str:
     return f"{base} trained with {flags}" if flags else f"a shipped variant of {base}"
 
 
-for _name, _help in (
-    ("ipo", "the paper's inverse PPO policy (trained by fwcli train, shipped)"),
-    ("ppo", "PPO, our code with sigma and the adaptive entropy weight off"),
-    ("trpo", "TRPO, sb3-contrib"),
-    ("a3c", "A2C over parallel envs: the synchronous variant of A3C"),
-    ("dqn", "DQN, Stable-Baselines3"),
-    ("ddpg", "DDPG on a continuous yaw change mapped to the actions"),
+for _name, _help, _trainer in (
+    ("ipo", "the paper's inverse PPO policy (trained by fwcli train, shipped)", "ppo_trainer"),
+    ("ppo", "PPO, our code with sigma and the adaptive entropy weight off", "ppo_trainer"),
+    ("trpo", "TRPO, sb3-contrib", "sb3_trainer"),
+    ("a3c", "A2C over parallel envs: the synchronous variant of A3C", "sb3_trainer"),
+    ("dqn", "DQN, Stable-Baselines3", "sb3_trainer"),
+    ("ddpg", "DDPG on a continuous yaw change mapped to the actions", "sb3_trainer"),
 ):
-    register(_name, _learned(_name), _help, kind="learned", trainable=True)
+    register(_name, _learned(_name), _help, kind="learned", trainer=f"fwcli.learning.train:{_trainer}")
 register("dagger", _learned("dagger"), "the DAgger student: the paper's state and actions, taught by the expert "
-         "on the world stream", kind="learned", trainable=True)
+         "on the world stream", kind="learned", trainer="fwcli.learning.train:dagger_trainer")
 register("mpp", _planner, "the sampling-based motion-primitive planner (Paranjape et al. 2015), its primitives "
          "drifting with the mission's steady wind", kind="planner")
 register("mpp-still", lambda options, camera: _planner({"knows_wind": False, **options}, camera),
