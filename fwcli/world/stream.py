@@ -29,18 +29,17 @@ from fwcli.world.build import GEO, BuiltScene, base_kind, mission_from, write_wo
 from fwcli.world.drawn import ALTITUDE_DRAWS, DrawnMission
 from fwcli.world.generators import (
     TURN_RADIUS_M,
-    FlightPath,
     GeneratedScene,
     city,
-    finish_mesh,
     hard_city,
     hard_line_cruising,
-    jog_length_m,
     line_cruising,
     valley,
 )
+from fwcli.world.generators.base import finish_mesh, polyline
+from fwcli.world.generators.city import jog_length_m
 from fwcli.world.held_out import HELD_OUT_AGL_M
-from fwcli.world.mission import Mission
+from fwcli.world.mission import Mission, MissionPath
 from fwcli.world.rough import LOW_AGL_M
 from fwcli.world.scene import Scene
 
@@ -256,7 +255,8 @@ def _drawn_scene(kind: str, seed: int, m: DrawnMission, parts: list[trimesh.Trim
     """The scene of a drawn mission: ``parts`` (the ground first), one path 'drawn' flown at
     ``altitude`` (its expected track the turn-then-straight one unless given)."""
     expected = geo.resample(m.expected() if expected is None else expected, 10.0)
-    path = FlightPath("drawn", (0.0, 0.0), math.degrees(m.heading), (float(m.target[0]), float(m.target[1])), expected)
+    path = MissionPath("drawn", (0.0, 0.0), math.degrees(m.heading), (float(m.target[0]), float(m.target[1])),
+                       polyline(expected))
     return GeneratedScene(
         name=kind, generator=f"stream:{kind}", seed=seed, mesh=finish_mesh(parts),
         bounds_min=(float(m.lo[0]), float(m.lo[1]), -20.0),
