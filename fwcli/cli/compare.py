@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 
@@ -17,9 +17,6 @@ from fwcli.cli.common import (
     out_console,
 )
 from fwcli.methods.registry import method_names, trainable_methods
-
-if TYPE_CHECKING:
-    from fwcli.learning.validation_worlds import Flier
 
 # The paper's Table II: its six learned methods, and the planner.
 DEFAULT_METHODS = ",".join([*trainable_methods(), "mpp"])
@@ -53,6 +50,7 @@ def compare(
     from fwcli.errors import UserError
     from fwcli.evaluate.compare import Comparison, fly_methods
     from fwcli.learning.seeds import fly_seeds
+    from fwcli.learning.validation_worlds import checked_fliers
     from fwcli.methods import plugins
     from fwcli.provenance import command
     from fwcli.report.compare import training_reports, write_comparison
@@ -82,7 +80,7 @@ def compare(
     c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source, Backend(backend, address))
     with err_console.status("checking scenes, missions and methods"):
         c.check()  # everything is refused before anything flies
-        seeds = seed_fliers(training, method_list) if worlds and training is not None else []
+        seeds = checked_fliers(training, method_list) if worlds and training is not None else []
     claim_output_dir(out, "--out")  # once everything is checked: a refused command leaves no folder
     on_interrupt(lambda: f"finished runs are kept under {out}; the same command carries on from them: {command()}")
     shown = {m: plugins.short(m) if plugins.is_reference(m) else m for m in method_list}  # tables name plug-ins short
@@ -95,7 +93,7 @@ def compare(
         out_console.print((out / "table2.md").read_text())
     if worlds:
         from fwcli.learning.validation_worlds import Flier, fly_worlds, missing
-        from fwcli.report.worlds import plot_worlds, worlds_table
+        from fwcli.report.worlds import write_worlds_report
 
         fliers = [Flier(m, m) for m in method_list] + seeds
         out.mkdir(parents=True, exist_ok=True)
@@ -108,27 +106,9 @@ def compare(
         named = shown | {f.label: f.label for f in seeds}
         frame = frame.assign(method=frame.method.map(named))
         labels = [named[f.label] for f in fliers]
-        (out / "worlds.md").write_text(worlds_table(frame, labels, {f.label: f.weights for f in seeds},
-                                                    world_altitudes))
-        written += [out / "worlds.md", out / "worlds.csv", out / "worlds.json",
-                    plot_worlds(frame, labels, out / "worlds.png")]
+        written += write_worlds_report(frame, labels, out, {f.label: f.weights for f in seeds}, world_altitudes)
         out_console.print((out / "worlds.md").read_text())
     if training is not None:
         written += training_reports(training, out)
     out_console.print(f"wrote {', '.join(str(p) for p in written)}")
 
-
-def seed_fliers(training: Path, methods: list[str]) -> list[Flier]:
-    """The training runs that fly the worlds beside the methods; each policy loads once here, so
-    a broken run is refused before anything flies."""
-    from fwcli.errors import UserError
-    from fwcli.learning.validation_worlds import training_fliers
-    from fwcli.methods.registry import make_method
-
-    seeds = training_fliers(training, methods)
-    if not seeds:
-        raise UserError(f"--training {training}: no finished run (TAG-sSEED with policy.json) of "
-                        f"{', '.join(methods)} to fly on the worlds")
-    for f in seeds:
-        make_method(f.method, options={"weights": f.weights})
-    return seeds

@@ -52,6 +52,21 @@ class Flier:
     weights: str | None = None
 
 
+def checked_fliers(training: Path, methods: list[str]) -> list[Flier]:
+    """``training_fliers``, each policy loaded once here so that a broken run is refused (one
+    line) before anything flies; none is refused too."""
+    from fwcli.errors import UserError
+    from fwcli.methods.registry import make_method
+
+    fliers = training_fliers(training, methods)
+    if not fliers:
+        raise UserError(f"--training {training}: no finished run (TAG-sSEED with policy.json) of "
+                        f"{', '.join(methods)} to fly on the worlds")
+    for f in fliers:
+        make_method(f.method, options={"weights": f.weights})
+    return fliers
+
+
 def training_fliers(training: Path, methods: list[str]) -> list[Flier]:
     """Every finished run in ``training`` (TAG-sSEED) of one of ``methods`` (by its manifest), as
     'RECIPE sSEED' flying the checkpoint ``fwcli select`` chose, else its final policy. RECIPE is

@@ -141,6 +141,14 @@ def _fmt_spread(s: tuple[float, float, float]) -> str:
     return "-" if np.isnan(s[0]) else f"{s[0]:.1f} ({s[1]:.0f}-{s[2]:.0f})"
 
 
+def write_worlds_report(frame: pd.DataFrame, methods: list[str], out: Path, sources: dict[str, str] | None = None,
+                        altitudes: str = "uniform") -> list[Path]:
+    """worlds.md (``worlds_table``) and worlds.png (``plot_worlds``) beside the flown worlds.csv
+    and worlds.json in ``out``; returns the four files."""
+    (out / "worlds.md").write_text(worlds_table(frame, methods, sources, altitudes))
+    return [out / "worlds.md", out / "worlds.csv", out / "worlds.json", plot_worlds(frame, methods, out / "worlds.png")]
+
+
 def plot_worlds(frame: pd.DataFrame, methods: list[str], out_png: Path) -> Path:
     """Grouped bars: success % per kind (and pooled) for each method, Wilson 95 % whiskers; a
     recipe flown over training seeds is one hatched bar, its seeds' mean, whiskers min to max."""
