@@ -174,6 +174,8 @@ def _point(value: Any, where: str, dims: int) -> tuple[float, ...]:
 AIRSPEED_RANGE_MPS = (12.0, 32.0)
 """The X8's envelope in our model: it stalls below 12 m/s; above ~32 m/s Gryte's thrust law
 cannot hold level flight. Flight plans, missions and the aircraft all check against this."""
+TIME_LIMITS = ("still-air", "ground-speed")
+"""How long an episode may fly (``Mission.time_limit``; ``--set time_limit=...``)."""
 
 GUIDANCE_PERIOD_MS = 50.0
 """The autopilot's guidance period (20 Hz): a decision latency is flown in whole periods of it."""

@@ -142,3 +142,36 @@ def test_a_written_mission_keeps_its_wind(tmp_path):
     again.write_text(mission_toml(windy))
     assert parse_mission(again).wind == windy.wind
     assert "[wind]" not in mission_toml(parse_mission(path))  # calm missions stay as they were
+
+
+def test_a_ground_speed_time_limit_stretches_by_the_wind_triangle(tmp_path):
+    """60 decisions over a path due east at 30 m/s: a 10 m/s headwind leaves 20 m/s of ground
+    speed (x 1.5), a crosswind sqrt(30^2 - 10^2) (x 30 / 28.28); a tailwind never shortens it."""
+    from dataclasses import replace
+
+    _, path = write_world(tmp_path, [], start=(40.0, 0.0), target=(1640.0, 0.0))
+    mission = replace(parse_mission(path), time_limit="ground-speed")
+    east = mission.paths[0]
+    for from_deg, limit in ((90.0, 90.0), (0.0, 60 * 30 / 800 ** 0.5), (180.0, 60 * 30 / 800 ** 0.5), (270.0, 60.0)):
+        windy = replace(mission, wind=Wind(10.0, from_deg))
+        assert windy.time_limit_s(east) == pytest.approx(limit, rel=1e-12), from_deg
+        assert replace(windy, time_limit="still-air").time_limit_s(east) == 60.0
+    assert mission.time_limit_s(east) == 60.0  # calm air
+    assert replace(mission, wind=Wind(40.0, 90.0)).time_limit_s(east) == 300.0  # at most five times
+
+
+def test_a_headwind_mission_times_out_in_still_air_time_and_not_in_ground_speed_time(cli, tmp_path):
+    import pandas as pd
+
+    scene, mission = write_world(tmp_path, [], start=(40.0, 0.0), target=(1640.0, 0.0),
+                                 bounds=((0, -300, -5), (1700, 300, 300)), episodes=1)
+    wind = ["--set", "wind.speed_mps=10", "--set", "wind.from_deg=90"]
+    outcomes = []
+    for extra in ([], ["--set", "time_limit=ground-speed"]):
+        out = tmp_path / f"run{len(outcomes)}"
+        r = cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--method", "direct", "--episodes", "1",
+                "--workers", "1", *wind, *extra, "--out", str(out))
+        assert r.code == 0, r.err
+        outcomes.append(pd.read_csv(out / "episodes.csv").outcome.iloc[0])
+    assert outcomes == ["timeout", "success"]  # 1600 m at 20 m/s is 80 s: over 60, under 90
+    assert cli("evaluate", "--scene", str(scene), "--mission", str(mission), "--set", "time_limit=forever").code == 2

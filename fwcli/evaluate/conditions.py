@@ -12,7 +12,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from fwcli.config import AIRSPEED_RANGE_MPS, GUIDANCE_PERIOD_MS
+from fwcli.config import AIRSPEED_RANGE_MPS, GUIDANCE_PERIOD_MS, TIME_LIMITS
 from fwcli.errors import UserError
 from fwcli.flight.wind import TURBULENCE
 
@@ -43,6 +43,9 @@ PARAMETERS: dict[str, Parameter] = {
     "depth.scale_sigma": Parameter("per-frame log scale error of the depth (others 0 unless set)", 0.0, 1.0),
     "depth.blur_px": Parameter("Gaussian blur of the depth, pixels", 0.0, 10.0, "px"),
     "depth.dropout": Parameter("fraction of depth pixels lost, in blobs", 0.0, 0.9),
+    "time_limit": Parameter("how long an episode may fly: still-air (the mission's decision limit) or "
+                            "ground-speed (stretched by the steady wind's slowing along each path: time for a "
+                            "headwind mission's distance)", choices=TIME_LIMITS),
     "latency_ms": Parameter("delay from a frame to its action being flown (the UAV flies on meanwhile), "
                             "whole 50 ms periods, less than the decision period", 0.0, 9950.0, "ms"),
 }
@@ -106,6 +109,8 @@ def apply_to_mission(mission: Mission, conditions: dict) -> Mission:
         mission = dataclasses.replace(mission, wind=dataclasses.replace(mission.wind, **wind))
     if "airspeed_mps" in conditions:
         mission = dataclasses.replace(mission, airspeed_mps=float(conditions["airspeed_mps"]))
+    if "time_limit" in conditions:
+        mission = dataclasses.replace(mission, time_limit=str(conditions["time_limit"]))
     return mission
 
 

@@ -46,7 +46,7 @@ def run_episode(sim: Simulation, method: Method, spec: EpisodeSpec, seed: int, l
         method.see_scene(sim.scene)  # a privileged method (the expert) sees the scene itself
     method.reset(mission, spec)
     period = method.decision_period_s or mission.decision_period_s
-    limit_s = mission.max_decisions * mission.decision_period_s
+    limit_s = mission.time_limit_s(mission.path(spec.path))
     outcome = None
     decisions, latencies = [], []
     previous: Command = course_ahead(obs)

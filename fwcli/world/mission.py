@@ -6,6 +6,7 @@ obstacle, or outside the scene, is refused with a message that says what to move
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -73,6 +74,10 @@ class Mission:
     wind: Wind = Wind()
     """Steady wind, turbulence and gust (``[wind]``); calm by default."""
     source: Path | None = None
+    time_limit: str = "still-air"
+    """How long an episode may fly (``fwcli.config.TIME_LIMITS``): 'still-air', ``max_decisions`` decision
+    periods; 'ground-speed', that stretched by how much the steady wind slows the UAV along the
+    path (``time_limit_s``), so that a mission flown into the wind keeps time for its distance."""
 
     def path(self, name: str) -> MissionPath:
         for p in self.paths:
@@ -83,6 +88,22 @@ class Mission:
     def altitude_of(self, path: MissionPath) -> float:
         """The altitude a path is flown at: its own, else the mission's."""
         return self.altitude_m if path.altitude_m is None else path.altitude_m
+
+    def time_limit_s(self, path: MissionPath) -> float:
+        """An episode's time limit on ``path``. With 'ground-speed', ``max_decisions`` periods times
+        airspeed / ground speed along the line from start to target, where the steady wind's part
+        across that line takes the crab (sqrt(V^2 - w_c^2)) and its part along it adds (a headwind
+        takes away); never shorter than in still air, at most five times it. The same for every
+        method; turbulence and gusts, unknown in advance, do not count."""
+        limit = self.max_decisions * self.decision_period_s
+        dx, dy = path.target_xy[0] - path.start_xy[0], path.target_xy[1] - path.start_xy[1]
+        length = math.hypot(dx, dy)
+        if self.time_limit == "still-air" or self.wind.speed_mps == 0 or length == 0:
+            return limit
+        we, wn = self.wind.velocity_en()
+        along, across = (we * dx + wn * dy) / length, (we * dy - wn * dx) / length
+        ground = math.sqrt(max(self.airspeed_mps ** 2 - across ** 2, 0.0)) + along
+        return limit * min(max(self.airspeed_mps / max(ground, 1e-9), 1.0), 5.0)
 
 
 def resolve_mission(ref: str | Path) -> Path:
