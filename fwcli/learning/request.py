@@ -20,6 +20,8 @@ def option(default: Any, help: str, **bounds: Any) -> Any:
 
 @dataclass(frozen=True)
 class TrainRequest:
+    """One training run's options, as ``fwcli train`` takes them (its flags are these fields' names)."""
+
     method: str = option("ipo", "The method to train: one of the method table's trainable ones.")
     episodes: int = option(3000, "Training budget in episodes (the paper's 3000).", min=1)
     seed: int = option(0,
