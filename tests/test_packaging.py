@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -72,3 +74,16 @@ def test_the_zoo_lists_what_it_holds_and_an_installation_without_it_says_where_i
     res = cli("evaluate", "--scene", "city", "--method", "dagger-soft", "--episodes", "1")
     assert res.code == 2 and "is in the zoo" in res.err
     assert f"{len(ZOO_POLICIES)} more policies" in cli("methods").out.replace("\n", " ")
+
+
+def test_an_encoder_only_zoo_policies_read_is_found_in_the_zoo_and_only_there(monkeypatch):
+    from fwcli.errors import UserError
+    from fwcli.methods.registry import make_method
+    from fwcli.perception.models import MODELS_DIR, encoder_stem
+
+    assert encoder_stem("encoder-wide") == ROOT / "zoo" / "models" / "encoder-wide"
+    assert not (MODELS_DIR / "encoder-wide.pt").exists()  # the wheel leaves it out with its policies
+    assert make_method("dagger-encwide2").encoder.stem == ROOT / "zoo" / "models" / "encoder-wide"
+    monkeypatch.setenv("FWCLI_ZOO", str(ROOT / "no-such-zoo"))
+    with pytest.raises(UserError, match="no encoder 'encoder-wide'"):
+        encoder_stem("encoder-wide")

@@ -20,7 +20,7 @@ CHECKOUT_ZOO = MODELS_DIR.parents[1] / "zoo"
 ZOO_POLICIES = ("dagger", "dagger-ensemble", "dagger-ensemble3", "dagger-hard", "dagger-int8", "dagger-soft",
                 "ipo-distonly", "ipo-ent0.03", "ipo-stream10x", "ppo-ent0.001", "ppo-stream10x", "dagger-wide",
                 "dagger-wind-s0", "dagger-wind-s1", "dagger-wind-ens3", "dagger-switch", "dagger-wind",
-                "dagger-widecalm-s0", "dagger-widecalm-s1", "dagger-widegf")
+                "dagger-widecalm-s0", "dagger-widecalm-s1", "dagger-widegf", "dagger-encwide2", "dagger-clutteronly")
 """The zoo's policies (``zoo/registry.toml``), named here so that an installation without the
 zoo says where one is, not that it does not exist."""
 ZOO_HINT = ("it is in the zoo, the repository's zoo/ folder (superseded students and ablations, left out of the "
@@ -46,6 +46,13 @@ def policy_dirs() -> list[tuple[str, Path]]:
     zoo = zoo_dir()
     found = [("package", POLICY_DIR), ("user", user_policy_dir()), *([("zoo", zoo / "policies")] if zoo else [])]
     return [(where, d) for where, d in found if d.is_dir()]
+
+
+def model_dirs() -> list[Path]:
+    """Where encoders are looked for by name: the package, then the zoo's ``models/`` (the
+    encoders only its policies read)."""
+    zoo = zoo_dir()
+    return [MODELS_DIR, *([zoo / "models"] if zoo and (zoo / "models").is_dir() else [])]
 
 
 def find_policy(name: str) -> Path | None:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fwcli.models import MODELS_DIR
+from fwcli.models import MODELS_DIR, model_dirs
 from fwcli.perception.encoder import DepthEncoder, EncoderConfig
 from fwcli.perception.mono import MonoConfig, MonoDepthNet
 from fwcli.perception.weights import beside, load_weights, read_manifest
@@ -23,13 +23,13 @@ def encoder_stem(name: str | None) -> Path:
 
     if name is None:
         return ENCODER_STEM
-    stem = MODELS_DIR / name
-    if not name.endswith((".pt", ".json")) and beside(stem, ".json").is_file():
-        return stem
+    for folder in model_dirs():
+        if not name.endswith((".pt", ".json")) and beside(folder / name, ".json").is_file():
+            return folder / name
     path = Path(name)
     stem = path.with_name(path.stem) if path.suffix in (".pt", ".json") else path
     if not beside(stem, ".json").is_file():
-        shipped = sorted(p.stem for p in MODELS_DIR.glob("encoder*.json"))
+        shipped = sorted(p.stem for d in model_dirs() for p in d.glob("encoder*.json"))
         raise UserError(f"no encoder '{name}' (shipped: {', '.join(shipped)}; or a path to a .pt with its .json)")
     return stem
 
@@ -89,11 +89,12 @@ def policy_encoder(manifest: dict) -> LatentEncoder:
     record = manifest.get("encoder")
     if record is None:
         return load_encoder()
-    for stem in (MODELS_DIR / record["name"], Path(record["path"])):
+    for stem in (*(d / record["name"] for d in model_dirs()), Path(record["path"])):
         if beside(stem, ".json").is_file() and read_manifest(stem)["weights_sha256"] == record["weights_sha256"]:
             return load_encoder(stem)
     raise UserError(f"the policy was trained on encoder '{record['name']}' (sha256 "
-                    f"{record['weights_sha256'][:12]}...), found neither in {MODELS_DIR} nor at {record['path']}")
+                    f"{record['weights_sha256'][:12]}...), found neither in {MODELS_DIR} (nor the zoo's models) "
+                    f"nor at {record['path']}")
 
 
 def load_mono(stem: Path = MONO_STEM) -> MonoDepthNet:
