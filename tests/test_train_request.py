@@ -106,3 +106,22 @@ def test_the_recipe_is_what_runs_before_the_request_kept():
     windy = TrainRequest(method="dagger", gust_mps=5.0, course_view=True, depth_noise=True).recipe()
     assert (windy["gust_mps"], windy["course_view"], windy["depth_noise"]) == (5.0, True, True)
     assert TrainRequest(without_kinds="city, valley,city").held_out == ("city", "valley")
+
+
+def test_kind_weights_draw_a_kind_that_many_times_a_turn():
+    from fwcli.learning.trainer import make_env
+    from fwcli.learning.worlds import stream_kinds
+
+    assert stream_kinds("stream", weights={"valley": 3}) == ("city", "line-cruising", "valley", "valley", "valley",
+                                                             "open", "field")
+    request = TrainRequest(method="dagger", worlds="stream", kind_weights="valley=3, open=2").validated()
+    assert request.weights == {"valley": 3, "open": 2} and request.recipe()["kind_weights"] == {"valley": 3, "open": 2}
+    assert "kind_weights" not in TrainRequest(method="dagger").recipe()  # runs before it resume as they were
+    env = make_env("stream", 0, 0, kind_weights=request.weights)()  # a training env process's stream
+    assert env.worlds.kinds.count("valley") == 3 and env.worlds.kinds.count("open") == 2 and len(env.worlds.kinds) == 8
+    env.close()
+    for weights in ("valley", "valley=0", "valley=11", "canyons=2", "city=x"):
+        with pytest.raises(UserError, match="--kind-weights"):
+            TrainRequest(method="dagger", worlds="stream", kind_weights=weights).validated()
+    with pytest.raises(UserError, match="stay as built"):
+        TrainRequest(method="dagger", worlds="fixed", kind_weights="city=2").validated()

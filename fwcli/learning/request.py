@@ -131,6 +131,9 @@ class TrainRequest:
     without_kinds: str | None = option(None,
         "With a stream: hold these of its kinds out of training (comma-separated, e.g. city,city-hard), so that their "
         "worlds can be flown as kinds the policy never saw.")
+    kind_weights: str | None = option(None,
+        "With a stream: draw these of its kinds more often, KIND=W comma-separated (e.g. clutter=3: three "
+        "clutter worlds a turn of the kinds, the others one each; whole numbers 1-10); default: each once.")
     encoder: str | None = option(None,
         "The depth encoder the policy reads: a shipped one's name (default: encoder; with --init, that policy's own) "
         "or a weights file; the manifest names it.")
@@ -158,6 +161,14 @@ class TrainRequest:
     def held_out(self) -> tuple[str, ...]:
         """--without-kinds as a tuple (empty: none held out)."""
         return _names(self.without_kinds)
+
+    @property
+    def weights(self) -> dict[str, int] | None:
+        """--kind-weights as {kind: weight} (None: each kind once a turn); checked by ``validated``."""
+        if self.kind_weights is None:
+            return None
+        pairs = [p.partition("=") for p in self.kind_weights.split(",") if p.strip()]
+        return {k.strip(): int(w) if w.strip().isdigit() else 0 for k, _, w in pairs}
 
     @property
     def near_kind_list(self) -> tuple[str, ...] | None:
@@ -246,6 +257,14 @@ class TrainRequest:
             if not stream_kinds(self.worlds, held_out):
                 raise UserError(f"--without-kinds {self.without_kinds}: no kind of --worlds {self.worlds} is left to "
                                 "train on")
+        if self.kind_weights is not None:
+            if fixed:
+                raise UserError(f"--kind-weights weighs a stream's kinds; the {self.worlds} worlds stay as built")
+            trained = stream_kinds(self.worlds, held_out)
+            bad = [k for k, w in self.weights.items() if k not in trained or not 1 <= w <= 10]
+            if not self.weights or bad:
+                raise UserError(f"--kind-weights: {', '.join(bad) or 'none given'}: give KIND=W, W a whole number "
+                                f"1-10, for kinds trained on ({', '.join(trained)})")
         if self.near_kinds is not None:
             near, trained = self.near_kind_list, stream_kinds(self.worlds, held_out)
             if self.near_starts == 0:
@@ -345,6 +364,7 @@ class TrainRequest:
             "turbulence": self.turbulence, "altitudes": self.altitudes, "near_starts": self.near_starts,
             "near_kinds": None if self.near_kinds is None else list(self.near_kind_list), "encoder": self.encoder,
             "without_kinds": list(self.held_out) or None, **({"depth_noise": True} if self.depth_noise else {}),
+            **({"kind_weights": self.weights} if self.kind_weights is not None else {}),
             "rollouts": None if self.rollouts == "lockstep" else self.rollouts}
 
 

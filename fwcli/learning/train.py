@@ -79,7 +79,7 @@ class Training:
         return [make_env(r.worlds, i, r.seed, reward, r.episodes_per_world, memory, labels=labels, encoder=self.encoder,
                          air=r.air, encoder_graph=self.graph, geometry=geometry, altitudes=r.altitudes,
                          near_starts=r.near_starts, near_kinds=r.near_kind_list, without_kinds=r.held_out,
-                         depth_noise=r.noise, **state)
+                         depth_noise=r.noise, kind_weights=r.weights, **state)
                 for i in range(r.envs)]
 
 
@@ -104,6 +104,7 @@ def train_method(request: TrainRequest, on_update: Callable[[dict], None] | None
     else:
         where = {"worlds": r.worlds, "kinds": list(stream_kinds(r.worlds, r.held_out)),
                  **({"without_kinds": list(r.held_out)} if r.held_out else {}),
+                 **({"kind_weights": r.weights} if r.kind_weights is not None else {}),
                  "episodes_per_world": r.episodes_per_world, "stream_seed": r.seed, "air": (r.air or CALM).record(),
                  "altitudes": r.altitudes, **({"near_starts": r.near_starts} if r.near_starts > 0 else {}),
                  **({"near_kinds": list(r.near_kind_list)} if r.near_starts > 0 and r.near_kinds is not None else {}),

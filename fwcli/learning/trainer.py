@@ -44,12 +44,13 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
              near_kinds: tuple[str, ...] | None = None,
              without_kinds: tuple[str, ...] = (), int8_graph: Path | None = None,
              wind: bool = False, course_view: bool = False, depth_noise=None,
-             geofence: bool = False) -> Callable[[], gym.Env]:
+             geofence: bool = False, kind_weights: dict[str, int] | None = None) -> Callable[[], gym.Env]:
     """A thunk for training env process ``index``, the encoder at ``encoder`` (None: the shipped
     one) in it: a stream (its own stream of fresh worlds, from the run's seed; ``stream-hard``
     adds the hard tier's kinds; each world in air drawn within ``air``, a ``DrawnAir``, its height
     by ``altitudes``, a share ``near_starts`` of its episodes started late on their path, in the
-    worlds of ``near_kinds`` only if given; none of ``without_kinds``; each episode's depth error
+    worlds of ``near_kinds`` only if given; none of ``without_kinds``; a kind of ``kind_weights``
+    w drawn w times a turn; each episode's depth error
     drawn within ``depth_noise``, a ``DrawnNoise``, if given) or the
     fixed nine worlds, or the three shipped scenes (``shipped``);
     ``memory``, ``geometry``, ``wind``, ``course_view``, ``geofence`` and ``labels`` as
@@ -79,7 +80,8 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
             return MultiWorldEnv(shipped_worlds(), reward=reward_config, encoder=latent, memory=memory, labels=labels,
                                  geometry=geometry, wind=wind, course_view=course_view, geofence=geofence)
         if worlds != "fixed":
-            return StreamEnv(seed, index, episodes_per_world, stream_kinds(worlds, without_kinds), reward=reward_config,
+            return StreamEnv(seed, index, episodes_per_world, stream_kinds(worlds, without_kinds, kind_weights),
+                             reward=reward_config,
                              encoder=latent, memory=memory, labels=labels, air=air, geometry=geometry,
                              altitudes=altitudes, near_starts=near_starts, near_kinds=near_kinds, wind=wind,
                              course_view=course_view, depth_noise=depth_noise, geofence=geofence)

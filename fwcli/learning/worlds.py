@@ -57,11 +57,13 @@ figure)."""
 TRAINABLE_KINDS = STREAM_KINDS + ROUGH_KINDS
 
 
-def stream_kinds(worlds: str, without: tuple[str, ...] = ()) -> tuple[str, ...]:
+def stream_kinds(worlds: str, without: tuple[str, ...] = (), weights: dict[str, int] | None = None
+                 ) -> tuple[str, ...]:
     """The kinds a stream mode draws, but those ``without`` (left out of one run, to be flown as
-    kinds the policy never saw: a leave-one-kind-out study)."""
+    kinds the policy never saw: a leave-one-kind-out study), in the order the stream takes them
+    in turn; with ``weights``, a kind of weight w comes w times a turn (the others once)."""
     kinds = {"stream-hard": STREAM_KINDS, "stream-wide": TRAINABLE_KINDS}.get(worlds, BASE_KINDS)
-    return tuple(k for k in kinds if k not in without)
+    return tuple(k for k in kinds if k not in without for _ in range((weights or {}).get(k, 1)))
 
 
 def refuse_held_out(kinds, use: str) -> None:
