@@ -91,7 +91,6 @@ def train_method(request: TrainRequest, on_update: Callable[[dict], None] | None
     from fwcli.methods.registry import entry
     from fwcli.perception.models import encoder_record
     from fwcli.provenance import provenance
-    from fwcli.world.stream import CALM
 
     r = request.validated()
     stem = (policy_stem(r.teacher, option="--teacher ") if r.teacher is not None
@@ -105,7 +104,7 @@ def train_method(request: TrainRequest, on_update: Callable[[dict], None] | None
         where = {"worlds": r.worlds, "kinds": list(stream_kinds(r.worlds, r.held_out)),
                  **({"without_kinds": list(r.held_out)} if r.held_out else {}),
                  **({"kind_weights": r.weights} if r.kind_weights is not None else {}),
-                 "episodes_per_world": r.episodes_per_world, "stream_seed": r.seed, "air": (r.air or CALM).record(),
+                 "episodes_per_world": r.episodes_per_world, "stream_seed": r.seed, "air": r.air.record(),
                  "altitudes": r.altitudes, **({"near_starts": r.near_starts} if r.near_starts > 0 else {}),
                  **({"near_kinds": list(r.near_kind_list)} if r.near_starts > 0 and r.near_kinds is not None else {}),
                  **({"depth_noise": r.noise.record()} if r.noise is not None else {})}
