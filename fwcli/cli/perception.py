@@ -97,7 +97,7 @@ def _train(kind: str, data: list[Path], held_out: Path | None, epochs: int, batc
     n = 0
     for f in data:
         with np.load(f) as frames:
-            n += len(frames["depth"])
+            n += len(frames["scene"])  # one world index a frame: the frames themselves stay compressed
     with progress() as bar:
         task = bar.add_task(f"training {kind}", total=steps_per_run(n, config))
         written, metrics = train_model(kind, data, held_out, config, out, on_batch=lambda e, v: bar.update(
