@@ -11,8 +11,11 @@ from fwcli.cli.common import out_console
 
 
 def report(
-    runs: Annotated[list[Path], typer.Argument(help="Run directories: evaluation runs (episodes.csv and manifest.json) or training runs (log.csv), finished or not; or a root of runs, such as fwcli compare's --out.")],
+    runs: Annotated[list[Path] | None, typer.Argument(help="Run directories: evaluation runs (episodes.csv and manifest.json) or training runs (log.csv), finished or not; or a root of runs, such as fwcli compare's --out.", show_default=False)] = None,
     out: Annotated[Path, typer.Option(help="Where the side-by-side table (or the training curves of several training runs) goes.")] = Path("runs/report"),
+    results: Annotated[Path | None, typer.Option(help="A results page (docs/results.md) whose marked tables are rebuilt in place from the runs its spec (the .toml beside it) names.", show_default=False)] = None,
+    runs_root: Annotated[Path, typer.Option(help="With --results: the root the spec's run paths are relative to.")] = Path("runs"),
+    table: Annotated[list[str] | None, typer.Option(help="With --results: rebuild only this table (repeatable; default: all of them).", show_default=False)] = None,
 ) -> None:
     """Rebuild summaries and plots from run directories; compare runs.
 
@@ -21,10 +24,15 @@ def report(
     training run's reward_curve.png is redrawn from its log.csv, also while it trains, with where
     it stands; several are drawn together in training_curves.png. A root of runs (fwcli
     compare's --out) stands for the runs in it, and its fresh worlds' table is rebuilt from its
-    worlds.csv."""
+    worlds.csv. With --results, a results page's marked tables are rebuilt from their runs
+    (docs/results.md says how)."""
     from fwcli.errors import UserError
     from fwcli.report.build import build_comparison, build_run_report
 
+    if results is not None:
+        return _results_page(results, runs_root, table, bool(runs))
+    if not runs:
+        raise UserError("give run directories, or --results PAGE")
     runs, roots = _expand_roots(runs)
     for root in roots:
         if (root / "worlds.csv").is_file():
@@ -43,6 +51,21 @@ def report(
         written = build_comparison(runs, out)
         out_console.print((out / "comparison.md").read_text())
         out_console.print(f"wrote {', '.join(str(p) for p in written)}")
+
+
+def _results_page(page: Path, root: Path, only: list[str] | None, runs_given: bool) -> None:
+    from fwcli.errors import UserError
+    from fwcli.report.results import rebuild_page
+
+    if runs_given:
+        raise UserError("--results takes its runs from the page's spec (--runs-root), not as arguments")
+    if not page.is_file():
+        raise UserError(f"{page}: no such results page")
+    spec = page.with_suffix(".toml")
+    if not spec.is_file():
+        raise UserError(f"{page}: no spec beside it ({spec.name}: the tables' runs)")
+    names = rebuild_page(page, spec, root, only)
+    out_console.print(f"{page}: rebuilt {len(names)} table(s) from {root}: {', '.join(names)}")
 
 
 def _training_report(runs: list[Path], out: Path) -> None:
