@@ -376,3 +376,24 @@ def test_the_int8_term_makes_the_logits_agree_on_a_state_and_its_twin():
         result[lam] = (float(((a - b) ** 2).mean()), right)
     (mse0, right0), (mse1, right1) = result[0.0], result[100.0]
     assert mse1 < 0.1 * mse0 and min(right0, right1) > 0.98
+
+
+def test_kind_teachers_label_the_worlds_of_their_kinds():
+    """Specialists distilled into one student: each env's states are labelled by its kind's
+    teacher, the kind being what its last reset said (masked to the envs that reset, as a vector
+    env gives it); other kinds, and an env before any kind is known, by the main teacher."""
+    from fwcli.learning.dagger import teacher_labeller
+
+    main, clutter = scripted_teacher(), scripted_teacher()
+    with torch.no_grad():  # the specialist always chooses 5
+        clutter.pi[0].weight.zero_()
+        clutter.pi[0].bias.zero_()
+        clutter.pi[0].bias[5] = 1.0
+    label = teacher_labeller(main, {"clutter": clutter})
+    states = np.array([[0.5], [-0.5], [0.5]], dtype=np.float32)  # the main teacher: 0, 1, 0
+    actions, targets = label(states, {"kind": np.array(["city", "clutter", "terrain"], dtype=object)})
+    assert actions.tolist() == [0, 5, 0] and np.array_equal(targets, np.eye(8, dtype=np.float32)[actions])
+    # Env 0 resets into a clutter world, env 1 into a city; env 2 steps on in its terrain world.
+    info = {"kind": np.array(["clutter", "city", None], dtype=object), "_kind": np.array([True, True, False])}
+    assert label(states, info)[0].tolist() == [5, 1, 0]
+    assert label(states, {})[0].tolist() == [5, 1, 0]  # steps without a reset keep each env's kind

@@ -194,6 +194,23 @@ def test_the_shipped_encoders_load_and_encode():
     assert enc.encoder.config.input_pool == 2 and enc.encoder.config.bands == 16
 
 
+def test_the_frozen_encoder_gives_the_eager_latent():
+    """What flies (traced and frozen, batch norms folded) is the module that trained, to float
+    rounding: on frames with holes (0, NaN) and of another size, which traces a graph of its own."""
+    from fwcli.perception.models import encoder_stem, load_encoder
+
+    enc = load_encoder(encoder_stem("encoder-stream"))
+    rng = np.random.default_rng(0)
+    for shape in ((224, 224), (224, 224), (112, 160)):
+        depth = rng.uniform(1.0, 200.0, shape).astype(np.float32)
+        depth[rng.random(shape) < 0.05] = 0.0
+        depth[rng.random(shape) < 0.05] = np.nan
+        with torch.no_grad():
+            eager = enc.encoder(torch.from_numpy(np.nan_to_num(depth, nan=0.0))[None, None])[0].numpy()
+        np.testing.assert_allclose(enc(depth), eager, rtol=0, atol=1e-4 * float(np.abs(eager).max()))
+    assert len(enc._frozen) == 2
+
+
 def test_the_shipped_mono_depth_net_estimates_a_rendered_frame():
     from fwcli.perception.models import load_mono
     from fwcli.world.mission import load_mission

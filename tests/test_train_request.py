@@ -93,6 +93,22 @@ def test_a_distilled_student_reads_its_teachers_state():
         TrainRequest(method="dagger", teacher="dagger-aim6", wind_state=True).validated()
 
 
+def test_kind_teachers_are_checked_before_any_work():
+    """A specialist teaches a trained kind of a stream, beside a --teacher, and reads its state."""
+    ok = TrainRequest(method="dagger", teacher="dagger-aim6", worlds="stream-wide", kind_teachers="clutter=dagger-int8")
+    assert ok.validated().recipe()["kind_teachers"] == {"clutter": "dagger-int8"}  # calm: the course view is moot
+    taught = {"method": "dagger", "teacher": "dagger-aim6", "worlds": "stream-wide"}
+    for request, message in (
+        (TrainRequest(method="dagger", worlds="stream-wide", kind_teachers="clutter=dagger-int8"), "give --teacher"),
+        (TrainRequest(**taught, kind_teachers="canyons=dagger-int8"), "canyons: give KIND=POLICY"),
+        (TrainRequest(**taught, wind_mps=5, kind_teachers="clutter=dagger-int8"), "reads another state or encoder"),
+        (TrainRequest(method="dagger", teacher="dagger-aim6", worlds="stream-wide", kind_teachers="clutter=ipo"),
+         "reads another state or encoder"),
+    ):
+        with pytest.raises(UserError, match=message):
+            request.validated()
+
+
 def test_the_recipe_is_what_runs_before_the_request_kept():
     """A run started before the request resumes: the default's recipe, key for key, as recipe.json
     files of earlier runs hold it (options added later are written only when set)."""

@@ -191,12 +191,28 @@ class SwitchTeacher(nn.Module):
         return torch.where((wind > self.above_mps)[:, None], windy, calm)
 
 
-def teacher_labeller(teacher: nn.Module) -> Labeller:
-    """A trained policy's most probable action (``teacher.pi`` over the same state), one-hot."""
-    teacher.eval()
+def teacher_labeller(teacher: nn.Module, by_kind: dict[str, nn.Module] | None = None) -> Labeller:
+    """A trained policy's most probable action (``teacher.pi`` over the same state), one-hot; with
+    ``by_kind``, on the worlds of each kind in it that kind's teacher's instead (specialists
+    distilled into one student). An env's kind is what its last reset said (``info["kind"]``, a
+    stream env's; a vector env masks it with ``info["_kind"]`` to the envs that reset)."""
+    teachers = [teacher, *(by_kind or {}).values()]
+    for t in teachers:
+        t.eval()
+    kinds = np.zeros(0, dtype=object)
 
     def label(states: np.ndarray, info: dict) -> tuple[np.ndarray, np.ndarray]:
+        nonlocal kinds
+        if len(kinds) != len(states):
+            kinds = np.full(len(states), None, dtype=object)
+        if "kind" in info:
+            reset = np.asarray(info.get("_kind", np.ones(len(states), dtype=bool)), dtype=bool)
+            kinds[reset] = np.asarray(info["kind"], dtype=object)[reset]
         actions = student_actions(teacher, states)
+        for kind, specialist in (by_kind or {}).items():
+            here = kinds == kind
+            if here.any():
+                actions[here] = student_actions(specialist, states[here])
         return actions, np.eye(teacher.n_actions, dtype=np.float32)[actions]
     return label
 
@@ -336,11 +352,12 @@ def roll_out(envs: gym.vector.VectorEnv, model: ActorCritic, obs: np.ndarray, in
 
 
 def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, manifest: dict | None = None,
-                 backend: Backend = LOCAL, teacher: nn.Module | None = None) -> Path:
+                 backend: Backend = LOCAL, teacher: nn.Module | None = None,
+                 kind_teachers: dict[str, nn.Module] | None = None) -> Path:
     """Run DAgger into ``out`` (resuming a run there); returns the final student's path.
     ``backend``: where the envs run (processes here, or Ray actors); never what they do.
     ``teacher``: label with this policy's actions (distillation; its envs need no expert labels)
-    instead of the expert's."""
+    instead of the expert's; ``kind_teachers``: on worlds of these kinds, with theirs."""
     run = TrainingRun(out, LOG_FIELDS, "checkpoint.pt", manifest)
     envs = vector_env(env_fns, backend)
     torch.manual_seed(config.seed)  # after the envs: building them may draw on torch's generator
@@ -379,7 +396,8 @@ def train_dagger(config: DaggerConfig, out: Path, env_fns, on_iteration=None, ma
     obs, info = envs.reset(seed=config.seed + 1000 * iteration)
     ep_return = np.zeros(len(env_fns))
     label = (expert_labeller(config.label_temperature_m, config.label_aim_m, config.label_aim_cap_m,
-                             config.label_aim_ties_m) if teacher is None else teacher_labeller(teacher))
+                             config.label_aim_ties_m) if teacher is None
+             else teacher_labeller(teacher, kind_teachers))
     while episodes_done < config.episodes:
         t0 = time.perf_counter()
         beta = config.beta(iteration)

@@ -83,6 +83,10 @@ class TrainRequest:
         "dagger: learn this trained policy's choices (a shipped one's name, e.g. dagger-ensemble3, or a policy file) "
         "in the privileged expert's place, on hard labels: distillation into one actor. Its state (memory, geometry, "
         "encoder) is the student's.")
+    kind_teachers: str | None = option(None,
+        "dagger, with --teacher and a stream: on worlds of these kinds another policy teaches, KIND=POLICY "
+        "comma-separated (e.g. clutter=runs/clutter/selected.pt: a specialist of that kind), so that one student "
+        "learns each kind from its best teacher. Each reads the --teacher's state and encoder.")
     int8_consistency: float = option(0.0,
         "dagger: lambda of the int8 term: the student also learns each state with its frame's latent on the "
         "int8 path (the deploy extra's onnxruntime, as fwcli export --int8 quantises), plus lambda x the "
@@ -169,6 +173,12 @@ class TrainRequest:
             return None
         pairs = [p.partition("=") for p in self.kind_weights.split(",") if p.strip()]
         return {k.strip(): int(w) if w.strip().isdigit() else 0 for k, _, w in pairs}
+
+    @property
+    def specialists(self) -> dict[str, str]:
+        """--kind-teachers as {kind: policy} (empty: the --teacher teaches everywhere)."""
+        pairs = [p.partition("=") for p in (self.kind_teachers or "").split(",") if p.strip()]
+        return {k.strip(): ref.strip() for k, _, ref in pairs}
 
     @property
     def near_kind_list(self) -> tuple[str, ...] | None:
@@ -282,6 +292,8 @@ class TrainRequest:
             raise UserError("--memory, --geometry, --wind-state, --course-view, --geofence, --label-temperature and "
                             "--label-aim apply to --method dagger only")
         request = self if self.teacher is None else self._taught()
+        if self.kind_teachers is not None:
+            self._check_specialists(held_out)
         if (self.init is not None or self.imitation != "none") and self.method not in ("ipo", "ppo"):
             raise UserError("--init and --imitation apply to --method ipo or ppo only")
         if self.backend_place.is_ray and self.method not in ("dagger", "ipo", "ppo"):
@@ -342,6 +354,33 @@ class TrainRequest:
                        wind_state=bool(taught.get("wind")), course_view=bool(taught.get("course_view")),
                        geofence=bool(taught.get("geofence")))
 
+    def _check_specialists(self, held_out: tuple[str, ...]) -> None:
+        """Each --kind-teachers policy teaches a trained kind, and reads what the --teacher reads."""
+        from fwcli.errors import UserError
+        from fwcli.learning.worlds import stream_kinds
+        from fwcli.perception.models import encoder_record
+
+        if self.teacher is None or not self.stream:
+            raise UserError("--kind-teachers gives some kinds of a stream their own teacher; give --teacher and a "
+                            "stream too")
+        trained = stream_kinds(self.worlds, held_out)
+        bad = [k for k, ref in self.specialists.items() if k not in trained or not ref]
+        if not self.specialists or bad:
+            raise UserError(f"--kind-teachers: {', '.join(bad) or 'none given'}: give KIND=POLICY for kinds trained "
+                            f"on ({', '.join(trained)})")
+        # In calm air the course view is the frame itself: a specialist with or without it reads alike.
+        keys = [k for k in STATE_KEYS if not (k == "course_view" and self.air.calm)]
+        teacher_stem = policy_stem(self.teacher, option="--teacher ")
+        state = {k: bool(teacher_config(self.teacher, teacher_stem).get(k)) for k in keys}
+        encoder = encoder_record(training_encoder(None, teacher_stem, option="--teacher"))["weights_sha256"]
+        for kind, ref in self.specialists.items():
+            stem = policy_stem(ref, option=f"--kind-teachers {kind}=")
+            theirs = {k: bool(teacher_config(ref, stem).get(k)) for k in keys}
+            reads = encoder_record(training_encoder(None, stem, option="--kind-teachers"))["weights_sha256"]
+            if theirs != state or reads != encoder:
+                raise UserError(f"--kind-teachers {kind}={ref} reads another state or encoder than the --teacher "
+                                f"{self.teacher}; a student reads one")
+
     def recipe(self) -> dict:
         """What decides a run's episodes and updates, as its recipe.json keeps it: resuming with other
         values would mix two runs (the budget, the encoder's runtime and where the envs run may change).
@@ -365,6 +404,7 @@ class TrainRequest:
             "near_kinds": None if self.near_kinds is None else list(self.near_kind_list), "encoder": self.encoder,
             "without_kinds": list(self.held_out) or None, **({"depth_noise": True} if self.depth_noise else {}),
             **({"kind_weights": self.weights} if self.kind_weights is not None else {}),
+            **({"kind_teachers": self.specialists} if self.kind_teachers is not None else {}),
             "rollouts": None if self.rollouts == "lockstep" else self.rollouts}
 
 
@@ -403,6 +443,9 @@ def teacher_config(ref: str, stem: Path) -> dict:
                         "its wind student's without the wind estimate (the same memory, geometry and view)")
     return windy
 
+
+STATE_KEYS = ("memory", "geometry", "wind", "course_view", "geofence")
+"""What a policy's state and frame are made of (its manifest's config): a student reads one."""
 
 ENCODER_RUNTIMES = ("torch", "onnx")
 """Where a training env runs its frozen encoder (``fwcli train --encoder-runtime``)."""

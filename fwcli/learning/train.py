@@ -133,9 +133,12 @@ def dagger_trainer(training: Training) -> Path:
     from fwcli.learning.dagger import DaggerConfig, train_dagger
 
     r, manifest = training.request, dict(training.manifest)
-    teacher_net = None
+    teacher_net, specialists = None, {}
     if r.teacher is not None:
         teacher_net, _, _, manifest["teacher"] = load_teacher(r.teacher, policy_stem(r.teacher, option="--teacher "))
+    for kind, ref in r.specialists.items():
+        specialists[kind], _, _, record = load_teacher(ref, policy_stem(ref, option=f"--kind-teachers {kind}="))
+        manifest.setdefault("kind_teachers", {})[kind] = record
     env_fns = training.env_fns(labels=teacher_net is None, memory=r.memory, geometry=r.geometry,
                                int8_graph=training.int8_graph, wind=r.wind_state, course_view=r.course_view,
                                geofence=r.geofence)
@@ -146,7 +149,8 @@ def dagger_trainer(training: Training) -> Path:
     labels = {"label_temperature_m": 0.0 if r.teacher is not None else r.label_temperature,
               "label_aim_m": r.label_aim, "label_aim_cap_m": r.label_aim_cap, "label_aim_ties_m": r.label_aim_ties}
     config = replace(config, **{k: v for k, v in labels.items() if v is not None})
-    return train_dagger(config, training.out, env_fns, training.on_update, manifest, r.backend_place, teacher_net)
+    return train_dagger(config, training.out, env_fns, training.on_update, manifest, r.backend_place, teacher_net,
+                        specialists or None)
 
 
 def ppo_trainer(training: Training) -> Path:

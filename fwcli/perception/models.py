@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -61,11 +62,27 @@ class LatentEncoder:
         self.latent_dim = encoder.latent_dim
         self.stem = stem
         """Where its weights are: a policy's manifest records them (``encoder_record``)."""
+        self._frozen: dict[tuple[int, ...], torch.nn.Module] = {}
 
     def __call__(self, depth: np.ndarray) -> np.ndarray:
         with torch.no_grad():
             x = torch.from_numpy(np.nan_to_num(depth, nan=0.0).astype(np.float32))[None, None]
-            return self.encoder(x)[0].numpy()
+            return self._graph(x)(x)[0].numpy()
+
+    def _graph(self, x: torch.Tensor) -> torch.nn.Module:
+        """The encoder traced and frozen for this frame size: batch norms folded into the convs
+        and one graph instead of eager dispatch, a third of eager's time on one core
+        (benchmarks/bench_default.py); the latent agrees with eager's to float rounding (tested)."""
+        if x.shape not in self._frozen:
+            # torch.jit is deprecated for torch.compile, which needs a compiler and seconds per
+            # process: too slow for a worker that may fly a few episodes. Without jit: eager.
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)
+                try:
+                    self._frozen[x.shape] = torch.jit.freeze(torch.jit.trace(self.encoder, x))
+                except AttributeError:  # a torch without jit
+                    self._frozen[x.shape] = self.encoder
+        return self._frozen[x.shape]
 
 
 def load_encoder(stem: Path = ENCODER_STEM) -> LatentEncoder:
