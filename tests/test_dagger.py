@@ -397,3 +397,36 @@ def test_kind_teachers_label_the_worlds_of_their_kinds():
     info = {"kind": np.array(["clutter", "city", None], dtype=object), "_kind": np.array([True, True, False])}
     assert label(states, info)[0].tolist() == [5, 1, 0]
     assert label(states, {})[0].tolist() == [5, 1, 0]  # steps without a reset keep each env's kind
+
+
+class KindCorridor(UnlabelledCorridor):
+    """The unlabelled corridor whose resets say the world's kind, as a stream env's do."""
+
+    KIND = "city"
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        return obs, {**info, "kind": self.KIND}
+
+
+class ClutterCorridor(KindCorridor):
+    KIND = "clutter"
+
+
+def test_a_run_with_a_kind_teacher_learns_its_kind_from_it(tmp_path):
+    """Through the training loop: the clutter env's states are labelled by the specialist (it
+    stands still: 5), the city env's by the main teacher (0 or 1), and the run's labels are
+    exactly those."""
+    still = scripted_teacher()
+    with torch.no_grad():
+        still.pi[0].weight.zero_()
+        still.pi[0].bias.zero_()
+        still.pi[0].bias[5] = 1.0
+    config = DaggerConfig(episodes=8, episodes_per_iteration=4, beta_decay=1.0, epochs=1, hidden=8, minibatch=64,
+                          seed=0)
+    train_dagger(config, tmp_path, [KindCorridor, ClutterCorridor], teacher=scripted_teacher(),
+                 kind_teachers={"clutter": still})
+    with np.load(tmp_path / "aggregate.npz") as saved:
+        labels = saved["labels"]
+    # The teacher flies (beta 1): the clutter walker stands until it times out, 3 * LIMIT steps an episode.
+    assert set(labels.tolist()) == {0, 1, 5} and (labels == 5).sum() >= 3 * LIMIT
