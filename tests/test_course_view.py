@@ -51,3 +51,25 @@ def test_the_course_view_is_what_a_camera_along_the_course_sees(town, heading_de
 def test_in_calm_air_the_frame_is_untouched():
     depth = np.random.default_rng(0).uniform(5, 200, (CAM.height_px, CAM.width_px)).astype(np.float32)
     assert CourseView(CAM)(depth, 0.1, 0.02, 0.5, 0.5) is depth
+
+
+def test_onto_the_winds_course_the_view_turns_by_the_drift_angle_alone(town):
+    """'wind': yawed onto the course the told steady wind makes of the heading. Told calm air, a
+    turn's sideslip (course 4 deg off the heading) leaves the frame as the camera gave it; told
+    10 m/s from the north across an eastward heading, the yaw is the drift angle, atan(10 / 30)
+    right of the nose, whatever the measured course says."""
+    from fwcli.flight.wind import toward_en
+    from fwcli.mdp import Observation
+
+    roll, pitch, heading = 0.0, math.radians(2.0), 0.0
+    depth = town.render((0.0, 0.0, 25.0), roll, pitch, heading)
+    obs = Observation(depth=depth, t_s=0.0, position=(0.0, 0.0, 25.0), course_rad=math.radians(4.0),
+                      heading_rad=heading, bank_rad=roll, pitch_rad=pitch, airspeed_mps=30.0, target_xy=(500.0, 0.0),
+                      goal_radius_m=30.0)
+    onto_wind = CourseView(CAM, "wind")
+    assert onto_wind.of(obs) is depth and CourseView(CAM).of(obs) is not depth
+    drift = -math.atan2(10.0, 30.0)  # the air moves south: the track lies right of (below) the heading
+    expected = CourseView(CAM)(depth, roll, pitch, heading, drift)
+    np.testing.assert_array_equal(onto_wind.of(obs, toward_en(10.0, 0.0)), expected)
+    with pytest.raises(ValueError, match="course must be one of"):
+        CourseView(CAM, "air")

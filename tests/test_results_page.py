@@ -113,3 +113,16 @@ def test_bad_spec_refused(tmp_path, cli):
     result = cli("report", "--results", str(page))
     assert result.code == 2 and "versus = 'nobody'" in result.err
     assert page.read_text() == PAGE
+
+
+def test_the_results_page_has_a_block_for_every_table_of_its_spec():
+    """docs/results.md and docs/results.toml agree, so that the rebuild finds every table (the
+    runs themselves are the user's: made by the commands beside each table)."""
+    from pathlib import Path
+
+    from fwcli.report.results import _block, read_spec
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    text = (docs / "results.md").read_text()
+    for table in read_spec(docs / "results.toml"):
+        assert len(_block(table.name).findall(text)) == 1, table.name

@@ -168,6 +168,7 @@ def test_the_client_draws_the_views_the_server_names_into_the_frame_it_sends(run
     observation, sends the frame with the walls drawn in: 120 m ahead, the east wall."""
     from types import SimpleNamespace
 
+    from fwcli.flight.wind import Wind
     from fwcli.mdp import EpisodeSpec, Observation
     from fwcli.methods.remote import RemotePolicy
 
@@ -178,7 +179,8 @@ def test_the_client_draws_the_views_the_server_names_into_the_frame_it_sends(run
         return np.zeros((1, 8), dtype=np.float32)
 
     client = RemotePolicy(running(PolicyServer("fenced", decide, 2, views=("geofence",))))
-    client.reset(SimpleNamespace(waypoint_distance_m=60.0), EpisodeSpec(0, "p", (0.0, 0.0), 0.0, (500.0, 0.0)))
+    calm = SimpleNamespace(waypoint_distance_m=60.0, wind=Wind())
+    client.reset(calm, EpisodeSpec(0, "p", (0.0, 0.0), 0.0, (500.0, 0.0)))
     obs = Observation(depth=np.full((224, 224), 200.0, dtype=np.float32), t_s=0.0, position=(0.0, 0.0, 50.0),
                       course_rad=0.0, heading_rad=0.0, bank_rad=0.0, pitch_rad=0.0, airspeed_mps=30.0,
                       target_xy=(500.0, 0.0), goal_radius_m=30.0, bounds_xy=(-1000.0, -1000.0, 120.0, 1000.0))

@@ -195,7 +195,10 @@ def _export_policy(method, out: Path, int8: bool, stages: tuple[int, ...], on_st
                              **({"geofence": "the mission's bounds drawn in as walls where nearer, before the course "
                                              "view (fwcli.perception.geofence)"} if method.geofence else {}),
                              **({"course_view": "the frame re-projected onto the ground course "
-                                                "(fwcli.perception.course_view)"} if method.course_view else {})},
+                                                "(fwcli.perception.course_view)"} if method.course_view else {}),
+                             **({"course_view_onto": "wind: the course the mission's steady wind makes of the "
+                                                     "heading"}
+                                if getattr(method.course_view, "course", True) == "wind" else {})},
                    "features": {"shape": ["batch", n_features], "dtype": "float32",
                                 "order": feature_names(**options), "state_options": options},
                    "state (actor.onnx)": {"shape": ["batch", encoder.latent_dim + n_features], "dtype": "float32",

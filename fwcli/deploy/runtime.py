@@ -140,8 +140,10 @@ def _onnx_policy(name: str, folder: Path, manifest: dict, int8: bool) -> OnnxPol
     options = features.get("state_options", {"memory": features["shape"][1] > 2, "geometry": False})
     graph = folder / ("policy-int8.onnx" if int8 else "policy.onnx")
     method = OnnxPolicy(name, graph, **options)
+    depth = manifest["inputs"]["depth"]
     for key in VIEWS:
-        if manifest["inputs"]["depth"].get(key):
-            setattr(method, key, frame_view(key))
+        if depth.get(key):
+            wind = key == "course_view" and depth.get("course_view_onto", "").startswith("wind")
+            setattr(method, key, frame_view(key, setting="wind" if wind else True))
     method.provenance = {**manifest["source"]["policy"], "onnx": str(graph), "runtime": "onnx-int8" if int8 else "onnx"}
     return method

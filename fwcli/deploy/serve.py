@@ -36,13 +36,16 @@ class PolicyServer:
     """Answers decisions for one policy: ``decide(depth (1,1,H,W), features (1,E)) -> logits``."""
 
     def __init__(self, name: str, decide: Callable[[np.ndarray, np.ndarray], np.ndarray], n_features: int,
-                 state_options: dict | None = None, views: tuple[str, ...] = ()):
+                 state_options: dict | None = None, views: tuple[str, ...] = (),
+                 view_settings: dict[str, bool | str] | None = None):
         self.name, self.decide, self.n_features = name, decide, n_features
         self.state_options = state_options or {"memory": n_features > 2, "geometry": False}
         """Which features the policy's state has beyond the target's (the client builds them)."""
         self.views = views
         """What the client does to the frame first (``course_view``, ``geofence``: the policy's
         ``LearnedMethod.view``), as the policy was trained."""
+        self.view_settings = {k: v for k, v in (view_settings or {}).items() if v is not True}
+        """A view set otherwise than plainly on (a course view onto the wind's course: 'wind')."""
         self.served = 0
 
     def answer(self, raw: bytes) -> dict:
@@ -62,7 +65,8 @@ class PolicyServer:
 
     def hello(self) -> dict:
         return {"v": VERSION, "name": self.name, "features": self.n_features, "shape": list(FRAME_SHAPE),
-                "state_options": self.state_options, "views": list(self.views)}
+                "state_options": self.state_options, "views": list(self.views),
+                **({"view_settings": self.view_settings} if self.view_settings else {})}
 
     def respond(self, msg: dict) -> dict:
         """The answer to one decoded request of this protocol version."""
@@ -165,10 +169,11 @@ def _server(name: str, method, graph: Path | None) -> PolicyServer:
     """One ``PolicyMethod``'s server: on torch, or on its exported ``graph`` with onnxruntime."""
     from fwcli.deploy.export import PolicyGraph, method_parts
     from fwcli.mdp import extra_dim
-    from fwcli.methods.base import VIEWS
+    from fwcli.methods.base import VIEWS, view_setting
 
     encoder, actor, _, _, options = method_parts(method)
     views = tuple(k for k in VIEWS if getattr(method, k) is not None)
+    settings = {k: view_setting(getattr(method, k)) for k in views}
     n_features = 2 + extra_dim(**options)
     if graph is None:
         import torch
@@ -186,4 +191,4 @@ def _server(name: str, method, graph: Path | None) -> PolicyServer:
 
         def decide(depth, features):
             return s.run(None, {"depth": depth, "features": features})[0]
-    return PolicyServer(name, decide, n_features, options, views)
+    return PolicyServer(name, decide, n_features, options, views, settings)

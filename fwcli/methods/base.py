@@ -59,26 +59,33 @@ VIEWS = ("geofence", "course_view")
 the mission's bounds in as walls, then re-project the frame onto the ground course."""
 
 
-def frame_view(key: str, camera=None):
-    """The view ``key`` (one of ``VIEWS``) for ``camera`` (default: the shipped camera)."""
+def frame_view(key: str, camera=None, setting: bool | str = True):
+    """The view ``key`` (one of ``VIEWS``) for ``camera`` (default: the shipped camera), as a
+    policy config sets it (``course_view``: True or 'wind', ``fwcli.perception.course_view``)."""
     from fwcli.world.camera import CameraConfig
 
     camera = camera or CameraConfig()
     if key == "course_view":
         from fwcli.perception.course_view import CourseView
 
-        return CourseView(camera)
+        return CourseView(camera, setting)
     from fwcli.perception.geofence import Geofence
 
     return Geofence(camera)
 
 
-def frame_as_read(obs: Observation, geofence=None, course_view=None) -> np.ndarray:
+def frame_as_read(obs: Observation, geofence=None, course_view=None,
+                  wind_en: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """The depth frame a policy reads: as seen, with the geofence drawn in, re-projected onto the
-    course, as it is set (None: not that view)."""
+    course (with ``wind_en``, the steady wind the policy is told), as it is set (None: not that view)."""
     if geofence is not None:
         obs = replace(obs, depth=geofence.of(obs))
-    return obs.depth if course_view is None else course_view.of(obs)
+    return obs.depth if course_view is None else course_view.of(obs, wind_en)
+
+
+def view_setting(view) -> bool | str:
+    """How a view is set, as a policy config says it (a course view: its course)."""
+    return getattr(view, "course", True)
 
 
 class LearnedMethod:
@@ -110,6 +117,9 @@ class LearnedMethod:
         self._waypoint = None
         self._previous: int | None = None
         self._distance = mission.waypoint_distance_m
+        self._wind_en = mission.wind.velocity_en()
+        """The mission's steady wind, which a course view onto the wind's course is told (as the
+        planner is); turbulence and gusts stay unknown."""
 
     def act(self, obs: Observation) -> Command:
         extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
@@ -120,7 +130,7 @@ class LearnedMethod:
 
     def view(self, obs: Observation) -> np.ndarray:
         """The depth frame the policy reads (``frame_as_read``, with its own views)."""
-        return frame_as_read(obs, self.geofence, self.course_view)
+        return frame_as_read(obs, self.geofence, self.course_view, getattr(self, "_wind_en", (0.0, 0.0)))
 
     def action(self, state: np.ndarray) -> int:
         raise NotImplementedError

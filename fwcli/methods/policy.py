@@ -71,7 +71,7 @@ def _policy_method(name: str, model: ActorCritic | Ensemble, cfg: dict, encoder)
                           bool(cfg.get("wind", False)))
     for key in VIEWS:  # trained (or shipped) to read the frame so
         if cfg.get(key):
-            setattr(method, key, frame_view(key))
+            setattr(method, key, frame_view(key, setting=cfg[key]))
     return method
 
 

@@ -216,7 +216,8 @@ def _learned(name: str) -> Factory:
 
         if set(options) - {"weights", *VIEWS}:
             raise UserError(f"method '{name}' takes 'weights' (a policy file; default: the shipped one), "
-                            "'course_view' (true: the depth frame re-projected onto the ground course) and "
+                            "'course_view' (true: the depth frame re-projected onto the ground course; 'wind': "
+                            "onto the course the mission's steady wind makes of the heading) and "
                             "'geofence' (true: the mission's bounds drawn into the depth frame as walls)")
         weights = None if options.get("weights") is None else Path(options["weights"])
         if weights is not None and weights.suffix in (".pt", ".json"):
@@ -225,14 +226,15 @@ def _learned(name: str) -> Factory:
         method = (load_policy(name, weights, f"fwcli train --method {name} --ship") if trainable
                   else load_policy(name, weights))
         for key in set(options) & set(VIEWS):
-            if not isinstance(options[key], bool):
-                raise UserError(f"method '{name}': {key} is true or false, got {options[key]!r}")
+            if not isinstance(options[key], bool) and not (key == "course_view" and options[key] == "wind"):
+                raise UserError(f"method '{name}': {key} is true or false{' or wind' if key == 'course_view' else ''}, "
+                                f"got {options[key]!r}")
             policies = [p for p in (method, *getattr(method, "members", ())) if hasattr(p, key)]
             if options[key] and not policies:
                 what = key.replace("_", " ")
                 raise UserError(f"method '{name}' is not one of our learned policies: it has no {what}")
             for p in policies:
-                setattr(p, key, frame_view(key, camera) if options[key] else None)
+                setattr(p, key, frame_view(key, camera, options[key]) if options[key] else None)
         return method
 
     return factory

@@ -77,7 +77,7 @@ class RemotePolicy(LearnedMethod):
         # The frame as the policy reads it is made here, where the observation is (a server from
         # before the views says none).
         for key in set(hello.get("views", ())) & set(VIEWS):
-            setattr(self, key, frame_view(key))
+            setattr(self, key, frame_view(key, setting=hello.get("view_settings", {}).get(key, True)))
         self.provenance = {"endpoint": self.link.endpoint, "server_policy": served["name"],
                            "timeout_ms": self.link.timeout_ms}
         self.round_trips_ms: list[float] = []

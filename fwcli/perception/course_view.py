@@ -19,15 +19,29 @@ import math
 import cv2
 import numpy as np
 
+from fwcli.flight.wind import ground_course
 from fwcli.world.camera import CameraConfig
 from fwcli.world.frames import body_to_scene
 
+COURSES = (True, "wind")
+"""Which course the view is yawed onto (a policy config's ``course_view``): the ground course the
+autopilot measures (True), or the one the told steady wind makes of the heading ('wind')."""
+
 
 class CourseView:
-    """Re-projects depth frames of ``camera`` into the camera yawed onto the course."""
+    """Re-projects depth frames of ``camera`` into the camera yawed onto the course.
 
-    def __init__(self, camera: CameraConfig = CameraConfig()):
+    ``course`` True: onto the measured ground course, which in calm air differs from the heading
+    by the sideslip of a turn (up to ~4.5 deg in the City); 'wind': onto the course the steady
+    wind the policy is told (as the planner is) makes of the heading, so that in calm air the
+    frame is the camera's own, as the calm-air policy trained on it, and in wind it is yawed by
+    the drift angle alone."""
+
+    def __init__(self, camera: CameraConfig = CameraConfig(), course: bool | str = True):
+        if course not in COURSES:
+            raise ValueError(f"course must be one of {COURSES}, got {course!r}")
         self.camera = camera
+        self.course = course
         self._rays = camera.pixel_rays_body()  # (H*W, 3): virtual pixel rays, forward component 1
 
     def __call__(self, depth: np.ndarray, roll_rad: float, pitch_rad: float, heading_rad: float,
@@ -56,6 +70,9 @@ class CourseView:
         out[(sampled >= cam.max_range_m) | behind] = cam.max_range_m
         return out.astype(np.float32)
 
-    def of(self, obs) -> np.ndarray:
-        """The course view of an ``Observation``'s frame, from its own attitude and course."""
-        return self(obs.depth, obs.bank_rad, obs.pitch_rad, obs.heading_rad, obs.course_rad)
+    def of(self, obs, wind_en: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """The course view of an ``Observation``'s frame, from its own attitude and its course
+        (measured, or made by the told steady wind ``wind_en``, east and north, m/s)."""
+        course = (obs.course_rad if self.course is True
+                  else float(ground_course(obs.heading_rad, obs.airspeed_mps, *wind_en)))
+        return self(obs.depth, obs.bank_rad, obs.pitch_rad, obs.heading_rad, course)
