@@ -61,7 +61,7 @@ def write_run(path, wins: list[bool]) -> None:
     path.mkdir(parents=True)
     pd.DataFrame({"episode": range(len(wins)), "outcome": ["success" if w else "collision" for w in wins],
                   "path": "p"}).to_csv(path / "episodes.csv", index=False)
-    (path / "manifest.json").write_text(json.dumps({"scene": {"name": path.name}}))
+    (path / "manifest.json").write_text(json.dumps({"scene": {"name": path.name}, "config": {"episodes": len(wins)}}))
 
 
 def test_tables_rebuilt_from_runs(tmp_path, cli):
@@ -103,6 +103,11 @@ def test_tables_rebuilt_from_runs(tmp_path, cli):
     result = cli("report", "--results", str(page), "--runs-root", str(tmp_path / "elsewhere"))
     assert result.code == 2 and "not found" in result.err
     assert page.read_text() == text
+    # A run still flying (fewer episodes than it asked for) is no table's cell yet.
+    manifest = runs / "other/city/manifest.json"
+    manifest.write_text(json.dumps({"scene": {"name": "city"}, "config": {"episodes": 40}}))
+    result = cli("report", "--results", str(page), "--runs-root", str(runs))
+    assert result.code == 2 and "20 of its 40 episodes so far" in result.err and page.read_text() == text
 
 
 def test_bad_spec_refused(tmp_path, cli):

@@ -98,7 +98,11 @@ def outcomes(row: Row, column: str, root: Path) -> pd.Series | None:
         return pd.Series((kept.outcome == "success").to_numpy(), index=units)
     if column not in row.runs:
         return None
-    _, df = read_run(_found(root / row.runs[column]))
+    run = _found(root / row.runs[column])
+    manifest, df = read_run(run)
+    asked = (manifest.get("config") or {}).get("episodes")
+    if asked is not None and len(df) < asked:
+        raise UserError(f"{run}: {len(df)} of its {asked} episodes so far (still flying, or stopped: --resume it)")
     return pd.Series((df.outcome == "success").to_numpy(), index=df.episode.to_numpy())
 
 
