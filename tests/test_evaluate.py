@@ -222,13 +222,13 @@ def test_noisy_depth_is_reproducible_across_workers(world, tmp_path):
 
 
 def test_the_shipped_valley_runs_end_to_end(cli, tmp_path):
-    """README's main job, as a user runs it (its default method, the shipped dagger-aim6), cut to
+    """README's main job, as a user runs it (its default method, the shipped dagger-one), cut to
     two episodes."""
     r = cli("evaluate", "--scene", "valley", "--episodes", "2", "--out", str(tmp_path / "v"))
     assert r.code == 0, r.err
     assert len(pd.read_csv(tmp_path / "v" / "episodes.csv")) == 2
-    assert json.loads((tmp_path / "v" / "manifest.json").read_text())["config"]["method"] == "dagger-aim6"
-    assert "dagger-aim6 on valley" in r.out
+    assert json.loads((tmp_path / "v" / "manifest.json").read_text())["config"]["method"] == "dagger-one"
+    assert "dagger-one on valley" in r.out
 
 
 def test_a_mission_flies_over_its_own_scene_and_a_contradicting_scene_is_refused(world, tmp_path, cli):

@@ -145,9 +145,10 @@ def is_privileged(name: str) -> bool:
     return name in _TABLE and _TABLE[name].kind == "privileged"
 
 
-DEFAULT_POLICY = "dagger-aim6"
-"""The shipped learned policy that meets issue 15's targets on the shipped scenes and the open
-field, above the planner in the city and on the power line (docs/dagger.md, "The aim at ties only")."""
+DEFAULT_POLICY = "dagger-one"
+"""The shipped default: one actor taught by the six-actor dagger-aim6, reading the course view onto
+the wind's course; level with the six in calm air, on fresh worlds and in the crosswind at a
+fraction of the decision's cost (docs/results.md, "The default as one network")."""
 
 
 def default_method() -> str:
@@ -282,7 +283,9 @@ def _recipe_help(name: str, mtime_ns: int | None) -> str:
         parts = [f"{n} x {r}" if n > 1 else r for r, n in recipes.items()]
         return f"the mean of {len(members)} {base} actors: " + "; ".join(parts)
     flags = recipe_flags(manifest.get("command", ""))
-    return f"{base} trained with {flags}" if flags else f"a shipped variant of {base}"
+    onto_wind = manifest.get("config", {}).get("course_view") == "wind"
+    view = ", reading the course view onto the wind's course" if onto_wind else ""
+    return (f"{base} trained with {flags}" if flags else f"a shipped variant of {base}") + view
 
 
 for _name, _help, _trainer in (
