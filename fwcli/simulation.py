@@ -25,7 +25,7 @@ from fwcli.world.camera import CameraConfig, DepthCamera
 from fwcli.world.collision import CollisionWorld
 from fwcli.world.frames import body_to_scene
 from fwcli.world.mission import Mission
-from fwcli.world.render import RgbCamera, scene_kind
+from fwcli.world.render import Appearance, RgbCamera, scene_kind
 from fwcli.world.scene import Scene
 
 TRAJECTORY_COLUMNS = ["t_s", "x_m", "y_m", "z_m", "airspeed_mps", "bank_deg", "course_deg", "clearance_m"]
@@ -89,6 +89,7 @@ class Simulation:
         gains: AutopilotGains = AutopilotGains(),
         depth_source: str = "oracle",
         noise=None,
+        look: int | None = None,
     ):
         self.scene = scene
         self.mission = mission
@@ -101,6 +102,8 @@ class Simulation:
         self.depth_source = make_depth_source(depth_source) if noise is None else NoisyDepth(noise)
         """Turns the ray-cast depth into the estimate a method sees (None: the oracle); a
         ``NoiseConfig`` as ``noise`` makes it the error model with those parameters."""
+        self.look = look
+        """The seed of the look the RGB frame is drawn in (``Appearance.for_world``); None: shipped."""
         self._rgb_camera: RgbCamera | None = None
         self._depth_rng = np.random.default_rng(0)
         self.aircraft: X8 | None = None
@@ -117,6 +120,8 @@ class Simulation:
         self.spec = spec
         # A depth source's draws are a function of the episode, so the same for any worker count.
         self._depth_rng = np.random.default_rng([spec.seed, spec.index])
+        if self._rgb_camera is not None:
+            self._rgb_camera.reseed([spec.seed, spec.index])
         x, y = spec.start_xy
         altitude = self.mission.altitude_of(self.mission.path(spec.path))
         # The turbulence's draws too are a function of the episode alone.
@@ -158,8 +163,11 @@ class Simulation:
     def _rgb(self, pose) -> np.ndarray:
         """The colour frame at ``pose``, over the depth camera's own rays and Embree scene."""
         if self._rgb_camera is None:
-            self._rgb_camera = RgbCamera(self.scene.mesh, self.camera.config, kind=scene_kind(self.scene),
-                                         depth_camera=self.camera)
+            kind = scene_kind(self.scene)
+            look = None if self.look is None else Appearance.for_world(kind, self.look)
+            self._rgb_camera = RgbCamera(self.scene.mesh, self.camera.config, kind=kind, depth_camera=self.camera,
+                                         appearance=look)
+            self._rgb_camera.reseed([self.spec.seed, self.spec.index])
         return self._rgb_camera.render(*pose)[0]
 
     def advance(self, duration_s: float, command: Command) -> str | None:

@@ -250,6 +250,45 @@ def test_a_simulation_builds_its_depth_source_and_feeds_it_the_pose_and_the_epis
     np.testing.assert_allclose(noisy.depth, by_hand, equal_nan=True)
 
 
+def test_a_look_condition_renders_the_mono_frame_in_that_drawn_look_the_same_for_any_episode_order():
+    """--set look=N: the mono source reads the frame of Appearance.for_world(kind, N), rendered by
+    hand here; its sensor noise restarts each episode, so an episode's frame is the same whether or
+    not the simulation flew another one first (any worker count); only mono may take it."""
+    from dataclasses import replace as with_
+
+    from fwcli.errors import UserError
+    from fwcli.evaluate import conditions as cond
+    from fwcli.mdp import EpisodeSpec
+    from fwcli.simulation import Simulation
+    from fwcli.world.mission import load_mission
+    from fwcli.world.render import Appearance
+
+    mission, scene = load_mission("valley")
+    p = mission.paths[0]
+    spec = EpisodeSpec(index=3, path=p.name, start_xy=p.start_xy, heading_rad=math.radians(p.heading_deg),
+                       target_xy=p.target_xy, seed=7)
+    look = cond.look(cond.parse_settings(["look=5"]), "mono")
+    sim = Simulation(scene, mission, depth_source="mono", look=look)
+    sim.depth_source = lambda depth, pose, rng, rgb: rgb().astype(np.float32)  # the frame the network reads
+    first = sim.reset(spec).depth
+    s = sim.state
+    drawn = Appearance.for_world("valley", 5)
+    assert drawn.noise_sigma > 0  # so the reseeding below is tested, not vacuous
+    by_hand = RgbCamera(scene.mesh, kind="valley", appearance=drawn)
+    by_hand.reseed([7, 3])
+    rgb, _ = by_hand.render(s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
+    np.testing.assert_array_equal(first, rgb)
+    sim.reset(with_(spec, index=4))
+    np.testing.assert_array_equal(sim.reset(spec).depth, first)
+    shipped, _ = RgbCamera(scene.mesh, kind="valley").render(s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
+    assert np.abs(shipped.astype(float) - rgb).mean() > 10.0
+    with pytest.raises(UserError, match="only --depth-source mono"):
+        cond.look({"look": 5.0}, "oracle")
+    with pytest.raises(UserError, match="whole number"):
+        cond.parse_settings(["look=2.5"])
+    assert cond.look({}, "oracle") is None
+
+
 def test_perception_show_names_the_file_it_wrote(cli, tmp_path, wide_console):
     r = cli("perception", "show", "--scene", "valley", "--out", str(tmp_path / "frame"))
     assert r.code == 0, r.err

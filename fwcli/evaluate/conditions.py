@@ -46,6 +46,9 @@ PARAMETERS: dict[str, Parameter] = {
     "time_limit": Parameter("how long an episode may fly: still-air (the mission's decision limit) or "
                             "ground-speed (stretched by the steady wind's slowing along each path: time for a "
                             "headwind mission's distance)", choices=TIME_LIMITS),
+    "look": Parameter("with --depth-source mono: the RGB frame in the look drawn from this seed (palette, texture, "
+                      "sun, haze, exposure, sensor noise, blur; fwcli perception show --look); unset: the scene's "
+                      "shipped look", 0.0, 1e9),
     "latency_ms": Parameter("delay from a frame to its action being flown (the UAV flies on meanwhile), "
                             "whole 50 ms periods, less than the decision period", 0.0, 9950.0, "ms"),
 }
@@ -64,6 +67,8 @@ def parse_value(name: str, text: str) -> float | str:
         raise UserError(f"{name} must be a number ({p.unit or 'no unit'}), got '{text}'") from None
     if not p.low <= value <= p.high:
         raise UserError(f"{name} = {value:g} is outside {p.low:g}..{p.high:g}{f' {p.unit}' if p.unit else ''}")
+    if name == "look" and value != int(value):
+        raise UserError(f"look must be a whole number (a seed), got {value:g}")
     if name == "latency_ms" and abs(value / GUIDANCE_PERIOD_MS - round(value / GUIDANCE_PERIOD_MS)) > 1e-9:
         raise UserError(f"latency_ms must be a whole number of {GUIDANCE_PERIOD_MS:g} ms guidance periods, "
                         f"got {value:g}")
@@ -135,6 +140,16 @@ def noise(conditions: dict, depth_source: str) -> NoiseConfig | None:
 
     base = NoiseConfig() if depth_source == "noisy" else NoiseConfig(scale_sigma=0.0, blur_px=0.0, dropout=0.0)
     return dataclasses.replace(base, **depth)
+
+
+def look(conditions: dict, depth_source: str) -> int | None:
+    """The seed of the look the RGB frame is drawn in, or None (the scene's shipped look); only
+    the mono source renders RGB, so over any other the condition would change nothing."""
+    if "look" not in conditions:
+        return None
+    if depth_source != "mono":
+        raise UserError(f"look sets how the RGB frame looks, which only --depth-source mono reads, not '{depth_source}'")
+    return int(conditions["look"])
 
 
 def latency_s(conditions: dict) -> float:

@@ -103,6 +103,7 @@ def plan_run(scene: str | None, mission: str | None, method: str, episodes: int 
         check_runtime(runtime)
         export_dir(method, options.get("weights"), runtime == "onnx-int8")
     cond.noise(config.conditions, depth_source)  # depth conditions over a source they cannot change fail here
+    cond.look(config.conditions, depth_source)
     the_scene, the_mission = load_world(config)
     return dataclasses.replace(config, episodes=episodes or the_mission.episodes), the_scene
 
@@ -134,7 +135,8 @@ _WORKER: dict = {}
 
 def make_simulation(config: RunConfig, scene: Scene, mission: Mission) -> Simulation:
     return Simulation(scene, mission, cond.camera(config.conditions), depth_source=config.depth_source,
-                      noise=cond.noise(config.conditions, config.depth_source))
+                      noise=cond.noise(config.conditions, config.depth_source),
+                      look=cond.look(config.conditions, config.depth_source))
 
 
 def make_run_method(config: RunConfig) -> Method:

@@ -61,6 +61,7 @@ class Sweep:
             make_method(m)
         for point in self.points():
             cond.noise(point, self.depth_source)
+            cond.look(point, self.depth_source)
             load_world(self.config("direct", point))
         spec_path = self.out / "sweep.json"
         if spec_path.is_file():

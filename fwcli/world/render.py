@@ -152,8 +152,13 @@ class RgbCamera:
         self.appearance = appearance or Appearance.shipped(kind)
         self._colours = face_colours(mesh, kind, seed, self.appearance)
         self._normals = np.asarray(mesh.face_normals, dtype=np.float32)
-        self._noise = np.random.default_rng([seed, 0x4E01])
-        """The sensor noise's draws: one stream per camera, in the order frames are rendered."""
+        self.reseed(seed)
+
+    def reseed(self, seed: int | list[int]) -> None:
+        """Restart the sensor noise's draws (one stream per camera, in the order frames are
+        rendered): a simulation reseeds it per episode, so that its frames do not depend on
+        which episodes a worker flew before."""
+        self._noise = np.random.default_rng([*np.atleast_1d(seed).tolist(), 0x4E01])
 
     def render(self, position, roll_rad: float = 0.0, pitch_rad: float = 0.0, heading_rad: float = 0.0):
         """Returns (rgb (H, W, 3) uint8, depth (H, W) float32 metres)."""
