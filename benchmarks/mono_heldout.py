@@ -8,6 +8,7 @@ true depth is under 100 m (negative: obstacles look nearer than they are).
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -18,8 +19,10 @@ from fwcli.perception.mono import MonoConfig, MonoDepthNet, depth_errors
 
 
 def main(model_path: str, frames_path: str) -> None:
-    net = MonoDepthNet(MonoConfig())
     path = Path(model_path)
+    manifest = path.with_suffix(".json")  # shipped weights name their config (a checkpoint: the default's)
+    config = MonoConfig.from_dict(json.loads(manifest.read_text())["config"]) if manifest.is_file() else MonoConfig()
+    net = MonoDepthNet(config)
     state = torch.load(path, map_location="cpu", weights_only=True)
     epochs = None
     if "model" in state:  # a training checkpoint

@@ -32,6 +32,28 @@ def test_encoder_shapes_dtype_and_determinism():
     assert parameter_count(enc) < 500_000 < parameter_count(DepthEncoder(STARNET_S1))
 
 
+def test_a_pooled_mono_net_reads_the_area_average_of_the_frame_and_answers_at_its_size():
+    """input_pool 2: a frame made of 2 x 2 blocks of one colour has those colours as its 2 x 2
+    means, so the pooled net's first stage reads exactly what the full-size net reads of the
+    112 x 112 frame of those colours; its depth comes back at 224 x 224."""
+    from fwcli.perception.mono import MonoConfig
+
+    torch.manual_seed(0)
+    full, pooled = MonoDepthNet().eval(), MonoDepthNet(MonoConfig(input_pool=2)).eval()
+    pooled.load_state_dict(full.state_dict())
+    small = torch.randint(0, 256, (1, 3, 112, 112)).float()
+    blocks = small.repeat_interleave(2, 2).repeat_interleave(2, 3)
+    seen = {}
+    for name, net in (("full", full), ("pooled", pooled)):
+        net.down[0].register_forward_pre_hook(lambda m, args, name=name: seen.update({name: args[0]}))
+    with torch.no_grad():
+        est, small_est = pooled(blocks), full(small)
+    assert seen["pooled"].shape == (1, 3, 112, 112)
+    torch.testing.assert_close(seen["pooled"], seen["full"])
+    assert est.shape == (1, 1, 224, 224) and small_est.shape == (1, 1, 112, 112)
+    assert MonoConfig.from_dict({"widths": [16, 32], "min_depth_m": 1.0, "max_range_m": 200.0}).input_pool == 1
+
+
 def test_autoencoder_and_mono_outputs_are_depth_in_range():
     ae = AutoEncoder().eval()
     mono = MonoDepthNet().eval()

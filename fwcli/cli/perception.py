@@ -80,7 +80,7 @@ def collect(
 
 
 def _train(kind: str, data: list[Path], held_out: Path | None, epochs: int, batch: int, lr: float, seed: int, out: Path,
-           encoder_config=None, band_weight: float = 1.0) -> None:
+           encoder_config=None, band_weight: float = 1.0, mono_config=None) -> None:
     import numpy as np
 
     from fwcli.errors import UserError
@@ -102,7 +102,7 @@ def _train(kind: str, data: list[Path], held_out: Path | None, epochs: int, batc
         task = bar.add_task(f"training {kind}", total=steps_per_run(n, config))
         written, metrics = train_model(kind, data, held_out, config, out, on_batch=lambda e, v: bar.update(
             task, advance=1, description=f"training {kind} (epoch {e + 1}, loss {v:.4f})"),
-            encoder_config=encoder_config or EncoderConfig())
+            encoder_config=encoder_config or EncoderConfig(), mono_config=mono_config)
     written.append(plot_curve(read_manifest(out)["curve"], out.with_suffix(".png"), f"{kind}: loss per epoch"))
     out_console.print(f"wrote {', '.join(map(str, written))}")
     out_console.print(format_metrics(metrics))
@@ -152,10 +152,13 @@ def train_encoder(
 
 @app.command("train-depth")
 def train_depth(data: Data = None, held_out: HeldOut = None, epochs: Epochs = 8, batch: Batch = 16,
-                lr: Rate = 2e-3, seed: Seed = 0, out: Stem = Path("runs/perception/mono_depth")) -> None:
+                lr: Rate = 2e-3, seed: Seed = 0, out: Stem = Path("runs/perception/mono_depth"),
+                input_pool: Annotated[int, typer.Option(help="Area-average the RGB frame by this factor before the network (2: 112 x 112, about a quarter of the cost); the depth comes back at the frame's size.", min=1, max=4)] = 1) -> None:
     """Train the monocular depth network on rendered RGB / depth pairs (resumes from its checkpoint);
     with --held-out, reports AbsRel, RMSE and delta < 1.25 on each shipped scene."""
-    _train("mono", data, held_out, epochs, batch, lr, seed, out)
+    from fwcli.perception.mono import MonoConfig
+
+    _train("mono", data, held_out, epochs, batch, lr, seed, out, mono_config=MonoConfig(input_pool=input_pool))
 
 
 @app.command("show")

@@ -20,6 +20,9 @@ class MonoConfig:
     widths: tuple[int, ...] = (16, 32, 48, 64, 96)
     min_depth_m: float = 1.0
     max_range_m: float = 200.0
+    input_pool: int = 1
+    """The RGB frame is area-averaged by this factor before the network (2: 112 x 112 from the
+    224 frame, a quarter of the cost); the depth comes back at the frame's size either way."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -48,6 +51,8 @@ class MonoDepthNet(nn.Module):
 
     def forward(self, rgb: torch.Tensor) -> torch.Tensor:
         x = rgb / 255.0 - 0.5
+        if self.config.input_pool > 1:
+            x = nn.functional.avg_pool2d(x, self.config.input_pool)
         skips = []
         for stage in self.down:
             x = stage(x)

@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from fwcli.perception.encoder import EncoderConfig
+from fwcli.perception.mono import MonoConfig
 
 
 @dataclass(frozen=True)
@@ -157,13 +158,14 @@ def load_frames(files: Sequence[Path], rgb: bool = False) -> dict[str, np.ndarra
 
 def train_model(kind: str, data: Sequence[Path], held_out: Path | None, config: TrainConfig, out: Path,
                 on_batch: Callable[[int, float], None] | None = None,
-                encoder_config: EncoderConfig = EncoderConfig()) -> tuple[list[Path], dict]:
+                encoder_config: EncoderConfig = EncoderConfig(),
+                mono_config: MonoConfig | None = None) -> tuple[list[Path], dict]:
     """Train the encoder (``kind`` 'encoder', as a depth autoencoder, of ``encoder_config``) or
     the monocular depth net ('mono') on the frames of ``data`` (files from ``fwcli perception
     collect``, taken as one set); write ``out`` .pt / .json (and the decoder beside the encoder;
     the loss curve is in the manifest). Returns the files written and the metrics."""
     from fwcli.perception.encoder import AutoEncoder, parameter_count
-    from fwcli.perception.mono import MonoConfig, MonoDepthNet, depth_errors
+    from fwcli.perception.mono import MonoDepthNet, depth_errors
     from fwcli.perception.weights import save_weights
     from fwcli.provenance import file_sha256, provenance
 
@@ -176,7 +178,7 @@ def train_model(kind: str, data: Sequence[Path], held_out: Path | None, config: 
         batches = depth_batches(depth, bands)
         loss = partial(ae_loss, band_weight=config.band_weight)
     else:
-        model = MonoDepthNet(MonoConfig())
+        model = MonoDepthNet(mono_config or MonoConfig())
         batches, loss = rgb_depth_batches(frames["rgb"], depth), mono_loss
     out.parent.mkdir(parents=True, exist_ok=True)
     checkpoint = out.with_suffix(".ckpt")
