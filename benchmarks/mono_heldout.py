@@ -36,7 +36,7 @@ def main(model_path: str, frames_path: str) -> None:
     net.eval()
     frames = np.load(frames_path)
     print(f"model {path} ({'epochs trained: ' + str(epochs) if epochs else 'weights'}), frames {frames_path}")
-    print(f"{"scene":18s} {'frames':>6s} {'AbsRel':>7s} {'RMSE m':>7s} {'d<1.25':>7s} {'bias<100m':>9s} {'nearer':>7s} "
+    print(f"{'scene':18s} {'frames':>6s} {'AbsRel':>7s} {'RMSE m':>7s} {'d<1.25':>7s} {'bias<100m':>9s} {'nearer':>7s} "
           f"{'band<60 recall':>14s} {'band err':>8s}")
     everything = []
     with torch.no_grad():
@@ -54,7 +54,7 @@ def main(model_path: str, frames_path: str) -> None:
                   f"{np.median(log_ratio):9.3f} {np.mean(log_ratio < 0):7.1%} {bands(pred, true)}")
     pred, true = (np.concatenate(x) for x in zip(*everything, strict=True))
     e = depth_errors(pred, true)
-    print(f"{"all":18s} {len(true):6d} {e['abs_rel']:7.3f} {e['rmse_m']:7.2f} {e['delta_1.25']:7.3f} "
+    print(f"{'all':18s} {len(true):6d} {e['abs_rel']:7.3f} {e['rmse_m']:7.2f} {e['delta_1.25']:7.3f} "
           f"{'':9s} {'':7s} {bands(pred, true)}")
 
 
