@@ -148,7 +148,8 @@ def look(conditions: dict, depth_source: str) -> int | None:
     if "look" not in conditions:
         return None
     if depth_source != "mono":
-        raise UserError(f"look sets how the RGB frame looks, which only --depth-source mono reads, not '{depth_source}'")
+        raise UserError(f"look sets how the RGB frame looks, which only --depth-source mono reads, "
+                        f"not '{depth_source}'")
     return int(conditions["look"])
 
 
