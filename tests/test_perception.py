@@ -437,3 +437,34 @@ def test_a_policy_flies_with_the_encoder_its_manifest_names_and_no_other(tmp_pat
                  {"config": EncoderConfig(input_pool=2).to_dict()})
     with pytest.raises(UserError, match="trained on encoder 'encoder-x'"):
         load_policy("p", tmp_path / "p")
+
+
+def test_a_hole_in_the_depth_reads_as_the_nearest_surface_around_it():
+    """fill_holes, by hand: a hole inside a wall is the wall; a hole across the edge of a near
+    pole in front of a far wall takes, pixel by pixel, its nearest known pixel's depth, and the
+    nearer depth where two are as near; a frame without holes is itself; a frame of no estimate
+    at all is max range; and the encoder reads a holed frame as its filled one."""
+    from fwcli.perception.models import LatentEncoder
+    from fwcli.perception.noise import fill_holes
+
+    wall = np.full((12, 12), 80.0, np.float32)
+    holed = wall.copy()
+    holed[4:8, 4:8] = np.nan  # a 4 x 4 blob, as the error model drops them
+    np.testing.assert_array_equal(fill_holes(holed), wall)
+    scene = wall.copy()
+    scene[:, 6:] = 20.0  # a pole at 20 m over the right half
+    holed = scene.copy()
+    holed[3:7, 4:7] = np.nan  # across its edge: columns 4-5 of the wall, 6 of the pole
+    filled = fill_holes(holed)
+    assert np.all(filled[3:7, 4] == 80.0)  # one pixel from the wall, two from the pole
+    assert np.all(filled[3:7, 5:7] == 20.0)  # column 5: two from either, so the nearer surface
+    np.testing.assert_array_equal(filled[~np.isnan(holed)], scene[~np.isnan(holed)])
+    assert fill_holes(scene) is scene
+    np.testing.assert_array_equal(fill_holes(np.full((5, 5), np.nan, np.float32)), np.full((5, 5), 200.0))
+    frame = np.full((224, 224), 150.0, np.float32)
+    frame[100:, :] = 40.0
+    holed = frame.copy()
+    holed[96:104:2, ::7] = np.nan
+    encoder = LatentEncoder(DepthEncoder())
+    np.testing.assert_array_equal(encoder(holed), encoder(fill_holes(holed)))
+    assert not np.array_equal(encoder(holed), encoder(np.nan_to_num(holed, nan=0.0)))

@@ -15,6 +15,7 @@ from fwcli.deploy.onnxrt import session
 from fwcli.errors import UserError
 from fwcli.mdp import Command, Observation, action_to_waypoint, state_features
 from fwcli.methods.base import VIEWS, LearnedMethod, frame_view
+from fwcli.perception.noise import fill_holes
 
 RUNTIMES = ("torch", "onnx", "onnx-int8")
 EXPORT_ROOT = Path("runs/onnx")
@@ -32,7 +33,7 @@ class OnnxPolicy(LearnedMethod):
 
     def act(self, obs: Observation) -> Command:
         features = state_features(obs, self._previous, self.memory, self.geometry, self.wind)
-        logits = self._session.run(None, {"depth": self.view(obs)[None, None].astype(np.float32),
+        logits = self._session.run(None, {"depth": fill_holes(self.view(obs))[None, None].astype(np.float32),
                                           "features": features[None].astype(np.float32)})[0]
         action = int(np.argmax(logits[0]))
         self._previous = action
@@ -50,7 +51,7 @@ class OnnxLatentEncoder:
         self.stem = like.stem  # the weights it was exported from: what a policy's manifest names
 
     def __call__(self, depth: np.ndarray) -> np.ndarray:
-        x = np.nan_to_num(depth, nan=0.0).astype(np.float32)[None, None]
+        x = fill_holes(depth).astype(np.float32)[None, None]
         return self._session.run(None, {"depth": x})[0][0]
 
 

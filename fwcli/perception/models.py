@@ -12,6 +12,7 @@ import torch
 from fwcli.models import MODELS_DIR, model_dirs
 from fwcli.perception.encoder import DepthEncoder, EncoderConfig
 from fwcli.perception.mono import MonoConfig, MonoDepthNet
+from fwcli.perception.noise import fill_holes
 from fwcli.perception.weights import beside, load_weights, read_manifest
 
 ENCODER_STEM = MODELS_DIR / "encoder"
@@ -66,7 +67,7 @@ class LatentEncoder:
 
     def __call__(self, depth: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            x = torch.from_numpy(np.nan_to_num(depth, nan=0.0).astype(np.float32))[None, None]
+            x = torch.from_numpy(fill_holes(depth).astype(np.float32))[None, None]
             return self._graph(x)(x)[0].numpy()
 
     def _graph(self, x: torch.Tensor) -> torch.nn.Module:

@@ -4,7 +4,8 @@ Learned monocular depth is mostly right up to a scale that varies from frame to 
 blurred at depth edges, and has holes. ``NoisyDepth`` reproduces the three with parameters:
 the depth is multiplied by exp(e), e ~ N(0, scale_sigma) once per frame; blurred with a Gaussian
 of ``blur_px``; and a fraction ``dropout`` of pixels (in square blobs of ``blob_px``) becomes NaN,
-"no estimate", which the planner treats as unknown and the env's observation as 0.
+"no estimate", which the planner treats as unknown; a learned method's encoder reads each hole
+as the nearest surface around it (``fill_holes``).
 """
 
 from __future__ import annotations
@@ -75,3 +76,26 @@ class DrawnNoise:
     def record(self) -> dict:
         return {"scale_sigma_max": self.scale_sigma, "blur_px_max": self.blur_px, "dropout_max": self.dropout,
                 "clean_share": self.clean_share}
+
+
+def fill_holes(depth: np.ndarray, max_range_m: float = 200.0) -> np.ndarray:
+    """``depth`` with each pixel of no estimate (NaN) given the nearest surface around it: the
+    least known depth in its 3 x 3 neighbourhood, grown inwards until every hole is filled (a
+    frame of no estimate at all reads as max range). The encoders never saw a hole; read as 0 m,
+    as they once were, a 5 % dropout was a screen of walls touching the camera. A hole across an
+    edge takes its nearer side, so what is unknown is never read as farther than what bounds it.
+    A frame without holes is returned as it is."""
+    holes = np.isnan(depth)
+    if not holes.any():
+        return depth
+    out = np.where(holes, np.inf, depth).astype(np.float32)
+    kernel = np.ones((3, 3), np.uint8)
+    left = holes
+    while left.any():
+        grown = cv2.erode(out, kernel, borderType=cv2.BORDER_REPLICATE)
+        if not np.isfinite(grown[left]).any():  # nothing known anywhere
+            out[left] = max_range_m
+            break
+        out[left] = grown[left]
+        left = np.isinf(out)
+    return out
