@@ -247,6 +247,30 @@ def test_the_shipped_mono_depth_net_estimates_a_rendered_frame():
     assert est.shape == depth.shape and errors["abs_rel"] < 0.3 and errors["delta_1.25"] > 0.7
 
 
+def test_the_drawn_look_depth_net_holds_where_the_shipped_one_fails():
+    """--depth-source mono-drawn: a half-resolution net trained under drawn looks. On a City frame
+    in the looks drawn for worlds 11-13 (held out of its data), against the ray-cast truth: it is
+    within AbsRel 0.2 in each, where the shipped net errs by more than half on average."""
+    from fwcli.perception.models import MONO_DRAWN_STEM, load_mono
+    from fwcli.perception.sources import make_depth_source
+    from fwcli.world.mission import load_mission
+    from fwcli.world.render import Appearance
+
+    assert make_depth_source("mono-drawn").net.config.input_pool == 2
+    mission, scene = load_mission("city")
+    p = mission.paths[0]
+    nets = load_mono(MONO_DRAWN_STEM), load_mono()
+    errors = []
+    for seed in (11, 12, 13):
+        camera = RgbCamera(scene.mesh, kind="city", appearance=Appearance.for_world("city", seed))
+        rgb, depth = camera.render((*p.start_xy, mission.altitude_m), 0.0, 0.0, math.radians(p.heading_deg))
+        x = torch.from_numpy(rgb).permute(2, 0, 1)[None].float()
+        with torch.no_grad():
+            errors.append([depth_errors(net(x)[0, 0].numpy(), depth)["abs_rel"] for net in nets])
+    drawn, shipped = np.array(errors).T
+    assert drawn.max() < 0.2 and shipped.mean() > 0.5
+
+
 def test_a_simulation_builds_its_depth_source_and_feeds_it_the_pose_and_the_episode_seed():
     """The sources see the depth, the pose, the episode's generator and the RGB frame, never the
     simulation: 'mono' infers from the frame at the UAV's pose, 'noisy' draws from [seed, index]."""
@@ -304,7 +328,7 @@ def test_a_look_condition_renders_the_mono_frame_in_that_drawn_look_the_same_for
     np.testing.assert_array_equal(sim.reset(spec).depth, first)
     shipped, _ = RgbCamera(scene.mesh, kind="valley").render(s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
     assert np.abs(shipped.astype(float) - rgb).mean() > 10.0
-    with pytest.raises(UserError, match="only --depth-source mono"):
+    with pytest.raises(UserError, match="only --depth-source mono or mono-drawn"):
         cond.look({"look": 5.0}, "oracle")
     with pytest.raises(UserError, match="whole number"):
         cond.parse_settings(["look=2.5"])

@@ -46,9 +46,9 @@ PARAMETERS: dict[str, Parameter] = {
     "time_limit": Parameter("how long an episode may fly: still-air (the mission's decision limit) or "
                             "ground-speed (stretched by the steady wind's slowing along each path: time for a "
                             "headwind mission's distance)", choices=TIME_LIMITS),
-    "look": Parameter("with --depth-source mono: the RGB frame in the look drawn from this seed (palette, texture, "
-                      "sun, haze, exposure, sensor noise, blur; fwcli perception show --look); unset: the scene's "
-                      "shipped look", 0.0, 1e9),
+    "look": Parameter("with --depth-source mono or mono-drawn: the RGB frame in the look drawn from this seed "
+                      "(palette, texture, sun, haze, exposure, sensor noise, blur; fwcli perception show --look); "
+                      "unset: the scene's shipped look", 0.0, 1e9),
     "latency_ms": Parameter("delay from a frame to its action being flown (the UAV flies on meanwhile), "
                             "whole 50 ms periods, less than the decision period", 0.0, 9950.0, "ms"),
 }
@@ -147,9 +147,11 @@ def look(conditions: dict, depth_source: str) -> int | None:
     the mono source renders RGB, so over any other the condition would change nothing."""
     if "look" not in conditions:
         return None
-    if depth_source != "mono":
-        raise UserError(f"look sets how the RGB frame looks, which only --depth-source mono reads, "
-                        f"not '{depth_source}'")
+    from fwcli.perception.sources import RGB_SOURCES
+
+    if depth_source not in RGB_SOURCES:
+        raise UserError(f"look sets how the RGB frame looks, which only --depth-source {' or '.join(RGB_SOURCES)} "
+                        f"reads, not '{depth_source}'")
     return int(conditions["look"])
 
 

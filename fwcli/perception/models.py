@@ -17,6 +17,8 @@ from fwcli.perception.weights import beside, load_weights, read_manifest
 
 ENCODER_STEM = MODELS_DIR / "encoder"
 MONO_STEM = MODELS_DIR / "mono_depth"
+MONO_DRAWN_STEM = MODELS_DIR / "mono_depth-drawn"
+"""The depth network of ``--depth-source mono-drawn``: trained under drawn looks, half resolution."""
 
 
 def encoder_stem(name: str | None) -> Path:

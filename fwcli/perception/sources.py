@@ -17,8 +17,12 @@ from fwcli.errors import UserError
 DEPTH_SOURCES = {
     "oracle": "the ray-cast depth itself",
     "noisy": "ray-cast depth through the monocular error model (scale error, blur, dropout)",
-    "mono": "our network's estimate from the rendered RGB frame",
+    "mono": "our network's estimate from the rendered RGB frame (trained under the shipped looks)",
+    "mono-drawn": "our network trained under drawn looks (any palette, sun, haze, exposure, sensor), at half the "
+                  "frame's resolution: for scenes that look unlike ours",
 }
+RGB_SOURCES = ("mono", "mono-drawn")
+"""The sources that read the rendered RGB frame (and so its look, ``--set look``)."""
 
 Pose = tuple[tuple[float, float, float], float, float, float]
 """(position, roll, pitch, heading) of the camera, scene frame, radians."""
@@ -44,13 +48,13 @@ def make_depth_source(name: str) -> DepthSource | None:
         from fwcli.perception.noise import NoisyDepth
 
         return NoisyDepth()
-    if name == "mono":
+    if name in RGB_SOURCES:
         import torch
 
-        from fwcli.perception.models import load_mono
+        from fwcli.perception.models import MONO_DRAWN_STEM, MONO_STEM, load_mono
         from fwcli.perception.mono import MonoDepth
 
         torch.set_num_threads(1)  # one worker per core (see fwcli.methods.policy.load_policy)
-        return MonoDepth(load_mono())
+        return MonoDepth(load_mono(MONO_STEM if name == "mono" else MONO_DRAWN_STEM))
     return None
 
