@@ -219,6 +219,29 @@ def test_runs_of_other_weights_are_labelled_and_kept_apart(cli, tmp_path):
     assert "ppo [ppo-s0/policy] vs ipo (run-ipo)" in md and "ipo vs ipo" not in md
 
 
+def test_runs_of_one_label_and_one_folder_name_are_told_apart_by_their_folders(tmp_path):
+    """Two mono runs under one condition in runs/old/city and runs/new/city: two rows named by
+    their folders, the depth source and the condition said once, a whole seed shown whole."""
+    import json
+
+    from fwcli.report.build import read_run, run_names
+    from fwcli.report.tables import distinct_labels, run_label
+
+    runs = []
+    for parent in ("old", "new"):
+        run = tmp_path / parent / "city"
+        run.mkdir(parents=True)
+        (run / "manifest.json").write_text(json.dumps(
+            {"config": {"method": "dagger-one", "depth_source": "mono", "conditions": {"look": 102.0}, "seed": 0},
+             "scene": {"name": "city"}}))
+        outcomes("S", "C", "S").to_csv(run / "episodes.csv", index=False)
+        runs.append(run)
+    labelled = distinct_labels([read_run(r) for r in runs], run_names(runs))
+    assert [run_label(m) for m, _ in labelled] == ["dagger-one (old/city) (mono depth) [look=102]",
+                                                    "dagger-one (new/city) (mono depth) [look=102]"]
+    assert run_names([tmp_path / "a" / "city", tmp_path / "b" / "valley"]) == ["city", "valley"]
+
+
 def test_table2_marks_a_policy_trained_on_the_shipped_scenes(tmp_path):
     """The paper's protocol gives seen-scene figures: Table II must say so beside the method."""
     import json

@@ -22,6 +22,12 @@ from fwcli.report.tables import (
 )
 
 
+def run_names(run_dirs: Sequence[Path]) -> list[str]:
+    """Each run's folder name, with its parent's where two share one (runs/a/city, runs/b/city)."""
+    names = [d.name for d in run_dirs]
+    return [f"{d.parent.name}/{d.name}" if names.count(d.name) > 1 else d.name for d in run_dirs]
+
+
 def read_run(run_dir: Path) -> tuple[dict, pd.DataFrame]:
     csv_path = run_dir / "episodes.csv"
     manifest_path = run_dir / "manifest.json"
@@ -48,7 +54,7 @@ def build_run_report(run_dir: Path) -> list[Path]:
 def build_comparison(run_dirs: Sequence[Path], out: Path) -> list[Path]:
     """comparison.md and comparison.csv: methods x scenes, and paired tests of the first run on
     each scene against the later ones."""
-    runs = distinct_labels([read_run(d) for d in run_dirs], [d.name for d in run_dirs])
+    runs = distinct_labels([read_run(d) for d in run_dirs], run_names(run_dirs))
     table = comparison(runs)
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "comparison.csv", index=False)

@@ -130,7 +130,8 @@ def run_label(manifest: dict) -> str:
     if trained_on_shipped(manifest):
         privileged = SEEN_SCENES
     conditions = cfg.get("conditions") or {}
-    where = "" if not conditions else " [" + ", ".join(f"{k}={v}" for k, v in conditions.items()) + "]"
+    where = "" if not conditions else " [" + ", ".join(
+        f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in conditions.items()) + "]"
     from fwcli.methods.plugins import is_reference, short
 
     name = cfg.get("label") or (short(cfg["method"]) if is_reference(cfg["method"]) else cfg["method"])
@@ -146,7 +147,9 @@ def distinct_labels(runs: Sequence[tuple[dict, pd.DataFrame]], names: Sequence[s
     out = []
     for (m, df), key, name in zip(runs, keys, names, strict=True):
         if keys.count(key) > 1:
-            m = {**m, "config": {**m["config"], "label": f"{key[0]} ({name})"}}
+            # The name goes before the depth source and conditions, which run_label adds again.
+            base = m["config"].get("label") or m["config"]["method"]
+            m = {**m, "config": {**m["config"], "label": f"{base} ({name})"}}
         out.append((m, df))
     return out
 
