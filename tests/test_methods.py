@@ -93,14 +93,16 @@ def test_a_shipped_variant_is_described_by_its_recipe(tmp_path, monkeypatch):
 
 
 def test_the_method_list_marks_the_default_and_names_no_machines_paths(cli, wide_console):
-    from fwcli.cli.methods import portable
-    from fwcli.methods.registry import default_method
+    from fwcli.methods.registry import default_method, portable
 
     r = cli("methods")
     assert r.code == 0 and f"{default_method()} (default)" in r.out and r.out.count("(default)") == 1
     assert "/work/" not in r.out and "/home/" not in r.out
     assert portable("fwcli ensemble /work/a/b/runs/x-s0/policy.pt --out runs/ens/policy") == (
         "fwcli ensemble .../x-s0/policy.pt --out runs/ens/policy")
+    assert portable("fwcli train --kind-teachers clutter=/work/runs/c-s0/policy.pt,terrain=/a/b/t-s1/selected.pt "
+                    "--teacher /x/y") == (
+        "fwcli train --kind-teachers clutter=.../c-s0/policy.pt,terrain=.../t-s1/selected.pt --teacher /x/y")
 
 
 def test_a_misspelt_method_is_answered_with_the_nearest_name(cli):

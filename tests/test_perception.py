@@ -218,8 +218,10 @@ def test_the_shipped_encoders_load_and_encode():
 
 def test_the_frozen_encoder_gives_the_eager_latent():
     """What flies (traced and frozen, batch norms folded) is the module that trained, to float
-    rounding: on frames with holes (0, NaN) and of another size, which traces a graph of its own."""
+    rounding: on frames with holes (0, NaN: read as their surroundings) and of another size, which
+    traces a graph of its own."""
     from fwcli.perception.models import encoder_stem, load_encoder
+    from fwcli.perception.noise import fill_holes
 
     enc = load_encoder(encoder_stem("encoder-stream"))
     rng = np.random.default_rng(0)
@@ -228,7 +230,7 @@ def test_the_frozen_encoder_gives_the_eager_latent():
         depth[rng.random(shape) < 0.05] = 0.0
         depth[rng.random(shape) < 0.05] = np.nan
         with torch.no_grad():
-            eager = enc.encoder(torch.from_numpy(np.nan_to_num(depth, nan=0.0))[None, None])[0].numpy()
+            eager = enc.encoder(torch.from_numpy(fill_holes(depth))[None, None])[0].numpy()
         np.testing.assert_allclose(enc(depth), eager, rtol=0, atol=1e-4 * float(np.abs(eager).max()))
     assert len(enc._frozen) == 2
 

@@ -12,7 +12,7 @@ def methods() -> None:
     made it (from its manifest)."""
     from rich.table import Table
 
-    from fwcli.methods.registry import default_method, entries, policy_manifest
+    from fwcli.methods.registry import default_method, entries, policy_manifest, portable
     from fwcli.models import ZOO_HINT, ZOO_POLICIES, policy_names, zoo_dir
 
     t = Table(title="methods (--method NAME)")
@@ -39,14 +39,3 @@ def methods() -> None:
     if zoo_dir() is None:
         out_console.print(f"{len(ZOO_POLICIES)} more policies (superseded students and ablations) are not listed: "
                           f"{ZOO_HINT}.")
-
-
-def portable(command: str) -> str:
-    """A recorded command without the machine it ran on: each absolute path is cut to its last
-    two parts ('.../dagger-aimt-s0/selected.pt'), which name the run."""
-    import shlex
-    from pathlib import PurePath
-
-    words = [f".../{'/'.join(PurePath(w).parts[-2:])}" if w.startswith("/") and len(PurePath(w).parts) > 3 else w
-             for w in shlex.split(command)]
-    return shlex.join(words)

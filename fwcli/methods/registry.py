@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import functools
 import json
+import re
 import shlex
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import TYPE_CHECKING, Any
 
 from fwcli.config import read_toml
@@ -246,6 +247,21 @@ _RUN_FLAGS = {"--method", "--episodes", "--seed", "--envs", "--out", "--ship", "
 """Flags of a training command that say where and how long it ran, not what it learns."""
 
 
+def portable(command: str) -> str:
+    """A recorded command without the machine it ran on: each absolute path, a word or a value in
+    one (KIND=PATH, comma-separated), is cut to its last two parts ('.../dagger-aimt-s0/selected.pt'),
+    which name the run."""
+    return shlex.join(_portable_word(w) for w in shlex.split(command))
+
+
+def _portable_word(word: str) -> str:
+    def cut(m: re.Match) -> str:
+        path = PurePath(m.group(2))
+        return m.group(1) + (f".../{'/'.join(path.parts[-2:])}" if len(path.parts) > 3 else m.group(2))
+
+    return re.sub(r"(^|[=,])(/[^,=]+)", cut, word)
+
+
 def recipe_flags(command: str) -> str:
     """What a training command changed from its method's defaults: its flags without the run's
     own (method, budget, seed, envs, output), e.g. '--memory --label-temperature 1'."""
@@ -255,7 +271,7 @@ def recipe_flags(command: str) -> str:
         word, value = words[i], words[i + 1] if i + 1 < len(words) else None
         takes_value = value is not None and not value.startswith("--")
         if word not in _RUN_FLAGS:
-            kept += [word, value] if takes_value else [word]
+            kept += [word, _portable_word(value)] if takes_value else [word]
         i += 2 if takes_value else 1
     return " ".join(kept)
 
