@@ -30,7 +30,7 @@ def compare(
     workers: Annotated[int, typer.Option(help=WORKERS_HELP, min=1)] = 1,
     backend: BackendOption = "local",
     address: AddressOption = None,
-    depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy or mono.")] = "oracle",
+    depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy, mono or mono-drawn.")] = "oracle",
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
     worlds: Annotated[int, typer.Option(help="Also fly this many fresh worlds of each --world-kinds kind from the validation partition (never trained on; kept when the expert flies them), one episode each, every method paired world by world: worlds.md / .csv / .png. With --worlds, --scenes may be empty.", min=0, max=100)] = 0,
     world_kinds: Annotated[str, typer.Option(help="The stream kinds --worlds draws (the hard tier's too: city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley,open,field",

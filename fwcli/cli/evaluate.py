@@ -34,7 +34,7 @@ def evaluate(
     resume: Annotated[Path | None, typer.Option(help="Finish a killed run in this directory; its manifest decides everything else.", file_okay=False)] = None,
     method_config: Annotated[Path | None, typer.Option(help="TOML of method parameters (e.g. the planner's).", dir_okay=False)] = None,
     weights: Annotated[Path | None, typer.Option(help="A learned method's policy file to fly instead of the shipped one (e.g. runs/train/ipo-s1/policy.pt).", dir_okay=False)] = None,
-    depth_source: Annotated[str | None, typer.Option(help="Depth the method sees: oracle (ray cast, the default), noisy (error model) or mono (our network on the RGB frame).")] = None,
+    depth_source: Annotated[str | None, typer.Option(help="Depth the method sees: oracle (ray cast, the default), noisy (error model), mono (our network on the RGB frame, trained under our looks) or mono-drawn (one trained under drawn looks, for scenes that look unlike ours).")] = None,
     runtime: Annotated[str | None, typer.Option(help="A learned policy runs on torch (the default) or exported to ONNX on onnxruntime: onnx, onnx-int8 (exported once into runs/onnx/; pip install -e \".\\[deploy]\").")] = None,
     policy_endpoint: Annotated[str | None, typer.Option(help="Fly the policy a policy server answers at this address (fwcli serve; e.g. tcp://127.0.0.1:5555) instead of --method: hardware-in-the-loop.")] = None,
     policy_timeout_ms: Annotated[int, typer.Option(help="With --policy-endpoint: how long to wait for an answer before the episode ends as sim_error.", min=1)] = 2000,

@@ -32,7 +32,7 @@ def sweep(
     workers: Annotated[int, typer.Option(help=WORKERS_HELP, min=1)] = 1,
     backend: BackendOption = "local",
     address: AddressOption = None,
-    depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy or mono.")] = "oracle",
+    depth_source: Annotated[str, typer.Option(help="Depth every method sees: oracle (ray cast), noisy, mono or mono-drawn.")] = "oracle",
     out: Annotated[Path | None, typer.Option(help="Root of the runs and tables (default runs/sweep/SCENE-PARAMS); existing runs are resumed, not redone.")] = None,
 ) -> None:
     """Success against flight conditions: every method at every value, the same episodes.
