@@ -196,3 +196,27 @@ def test_log_heights_fly_other_worlds_and_rows_keep_their_settings(tmp_path, cli
     r = cli("compare", "--scenes", "", "--methods", "direct", "--worlds", "1", "--world-altitudes", "high",
             "--out", str(tmp_path / "x"))
     assert r.code == 2 and "--world-altitudes must be one of" in r.err
+
+
+def test_drawn_world_looks_render_each_world_in_its_own_look_and_rows_keep_the_setting(tmp_path, cli, monkeypatch):
+    """--world-looks drawn: a mono source's simulation of world n renders in the look of that
+    world's seed (Appearance.for_world); its rows are not resumed as shipped-look ones; and the
+    option is refused where no RGB frame is read."""
+    import fwcli.simulation
+
+    looks = []
+    real = fwcli.simulation.Simulation
+
+    def recording(*args, **kwargs):
+        looks.append(kwargs.get("look"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fwcli.simulation, "Simulation", recording)
+    out = tmp_path / "worlds.csv"
+    rows = fly_worlds(["open"], 1, ["direct"], 0, out, depth_source="mono-drawn", looks="drawn")
+    assert rows.accepted.all() and looks == [world_seed("open", 0)]
+    with pytest.raises(ValueError, match="looks drawn"):
+        fly_worlds(["open"], 1, ["direct"], 0, out, depth_source="mono-drawn")
+    r = cli("compare", "--scenes", "", "--methods", "direct", "--worlds", "1", "--world-looks", "drawn",
+            "--out", str(tmp_path / "x"))
+    assert r.code == 2 and "only --depth-source mono or mono-drawn" in r.err and not (tmp_path / "x").exists()

@@ -34,6 +34,7 @@ def compare(
     out: Annotated[Path, typer.Option(help="Root of the runs and tables; existing runs are resumed, not redone.")] = Path("runs/compare"),
     worlds: Annotated[int, typer.Option(help="Also fly this many fresh worlds of each --world-kinds kind from the validation partition (never trained on; kept when the expert flies them), one episode each, every method paired world by world: worlds.md / .csv / .png. With --worlds, --scenes may be empty.", min=0, max=100)] = 0,
     world_kinds: Annotated[str, typer.Option(help="The stream kinds --worlds draws (the hard tier's too: city-hard, line-cruising-hard, valley-hard).")] = "city,line-cruising,valley,open,field",
+    world_looks: Annotated[str, typer.Option(help="With --worlds and --depth-source mono or mono-drawn: how each world's RGB frame looks: shipped (its kind's palette) or drawn (a look of its own, drawn from its seed: palette, texture, sun, haze, exposure, sensor noise, blur; no training world's).")] = "shipped",
     world_altitudes: Annotated[str, typer.Option(help="How --worlds' open and field worlds draw their height above the ground, 20-120 m: uniform (as the training stream), or log (log-uniform: low flight as often as high; other worlds than the uniform ones, so give them an --out of their own).")] = "uniform",
     training: Annotated[Path | None, typer.Option(help="Folder of training runs (TAG-sSEED, each with log.csv, or a member from fwcli ensemble --split): reward-curve plots, each run's cost (training.md), and every seed's policy of a compared method flown on the same episodes (spread over seeds); with --worlds, every finished run of a compared method also flies the worlds, labelled with the name its run ships as and its seed ('ipo s1'), and each recipe's spread over seeds is reported.", file_okay=False)] = None,
 ) -> None:
@@ -64,6 +65,14 @@ def compare(
     kinds = parse_kinds(world_kinds)
     if world_altitudes not in ALTITUDE_DRAWS:
         raise UserError(f"--world-altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{world_altitudes}'")
+    from fwcli.learning.validation_worlds import WORLD_LOOKS
+    from fwcli.perception.sources import RGB_SOURCES
+
+    if world_looks not in WORLD_LOOKS:
+        raise UserError(f"--world-looks must be one of {', '.join(WORLD_LOOKS)}, got '{world_looks}'")
+    if world_looks != "shipped" and depth_source not in RGB_SOURCES:
+        raise UserError(f"--world-looks sets how RGB frames look, which only --depth-source {' or '.join(RGB_SOURCES)} "
+                        f"reads")
     if worlds and backend != "local":
         raise UserError("--worlds flies in local worker processes; drop --backend, or fly the worlds in a run of their own")
     if training is not None and not (scene_list or worlds):
@@ -74,7 +83,8 @@ def compare(
     if worlds:
         from fwcli.learning.validation_worlds import run_settings, settings_conflict
 
-        conflict = settings_conflict(out / "worlds.csv", run_settings(seed, depth_source, world_altitudes))
+        conflict = settings_conflict(out / "worlds.csv",
+                                     run_settings(seed, depth_source, world_altitudes, looks=world_looks))
         if conflict:
             raise UserError(f"{out / 'worlds.csv'} was flown with {conflict}: give another --out, or the same settings")
     c = Comparison(scene_list, method_list, out, episodes, seed, workers, depth_source, Backend(backend, address))
@@ -102,11 +112,13 @@ def compare(
             task = bar.add_task(f"validation worlds ({len(fliers)} policies each)", total=worlds * len(kinds),
                                 completed=worlds * len(kinds) - todo)
             frame = fly_worlds(list(kinds), worlds, fliers, seed, out / "worlds.csv", workers, depth_source,
-                               on_world=lambda _rows: bar.advance(task), altitudes=world_altitudes)
+                               on_world=lambda _rows: bar.advance(task), altitudes=world_altitudes,
+                               looks=world_looks)
         named = shown | {f.label: f.label for f in seeds}
         frame = frame.assign(method=frame.method.map(named))
         labels = [named[f.label] for f in fliers]
-        written += write_worlds_report(frame, labels, out, {f.label: f.weights for f in seeds}, world_altitudes)
+        written += write_worlds_report(frame, labels, out, {f.label: f.weights for f in seeds}, world_altitudes,
+                                       world_looks)
         out_console.print((out / "worlds.md").read_text())
     if training is not None:
         written += training_reports(training, out)

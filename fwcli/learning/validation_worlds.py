@@ -112,9 +112,15 @@ _METHODS: dict[str, Method] = {}
 """A worker's methods by label, built once (a policy's weights and encoder load once per process)."""
 
 
-def run_settings(seed: int, depth_source: str, altitudes: str, pool: str = "compare") -> dict:
+WORLD_LOOKS = ("shipped", "drawn")
+"""How a world's RGB frame looks to a mono source: its kind's shipped palette, or its own look
+drawn from its seed (``Appearance.for_world``), as no training world's is."""
+
+
+def run_settings(seed: int, depth_source: str, altitudes: str, pool: str = "compare",
+                 looks: str = "shipped") -> dict:
     """What a run's rows depend on besides the worlds and methods (kept in ``worlds.json``)."""
-    return {"seed": seed, "depth_source": depth_source, "altitudes": altitudes, "pool": pool}
+    return {"seed": seed, "depth_source": depth_source, "altitudes": altitudes, "pool": pool, "looks": looks}
 
 
 def settings_file(out_csv: Path) -> Path:
@@ -133,10 +139,10 @@ def settings_conflict(out_csv: Path, settings: dict) -> str | None:
 
 
 def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_source: str = "oracle",
-              altitudes: str = "uniform", pool: str = "compare") -> list[dict]:
+              altitudes: str = "uniform", pool: str = "compare", looks: str = "shipped") -> list[dict]:
     """One row per flier: world ``n`` of ``kind`` in ``pool`` (its height drawn by ``altitudes``,
-    for the open and field kinds), kept or not, and each flier's outcome on its second episode
-    (randomised by ``seed``) when kept."""
+    for the open and field kinds; its RGB frame in the look ``looks`` says), kept or not, and each
+    flier's outcome on its second episode (randomised by ``seed``) when kept."""
     from fwcli.evaluate import conditions as cond
     from fwcli.evaluate.episode import run_episode
     from fwcli.learning.worlds import check_flyable
@@ -146,7 +152,8 @@ def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_sou
 
     seed_of_world = world_seed(kind, n, pool)
     world = stream_world(kind, seed_of_world, altitudes)
-    sim = Simulation(world.scene, world.mission, depth_source=depth_source, noise=cond.noise({}, depth_source))
+    sim = Simulation(world.scene, world.mission, depth_source=depth_source, noise=cond.noise({}, depth_source),
+                     look=seed_of_world if looks == "drawn" else None)
     verdict = check_flyable(world, sim)
     base = {"kind": kind, "world": n, "world_seed": seed_of_world, "accepted": verdict.accepted,
             "reason": verdict.reason}
@@ -163,7 +170,7 @@ def fly_world(kind: str, n: int, fliers: tuple[Flier, ...], seed: int, depth_sou
     return rows
 
 
-def _task(args: tuple[str, int, tuple[Flier, ...], int, str, str, str]) -> list[dict]:
+def _task(args: tuple[str, int, tuple[Flier, ...], int, str, str, str, str]) -> list[dict]:
     return fly_world(*args)
 
 
@@ -184,17 +191,17 @@ def missing(kinds: list[str], count: int, methods: list[str | Flier],
 
 def fly_worlds(kinds: list[str], count: int, methods: list[str | Flier], seed: int, out_csv: Path, workers: int = 1,
                depth_source: str = "oracle", on_world: Callable[[list[dict]], None] | None = None,
-               altitudes: str = "uniform", pool: str = "compare") -> pd.DataFrame:
+               altitudes: str = "uniform", pool: str = "compare", looks: str = "shipped") -> pd.DataFrame:
     """``count`` validation worlds of each of ``kinds`` from ``pool``, every method (a name, or a
     ``Flier``) in each; resumes from the rows already in ``out_csv`` (a world flies only the labels
     it lacks there; rows flown with other settings are refused). Returns every row asked for, in
     the order of kinds, worlds and methods."""
-    settings = run_settings(seed, depth_source, altitudes, pool)
+    settings = run_settings(seed, depth_source, altitudes, pool, looks)
     conflict = settings_conflict(out_csv, settings)
     if conflict:
         raise ValueError(f"{out_csv} was flown with {conflict}")
     settings_file(out_csv).write_text(json.dumps(settings, indent=2) + "\n")
-    tasks = [(kind, n, lacking, seed, depth_source, altitudes, pool)
+    tasks = [(kind, n, lacking, seed, depth_source, altitudes, pool, looks)
              for kind, n, lacking in missing(kinds, count, methods, out_csv)]
 
     def record(rows: list[dict]) -> None:

@@ -76,12 +76,12 @@ def spread(g: pd.DataFrame, labels: list[str]) -> tuple[float, float, float]:
 
 
 def worlds_table(frame: pd.DataFrame, methods: list[str], sources: dict[str, str] | None = None,
-                 altitudes: str = "uniform") -> str:
+                 altitudes: str = "uniform", looks: str = "shipped") -> str:
     """Markdown: worlds drawn and kept per kind, each method's success % (Wilson 95 %) over the
     kept ones, McNemar tests of the first method against each other one, and, for training runs
     among them ('RECIPE sSEED'), each recipe's mean and range over its seeds and McNemar tests of
     two recipes seed against seed (``sources``: the weights each flew; ``altitudes``: how the
-    open and field worlds drew their height)."""
+    open and field worlds drew their height; ``looks``: how their RGB frames looked)."""
     md = ["# Validation worlds, by kind", "",
           "Fresh worlds of the validation partition (never trained on), one episode each: kept when the expert "
           "flies the world's first episode, as the training stream keeps its own; every method flies its second. "
@@ -90,6 +90,10 @@ def worlds_table(frame: pd.DataFrame, methods: list[str], sources: dict[str, str
         md += [f"Open and field worlds drew their height above the ground {altitudes}-uniformly in 20-120 m "
                "(`--world-altitudes`), not uniformly as the training stream does: other worlds than the default "
                "run's.", ""]
+    if looks == "drawn":
+        md += ["Each world's RGB frame was rendered in a look of its own, drawn from its seed (`--world-looks "
+               "drawn`: palette, texture, sun, haze, exposure, sensor noise, blur), not its kind's shipped "
+               "palette.", ""]
     if any(is_privileged(m) for m in methods):
         md += ["Rows marked privileged see the whole world, not a camera; the expert is also what keeps a world, "
                "so its figure is an upper reference, not a competitor's.", ""]
@@ -142,10 +146,10 @@ def _fmt_spread(s: tuple[float, float, float]) -> str:
 
 
 def write_worlds_report(frame: pd.DataFrame, methods: list[str], out: Path, sources: dict[str, str] | None = None,
-                        altitudes: str = "uniform") -> list[Path]:
+                        altitudes: str = "uniform", looks: str = "shipped") -> list[Path]:
     """worlds.md (``worlds_table``) and worlds.png (``plot_worlds``) beside the flown worlds.csv
     and worlds.json in ``out``; returns the four files."""
-    (out / "worlds.md").write_text(worlds_table(frame, methods, sources, altitudes))
+    (out / "worlds.md").write_text(worlds_table(frame, methods, sources, altitudes, looks))
     return [out / "worlds.md", out / "worlds.csv", out / "worlds.json", plot_worlds(frame, methods, out / "worlds.png")]
 
 
