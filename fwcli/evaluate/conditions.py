@@ -144,7 +144,7 @@ def noise(conditions: dict, depth_source: str) -> NoiseConfig | None:
 
 def look(conditions: dict, depth_source: str) -> int | None:
     """The seed of the look the RGB frame is drawn in, or None (the scene's shipped look); only
-    the mono source renders RGB, so over any other the condition would change nothing."""
+    the mono sources render RGB, so over any other the condition would change nothing."""
     if "look" not in conditions:
         return None
     from fwcli.perception.sources import RGB_SOURCES
