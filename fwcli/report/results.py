@@ -20,9 +20,9 @@ from pathlib import Path
 import pandas as pd
 
 from fwcli.errors import UserError
-from fwcli.evaluate.metrics import mcnemar_p, wilson_interval
+from fwcli.evaluate.metrics import mcnemar_p
 from fwcli.report.build import read_run
-from fwcli.report.tables import markdown_table
+from fwcli.report.tables import fmt_rate, markdown_table
 from fwcli.report.worlds import ALL
 
 NOT_FLOWN = "-"
@@ -112,18 +112,12 @@ def _found(path: Path) -> Path:
     return path
 
 
-def _pct(x: float, digits: int) -> str:
-    return f"{100 * x:.{digits}f}"
-
-
 def cell(wins: pd.Series | None, digits: int, versus: pd.Series | None = None) -> str:
     """'93.0 [86.3, 96.6]', with ``versus``: '... (5 / 7, p = 0.77)', the units only this row
     flies / only the other does, over the units both flew."""
     if wins is None:
         return NOT_FLOWN
-    k, n = int(wins.sum()), len(wins)
-    lo, hi = wilson_interval(k, n)
-    text = f"{_pct(k / n, digits)} [{_pct(lo, digits)}, {_pct(hi, digits)}]"
+    text = fmt_rate(int(wins.sum()), len(wins), digits)
     if versus is None:
         return text
     both = wins.index.intersection(versus.index)

@@ -42,10 +42,10 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def fmt_rate(k: int, n: int) -> str:
+def fmt_rate(k: int, n: int, digits: int = 1) -> str:
     """'74.0 [64.6, 81.6]': success % with its Wilson 95% interval."""
     lo, hi = wilson_interval(k, n)
-    return f"{100 * k / n:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]"
+    return f"{100 * k / n:.{digits}f} [{100 * lo:.{digits}f}, {100 * hi:.{digits}f}]"
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
