@@ -10,7 +10,7 @@ the distance in metres; DESIGN.md explains why): r = r_target + r_collision + r_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import gymnasium as gym
@@ -105,6 +105,10 @@ class FixedWingAvoidEnv(gym.Env):
         ``info["expert_costs"]`` (``Expert.action_costs``; NaN after the end), with how far each
         action leaves the course off the target in ``info["expert_facing"]`` (``Expert.first_facing``)
 
+    clean_twin : with an encoder, also encode the ray-cast frame before the depth source (the
+        clean one, as the oracle gives it) into ``info["clean_latent"]``: what a teacher that reads
+        the clean frame reads while the state is the estimate's (``fwcli train --depth-source``)
+
     An encoder with a ``twin`` (``fwcli.deploy.runtime.Int8TwinEncoder``) puts the int8 path's
     latent of each observation's frame in ``info["int8_latent"]``.
     """
@@ -131,11 +135,12 @@ class FixedWingAvoidEnv(gym.Env):
         wind: bool = False,
         course_view: bool = False,
         geofence: bool = False,
+        clean_twin: bool = False,
     ):
         super().__init__()
-        if (memory or geometry or wind or course_view or geofence) and encoder is None:
-            raise ValueError("memory, geometry, wind features, the course view and the geofence are the "
-                             "encoder's state: pass an encoder")
+        if (memory or geometry or wind or course_view or geofence or clean_twin) and encoder is None:
+            raise ValueError("memory, geometry, wind features, the course view, the geofence and the clean twin "
+                             "are the encoder's state: pass an encoder")
         the_scene = scene if isinstance(scene, Scene) else load_scene(scene)
         if isinstance(mission, Mission):
             the_mission = mission
@@ -160,6 +165,8 @@ class FixedWingAvoidEnv(gym.Env):
         self.wind = wind
         self._course_view = frame_view("course_view", camera) if course_view else None
         self._geofence = frame_view("geofence", camera) if geofence else None
+        self.clean_twin = clean_twin
+        self._clean_latent: np.ndarray | None = None
         self._previous: int | None = None
         self._expert = None
         if labels:
@@ -176,6 +183,10 @@ class FixedWingAvoidEnv(gym.Env):
             # Pixels without an estimate (NaN, from the noisy source) read 0.
             return {"depth": np.nan_to_num(obs.depth, nan=0.0)[None, :, :], "target": target_features(obs)}
         extra = extra_features(obs, self._previous, self.memory, self.geometry, self.wind)
+        if self.clean_twin:  # first: an int8 twin keeps the latent of the frame encoded last
+            cast = self.sim.cast_depth
+            clean = obs if cast is None else replace(obs, depth=cast)
+            self._clean_latent = self.encoder(frame_as_read(clean, self._geofence, self._course_view))
         return policy_state(self.encoder(frame_as_read(obs, self._geofence, self._course_view)), obs, extra)
 
     def _distance(self, obs: Observation) -> float:
@@ -242,7 +253,9 @@ class FixedWingAvoidEnv(gym.Env):
 
     def _with_twin(self, state, info: dict) -> tuple:
         twin = getattr(self.encoder, "twin", None)  # of the frame just encoded
-        return state, info if twin is None else {**info, "int8_latent": twin}
+        if twin is not None:
+            info = {**info, "int8_latent": twin}
+        return state, info if self._clean_latent is None else {**info, "clean_latent": self._clean_latent}
 
     def _labels(self, obs: Observation | None, waypoint: Waypoint | None) -> dict:
         """The expert's action and per-action costs for ``obs`` (-1 and NaN after the end)."""
@@ -263,12 +276,13 @@ class MultiWorldEnv(FixedWingAvoidEnv):
 
     def __init__(self, worlds, reward: RewardConfig = RewardConfig(), camera: CameraConfig = CameraConfig(),
                  encoder=None, depth_source: str = "oracle", memory: bool = False, labels: bool = False,
-                 geometry: bool = False, wind: bool = False, course_view: bool = False, geofence: bool = False):
+                 geometry: bool = False, wind: bool = False, course_view: bool = False, geofence: bool = False,
+                 clean_twin: bool = False):
         if not worlds:
             raise ValueError("MultiWorldEnv needs at least one (scene, mission)")
         scene, mission = worlds[0]
         super().__init__(scene, mission, reward, camera, encoder, depth_source, memory, labels, geometry, wind,
-                         course_view, geofence)
+                         course_view, geofence, clean_twin)
         self._sims = [self.sim] + [Simulation(s, m, camera, depth_source=depth_source) for s, m in worlds[1:]]
         self._missions = [mission] + [m for _, m in worlds[1:]]
 

@@ -105,6 +105,9 @@ class Simulation:
         self.look = look
         """The seed of the look the RGB frame is drawn in (``Appearance.for_world``); None: shipped."""
         self._rgb_camera: RgbCamera | None = None
+        self.cast_depth: np.ndarray | None = None
+        """The last observation's ray-cast depth, before the depth source: what a teacher that
+        reads the clean frame reads (``FixedWingAvoidEnv``'s ``clean_twin``)."""
         self._depth_rng = np.random.default_rng(0)
         self.aircraft: X8 | None = None
         self.spec: EpisodeSpec | None = None
@@ -149,7 +152,7 @@ class Simulation:
         pose = (s.position, s.roll_rad, s.pitch_rad, s.heading_rad)
         depth = None
         if render_depth:
-            depth = self.camera.render(*pose)
+            depth = self.cast_depth = self.camera.render(*pose)
             if self.depth_source is not None:
                 depth = self.depth_source(depth, pose, self._depth_rng, lambda: self._rgb(pose))
         return Observation(

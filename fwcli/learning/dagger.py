@@ -195,7 +195,9 @@ def teacher_labeller(teacher: nn.Module, by_kind: dict[str, nn.Module] | None = 
     """A trained policy's most probable action (``teacher.pi`` over the same state), one-hot; with
     ``by_kind``, on the worlds of each kind in it that kind's teacher's instead (specialists
     distilled into one student). An env's kind is what its last reset said (``info["kind"]``, a
-    stream env's; a vector env masks it with ``info["_kind"]`` to the envs that reset)."""
+    stream env's; a vector env masks it with ``info["_kind"]`` to the envs that reset). Where the
+    envs give each frame's clean latent (``info["clean_latent"]``), the teachers read the state with
+    it in the latent's place: the student learns from an estimate what they choose on the clean frame."""
     teachers = [teacher, *(by_kind or {}).values()]
     for t in teachers:
         t.eval()
@@ -208,6 +210,9 @@ def teacher_labeller(teacher: nn.Module, by_kind: dict[str, nn.Module] | None = 
         if "kind" in info:
             reset = np.asarray(info.get("_kind", np.ones(len(states), dtype=bool)), dtype=bool)
             kinds[reset] = np.asarray(info["kind"], dtype=object)[reset]
+        if "clean_latent" in info:  # the latent comes first in the state
+            latent = np.asarray(info["clean_latent"], dtype=np.float32)
+            states = np.concatenate([latent, states[:, latent.shape[1]:]], axis=1)
         actions = student_actions(teacher, states)
         for kind, specialist in (by_kind or {}).items():
             here = kinds == kind

@@ -132,6 +132,13 @@ class TrainRequest:
         "With a stream: each episode's depth error is drawn (a quarter clean; else scale error up to 15 %, blur up to "
         "2 px, dropouts up to 8 %, as --depth-source noisy models them), so that the student does not lean on the "
         "oracle's exactness.")
+    depth_source: str = option("oracle",
+        "The depth the policy reads in training: oracle (the ray-cast frame), noisy, mono or mono-drawn (the "
+        "network's estimate from the rendered RGB frame), as fwcli evaluate --depth-source flies them; the expert "
+        "labels from what it knows, a --teacher from the clean ray-cast frame.")
+    looks: str = option("shipped",
+        "With a stream and --depth-source mono or mono-drawn: each world's RGB frame in its kind's shipped look, or "
+        "drawn (a look of its own, drawn from the world's seed: palette, texture, sun, haze, exposure, sensor).")
     without_kinds: str | None = option(None,
         "With a stream: hold these of its kinds out of training (comma-separated, e.g. city,city-hard), so that their "
         "worlds can be flown as kinds the policy never saw.")
@@ -253,6 +260,18 @@ class TrainRequest:
         if self.depth_noise and fixed:
             raise UserError(f"--depth-noise draws each stream episode's depth error; the {self.worlds} worlds fly as "
                             "built")
+        from fwcli.learning.validation_worlds import WORLD_LOOKS
+        from fwcli.perception.sources import RGB_SOURCES, check_depth_source
+
+        check_depth_source(self.depth_source)
+        if self.depth_source != "oracle" and self.depth_noise:
+            raise UserError(f"--depth-noise draws an error into the oracle's frame; --depth-source {self.depth_source}"
+                            " is an error of its own: give one of the two")
+        if self.looks not in WORLD_LOOKS:
+            raise UserError(f"--looks must be one of {', '.join(WORLD_LOOKS)}, got '{self.looks}'")
+        if self.looks != "shipped" and (fixed or self.depth_source not in RGB_SOURCES):
+            raise UserError(f"--looks {self.looks} draws each stream world's RGB look, which only --depth-source "
+                            f"{' or '.join(RGB_SOURCES)} reads, on a stream")
         if self.near_starts > 0 and fixed:
             raise UserError(f"--near-starts moves a stream episode's start; the {self.worlds} worlds' episodes stay "
                             "as built")
@@ -403,6 +422,8 @@ class TrainRequest:
             "turbulence": self.turbulence, "altitudes": self.altitudes, "near_starts": self.near_starts,
             "near_kinds": None if self.near_kinds is None else list(self.near_kind_list), "encoder": self.encoder,
             "without_kinds": list(self.held_out) or None, **({"depth_noise": True} if self.depth_noise else {}),
+            **({"depth_source": self.depth_source} if self.depth_source != "oracle" else {}),
+            **({"looks": self.looks} if self.looks != "shipped" else {}),
             **({"kind_weights": self.weights} if self.kind_weights is not None else {}),
             **({"kind_teachers": self.specialists} if self.kind_teachers is not None else {}),
             "rollouts": None if self.rollouts == "lockstep" else self.rollouts}

@@ -19,7 +19,8 @@ class StreamEnv(FixedWingAvoidEnv):
     about N / K worlds it has never seen, each in air drawn within ``air``, its height drawn by
     ``altitudes`` (``WorldStream``'s). A share ``near_starts`` of its episodes start late on their
     path (``fwcli.simulation.near_start_spec``), in the worlds of ``near_kinds`` only if given.
-    ``info`` names the world an episode flies."""
+    ``looks``: with an RGB depth source, each world's colour frame in its kind's shipped look or
+    in one drawn from the world's seed (``drawn``). ``info`` names the world an episode flies."""
 
     def __init__(self, run_seed: int, stream: int = 0, episodes_per_world: int = 4,
                  kinds: tuple[str, ...] | None = None, reward: RewardConfig = RewardConfig(),
@@ -27,7 +28,7 @@ class StreamEnv(FixedWingAvoidEnv):
                  memory: bool = False, labels: bool = False, air=None, geometry: bool = False,
                  altitudes: str = "uniform", near_starts: float = 0.0,
                  near_kinds: tuple[str, ...] | None = None, wind: bool = False, course_view: bool = False,
-                 depth_noise=None, geofence: bool = False):
+                 depth_noise=None, geofence: bool = False, looks: str = "shipped", clean_twin: bool = False):
         if episodes_per_world < 1:
             raise ValueError("episodes_per_world must be >= 1")
         if not 0.0 <= near_starts <= 1.0:
@@ -35,11 +36,12 @@ class StreamEnv(FixedWingAvoidEnv):
         if near_kinds is not None and not set(near_kinds) <= set(kinds or BASE_KINDS):
             raise ValueError(f"near_kinds {near_kinds} are not all kinds of this stream ({kinds or BASE_KINDS})")
         self.worlds = WorldStream(run_seed, stream, kinds or BASE_KINDS,
-                                  make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source),
+                                  make_sim=lambda s, m: Simulation(s, m, camera, depth_source=depth_source,
+                                                                   look=s.meta["seed"] if looks == "drawn" else None),
                                   air=air or CALM, altitudes=altitudes)
         self.world, sim = next(self.worlds)
         super().__init__(self.world.scene, self.world.mission, reward, camera, encoder, depth_source, memory, labels,
-                         geometry, wind, course_view, geofence)
+                         geometry, wind, course_view, geofence, clean_twin)
         self.sim = sim  # the stream's, already set up (the one super() built is dropped)
         self.worlds.expert = self._expert  # checks the next worlds with the labeller's cached maps
         self.episodes_per_world = episodes_per_world

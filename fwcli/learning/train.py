@@ -79,7 +79,8 @@ class Training:
         return [make_env(r.worlds, i, r.seed, reward, r.episodes_per_world, memory, labels=labels, encoder=self.encoder,
                          air=r.air, encoder_graph=self.graph, geometry=geometry, altitudes=r.altitudes,
                          near_starts=r.near_starts, near_kinds=r.near_kind_list, without_kinds=r.held_out,
-                         depth_noise=r.noise, kind_weights=r.weights, **state)
+                         depth_noise=r.noise, kind_weights=r.weights, depth_source=r.depth_source, looks=r.looks,
+                         **state)
                 for i in range(r.envs)]
 
 
@@ -107,9 +108,11 @@ def train_method(request: TrainRequest, on_update: Callable[[dict], None] | None
                  "episodes_per_world": r.episodes_per_world, "stream_seed": r.seed, "air": r.air.record(),
                  "altitudes": r.altitudes, **({"near_starts": r.near_starts} if r.near_starts > 0 else {}),
                  **({"near_kinds": list(r.near_kind_list)} if r.near_starts > 0 and r.near_kinds is not None else {}),
-                 **({"depth_noise": r.noise.record()} if r.noise is not None else {})}
+                 **({"depth_noise": r.noise.record()} if r.noise is not None else {}),
+                 **({"looks": r.looks} if r.looks != "shipped" else {})}
     out = r.run_dir
     manifest = {**provenance(), "seed": r.seed, "reward": "distance-only" if r.distance_only else "full", **where,
+                **({"depth_source": r.depth_source} if r.depth_source != "oracle" else {}),
                 "encoder": encoder_record(enc), "encoder_runtime": r.encoder_runtime}
     graph = None if r.encoder_runtime == "torch" else training_graph(enc, out)
     int8_graph = training_graph(enc, out, int8=True) if r.int8_consistency > 0 else None
@@ -139,9 +142,11 @@ def dagger_trainer(training: Training) -> Path:
     for kind, ref in r.specialists.items():
         specialists[kind], _, _, record = load_teacher(ref, policy_stem(ref, option=f"--kind-teachers {kind}="))
         manifest.setdefault("kind_teachers", {})[kind] = record
+    # A teacher reads the clean frame where the student's is an estimate: its labels stay its own.
+    clean_twin = teacher_net is not None and (r.depth_source != "oracle" or r.depth_noise)
     env_fns = training.env_fns(labels=teacher_net is None, memory=r.memory, geometry=r.geometry,
                                int8_graph=training.int8_graph, wind=r.wind_state, course_view=r.course_view,
-                               geofence=r.geofence)
+                               geofence=r.geofence, clean_twin=clean_twin)
     config = DaggerConfig(episodes=r.episodes, memory=r.memory, geometry=r.geometry, wind=r.wind_state,
                           course_view=r.course_view, geofence=r.geofence, episodes_per_world=r.episodes_per_world,
                           seed=r.seed, int8_consistency=r.int8_consistency)

@@ -44,16 +44,19 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
              near_kinds: tuple[str, ...] | None = None,
              without_kinds: tuple[str, ...] = (), int8_graph: Path | None = None,
              wind: bool = False, course_view: bool = False, depth_noise=None,
-             geofence: bool = False, kind_weights: dict[str, int] | None = None) -> Callable[[], gym.Env]:
+             geofence: bool = False, kind_weights: dict[str, int] | None = None,
+             depth_source: str = "oracle", looks: str = "shipped",
+             clean_twin: bool = False) -> Callable[[], gym.Env]:
     """A thunk for training env process ``index``, the encoder at ``encoder`` (None: the shipped
     one) in it: a stream (its own stream of fresh worlds, from the run's seed; ``stream-hard``
     adds the hard tier's kinds; each world in air drawn within ``air``, a ``DrawnAir``, its height
     by ``altitudes``, a share ``near_starts`` of its episodes started late on their path, in the
     worlds of ``near_kinds`` only if given; none of ``without_kinds``; a kind of ``kind_weights``
     w drawn w times a turn; each episode's depth error
-    drawn within ``depth_noise``, a ``DrawnNoise``, if given) or the
-    fixed nine worlds, or the three shipped scenes (``shipped``);
-    ``memory``, ``geometry``, ``wind``, ``course_view``, ``geofence`` and ``labels`` as
+    drawn within ``depth_noise``, a ``DrawnNoise``, if given; its RGB frames in the ``looks``
+    ``StreamEnv`` takes) or the fixed nine worlds, or the three shipped scenes (``shipped``);
+    ``depth_source`` (``fwcli.perception.sources``) is what the policy's frames are;
+    ``memory``, ``geometry``, ``wind``, ``course_view``, ``geofence``, ``clean_twin`` and ``labels`` as
     ``FixedWingAvoidEnv`` takes them;
     ``encoder_graph``: that encoder exported to ONNX, run on onnxruntime instead of torch (the same
     latent, cheaper); ``int8_graph``: the encoder on its int8 path, run beside it for each frame
@@ -76,18 +79,16 @@ def make_env(worlds: str, index: int, seed: int, reward=None, episodes_per_world
             from fwcli.deploy.runtime import Int8TwinEncoder
 
             latent = Int8TwinEncoder(latent, int8_graph)
+        state = {"encoder": latent, "memory": memory, "labels": labels, "geometry": geometry, "wind": wind,
+                 "course_view": course_view, "geofence": geofence, "depth_source": depth_source,
+                 "clean_twin": clean_twin}
         if worlds == "shipped":
-            return MultiWorldEnv(shipped_worlds(), reward=reward_config, encoder=latent, memory=memory, labels=labels,
-                                 geometry=geometry, wind=wind, course_view=course_view, geofence=geofence)
+            return MultiWorldEnv(shipped_worlds(), reward=reward_config, **state)
         if worlds != "fixed":
             return StreamEnv(seed, index, episodes_per_world, stream_kinds(worlds, without_kinds, kind_weights),
-                             reward=reward_config,
-                             encoder=latent, memory=memory, labels=labels, air=air, geometry=geometry,
-                             altitudes=altitudes, near_starts=near_starts, near_kinds=near_kinds, wind=wind,
-                             course_view=course_view, depth_noise=depth_noise, geofence=geofence)
-        return MultiWorldEnv(training_worlds(TRAIN_SEEDS), reward=reward_config, encoder=latent,
-                             memory=memory, labels=labels, geometry=geometry, wind=wind, course_view=course_view,
-                             geofence=geofence)
+                             reward=reward_config, air=air, altitudes=altitudes, near_starts=near_starts,
+                             near_kinds=near_kinds, depth_noise=depth_noise, looks=looks, **state)
+        return MultiWorldEnv(training_worlds(TRAIN_SEEDS), reward=reward_config, **state)
     return thunk
 
 
