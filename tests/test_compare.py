@@ -167,6 +167,30 @@ def test_select_flies_every_checkpoint_on_validation_worlds_and_keeps_the_best(c
     assert one.loc["ep500", "city"] == int(three.outcome.iloc[0] == "success")
 
 
+def test_select_flies_a_run_on_the_depth_it_trained_on(cli, tmp_path):
+    """A student trained on estimated depth is chosen on it: the run's recipe names its source,
+    the validation episodes fly on it, and the choice records it; an RGB look without an RGB
+    source is refused in one line."""
+    import json
+    import shutil
+
+    from fwcli.models import find_policy
+
+    run = tmp_path / "train" / "ipo-s0"
+    run.mkdir(parents=True)
+    for suffix in (".pt", ".json"):
+        shutil.copy(find_policy("ipo").with_name(f"ipo{suffix}"), run / f"policy{suffix}")
+    (run / "recipe.json").write_text(json.dumps({"method": "ipo", "depth_source": "noisy"}))
+    r = cli("select", str(run), "--episodes", "1", "--kinds", "city", "--worlds", str(tmp_path / "worlds"))
+    assert r.code == 0, r.err
+    (flown,) = (run / "selection").glob("final-*-city-noisy")
+    assert json.loads((flown / "manifest.json").read_text())["config"]["depth_source"] == "noisy"
+    assert json.loads((run / "selected.json").read_text())["validation"]["depth_source"] == "noisy"
+    assert "on --depth-source noisy" in (run / "selection.md").read_text()
+    bad = cli("select", str(run), "--depth-source", "oracle", "--looks", "drawn")
+    assert bad.code == 2 and "--looks drawn" in bad.err, bad.err
+
+
 def test_ship_policy_copies_weights_and_manifest_that_load(tmp_path, monkeypatch):
     import json
 

@@ -399,6 +399,17 @@ def test_kind_teachers_label_the_worlds_of_their_kinds():
     assert label(states, {})[0].tolist() == [5, 1, 0]  # steps without a reset keep each env's kind
 
 
+def test_a_teacher_reads_the_clean_latent_where_the_envs_give_it():
+    """The student's state holds the estimate's latent, the teacher labels the same state with the
+    clean frame's latent in its place (the rest of the state kept)."""
+    from fwcli.learning.dagger import teacher_labeller
+
+    label = teacher_labeller(scripted_teacher())  # 0 where the state's first number is > 0, else 1
+    states = np.array([[0.5], [-0.5]], dtype=np.float32)
+    assert label(states, {})[0].tolist() == [0, 1]
+    assert label(states, {"clean_latent": -states})[0].tolist() == [1, 0]
+
+
 class KindCorridor(UnlabelledCorridor):
     """The unlabelled corridor whose resets say the world's kind, as a stream env's do."""
 

@@ -162,6 +162,27 @@ def test_the_env_state_is_the_state_a_policy_flies_with(world):
     np.testing.assert_array_equal(recorder.seen[0], state)
 
 
+def test_the_clean_twin_is_the_oracle_frames_latent_beside_the_estimates_state(world):
+    """A student on estimated depth, a teacher on the clean frame: with ``clean_twin`` the info
+    holds the latent an oracle env gives of the same episode's frames, while the state is the
+    estimate's; on the oracle source the two are one."""
+    from tests.test_ipo import PooledDepth
+
+    scene, mission = world
+    spec = EpisodeSpec(index=0, path="a", start_xy=(40.0, 0.0), heading_rad=0.1, target_xy=(400.0, 0.0))
+    oracle = FixedWingAvoidEnv(str(scene), str(mission), encoder=PooledDepth(), clean_twin=True)
+    noisy = FixedWingAvoidEnv(str(scene), str(mission), encoder=PooledDepth(), depth_source="noisy", clean_twin=True)
+    k = PooledDepth.latent_dim
+    runs = [[env.reset(options={"spec": spec})] + [env.step(2)[::4] for _ in range(3)] for env in (oracle, noisy)]
+    for (o_state, o_info), (n_state, n_info) in zip(*runs, strict=True):
+        np.testing.assert_array_equal(o_info["clean_latent"], o_state[:k])
+        np.testing.assert_array_equal(n_info["clean_latent"], o_state[:k])  # the same flight: actions only
+        assert np.abs(n_state[:k] - o_state[:k]).max() > 1e-3  # the student reads the estimate
+        np.testing.assert_array_equal(n_state[k:], o_state[k:])
+    plain = FixedWingAvoidEnv(str(scene), str(mission), encoder=PooledDepth())
+    assert "clean_latent" not in plain.reset(options={"spec": spec})[1]
+
+
 def test_the_env_is_made_by_id_after_importing_fwcli_alone(world):
     import subprocess
     import sys

@@ -80,6 +80,11 @@ def test_the_request_checks_each_option_once_in_one_line():
         (TrainRequest(method="dqn", rollouts="workers"), "collects ipo's and ppo's batches"),
         (TrainRequest(turbulence="gale"), "--turbulence must be one of"),
         (TrainRequest(worlds="stream-wide", without_kinds="canyons"), "not among the kinds"),
+        (TrainRequest(depth_source="sonar"), "unknown depth source 'sonar'"),
+        (TrainRequest(depth_source="mono", depth_noise=True), "give one of the two"),
+        (TrainRequest(looks="drawn"), "only --depth-source mono or mono-drawn reads"),
+        (TrainRequest(worlds="fixed", depth_source="mono", looks="drawn"), "on a stream"),
+        (TrainRequest(depth_source="mono", looks="painted"), "--looks must be one of"),
     ):
         with pytest.raises(UserError, match=message):
             request.validated()

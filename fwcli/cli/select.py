@@ -18,6 +18,8 @@ def select(
     workers: Annotated[int, typer.Option(help="Worker processes (the same episodes for any number).", min=1)] = 1,
     worlds: Annotated[Path, typer.Option(help="Where the validation worlds are generated (once).", file_okay=False)] = Path("runs/validation"),
     set_: Annotated[list[str] | None, typer.Option("--set", help="A flight condition NAME=VALUE over the validation worlds of the paper's three kinds, repeatable (as evaluate's --set, e.g. wind.speed_mps=8): to choose a student trained in wind in wind.")] = None,
+    depth_source: Annotated[str | None, typer.Option(help="The depth the candidates read (oracle, noisy, mono, mono-drawn); default: what the run trained on.")] = None,
+    looks: Annotated[str | None, typer.Option(help="With an RGB depth source: shipped looks, or drawn (each validation world a look of its own, from its seed); default: the run's.")] = None,
     ship: Annotated[bool, typer.Option(help="Ship the selected policy (as NAME, with its manifest) into your policy directory or --ship-to.")] = False,
     ship_as: Annotated[str | None, typer.Option(help="The name to ship it as (default: the run's method or variant, e.g. dagger-memory).")] = None,
     ship_to: ShipToOption = None,
@@ -33,10 +35,11 @@ def select(
 
     from fwcli.errors import UserError
     from fwcli.evaluate.conditions import parse_settings
-    from fwcli.learning.runs import held_out_kinds, method_of, run_method
+    from fwcli.learning.runs import held_out_kinds, method_of, run_method, run_recipe
     from fwcli.learning.select import KINDS, candidates, select_checkpoint
-    from fwcli.learning.validation_worlds import SELECTION_PER_KIND
+    from fwcli.learning.validation_worlds import SELECTION_PER_KIND, WORLD_LOOKS
     from fwcli.learning.worlds import TRAINABLE_KINDS
+    from fwcli.perception.sources import RGB_SOURCES, check_depth_source
     from fwcli.world.stream import HELD_OUT_KINDS
 
     if not run.is_dir():
@@ -57,6 +60,12 @@ def select(
     conditions = parse_settings(set_)
     if conditions and any(k not in KINDS for k in chosen_kinds):
         raise UserError(f"--set applies over the validation worlds of {', '.join(KINDS)}; drop the other --kinds")
+    recipe = run_recipe(run)
+    depth_source = depth_source or recipe.get("depth_source", "oracle")
+    looks = looks or recipe.get("looks", "shipped")
+    check_depth_source(depth_source)
+    if looks not in WORLD_LOOKS or (looks != "shipped" and depth_source not in RGB_SOURCES):
+        raise UserError(f"--looks {looks}: give shipped, or drawn with --depth-source {' or '.join(RGB_SOURCES)}")
     tag = run.name.rpartition("-s")[0] or run.name
     base = run_method(run)
     held_out = [k for k in chosen_kinds if k in held_out_kinds(run)]
@@ -67,7 +76,8 @@ def select(
     with progress() as bar:
         task = bar.add_task(f"validating {run.name}", total=n)
         table = select_checkpoint(run, base, episodes, worlds, workers, on_episode=lambda _row: bar.advance(task),
-                                  kinds=chosen_kinds, every=every, conditions=conditions)
+                                  kinds=chosen_kinds, every=every, conditions=conditions,
+                                  depth_source=depth_source, looks=looks)
     out_console.print((run / "selection.md").read_text())
     chosen = table[table.selected].iloc[0]
     out_console.print(f"selected {chosen.checkpoint}: wrote {run / 'selected.pt'}, {run / 'selected.json'}")

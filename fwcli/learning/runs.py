@@ -68,11 +68,16 @@ def run_method(run: Path) -> str:
     return method or (run.name.rpartition("-s")[0] or run.name).split("-")[0]
 
 
+def run_recipe(run: Path) -> dict:
+    """A training run's options as it started with them (its recipe.json; empty when it has none)."""
+    recipe = run / RECIPE_FILE
+    return json.loads(recipe.read_text()) if recipe.is_file() else {}
+
+
 def held_out_kinds(run: Path) -> tuple[str, ...]:
     """The stream kinds a training run held out of training (``fwcli train --without-kinds``),
     from its recipe (known from its start, before any policy is written)."""
-    recipe = run / RECIPE_FILE
-    return tuple(json.loads(recipe.read_text()).get("without_kinds") or ()) if recipe.is_file() else ()
+    return tuple(run_recipe(run).get("without_kinds") or ())
 
 
 def finished_runs(folder: Path) -> list[tuple[str, int, Path]]:

@@ -78,19 +78,25 @@ def validation_worlds(root: Path, seed: int = VALIDATION_SEED,
 def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, workers: int = 1,
                       seed: int = VALIDATION_SEED, on_episode: Callable[[dict], None] | None = None,
                       kinds: tuple[str, ...] = KINDS, every: int = SNAPSHOT_EVERY_EPISODES,
-                      conditions: dict | None = None) -> pd.DataFrame:
+                      conditions: dict | None = None, depth_source: str = "oracle",
+                      looks: str = "shipped") -> pd.DataFrame:
     """Fly every candidate on the validation worlds of ``kinds`` (``episodes`` episodes on the
     paper kinds' world each, ``episodes`` worlds of each other kind); writes selection.csv / .md
     and selected.pt / .json in ``run``; returns the table (one row per candidate).
     ``conditions``: flight conditions over the paper kinds' worlds (``fwcli.evaluate.conditions``,
-    e.g. a wind for a student trained in wind)."""
+    e.g. a wind for a student trained in wind). ``depth_source`` and ``looks``: the depth the
+    candidates read and how the RGB frames look (drawn: each world a look of its own, from its
+    seed), as a student trained on estimated depth trained on them."""
     from fwcli.evaluate import conditions as cond
     from fwcli.evaluate.runner import RunConfig, run_evaluation
 
     conditions = conditions or {}
     if conditions and any(k not in KINDS for k in kinds):
         raise ValueError(f"conditions apply over the validation worlds of {', '.join(KINDS)} only")
-    where = f"-{cond.label(conditions)}" if conditions else ""
+    # A look is drawn from each world's seed, as a training stream's are (and compare's, from other seeds).
+    flown_in = {**conditions, **({"look": seed} if looks == "drawn" else {})}
+    where = f"-{cond.label(flown_in)}" if flown_in else ""
+    where += "" if depth_source == "oracle" else f"-{depth_source}"
 
     rows = []
     worlds = validation_worlds(worlds_root, seed, kinds)
@@ -98,14 +104,15 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
     # Named by the weights too: a run extended after a selection has a new "final".
     tags = [sha256(beside(c.stem, ".pt"))[:8] for c in cands]
     streamed = _fly_stream_kinds(run, method, cands, tags, [k for k in kinds if k not in KINDS], episodes,
-                                 workers, on_episode)
+                                 workers, on_episode, depth_source, looks)
     for cand, tag in zip(cands, tags, strict=True):
         row = {"checkpoint": cand.label, "training_episodes": cand.episodes}
         counted = 0
         for kind, scene_toml, mission_toml in worlds:
             out = run / "selection" / f"{cand.label}-{tag}-{kind}{where}"
             config = RunConfig(scene=str(scene_toml), mission=str(mission_toml), method=method, episodes=episodes,
-                               seed=0, method_options={"weights": str(cand.stem.resolve())}, conditions=conditions)
+                               seed=0, method_options={"weights": str(cand.stem.resolve())}, conditions=flown_in,
+                               depth_source=depth_source)
             done = (out / "manifest.json").is_file()
             # A selection asked again with more episodes extends the runs it flew before; with
             # fewer, it counts their first episodes (the same episodes as a fresh run's).
@@ -127,7 +134,7 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
     table["selected"] = table.index == best
     table.to_csv(run / "selection.csv", index=False)
     kept = {k: len(f) // len(cands) for k, f in streamed.items()}
-    _write_markdown(table, run / "selection.md", episodes, seed, kinds, kept, conditions)
+    _write_markdown(table, run / "selection.md", episodes, seed, kinds, kept, conditions, depth_source, looks)
     chosen = cands[best]
     final = read_manifest(run / "policy")
     shutil.copy(beside(chosen.stem, ".pt"), run / "selected.pt")
@@ -135,6 +142,8 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
                 "selected_checkpoint": chosen.label, "selected_at_episodes": chosen.episodes,
                 "validation": {"worlds_seed": seed, "episodes_per_world": episodes, "kinds": list(kinds),
                                **({"conditions": conditions} if conditions else {}),
+                               **({"depth_source": depth_source} if depth_source != "oracle" else {}),
+                               **({"looks": looks} if looks != "shipped" else {}),
                                "snapshots_every": every,
                                **({"stream_worlds_kept": kept} if kept else {}),
                                "successes": {r["checkpoint"]: int(r["successes"]) for r in rows}}}
@@ -143,28 +152,34 @@ def select_checkpoint(run: Path, method: str, episodes: int, worlds_root: Path, 
 
 
 def _fly_stream_kinds(run: Path, method: str, cands: list[Candidate], tags: list[str], kinds: list[str],
-                      count: int, workers: int, on_episode: Callable[[dict], None] | None) -> dict[str, pd.DataFrame]:
+                      count: int, workers: int, on_episode: Callable[[dict], None] | None,
+                      depth_source: str = "oracle", looks: str = "shipped") -> dict[str, pd.DataFrame]:
     """Every candidate on ``count`` validation worlds of each of ``kinds`` (pool 'select', one
-    episode each, resumed from selection/worlds.csv); the kept worlds' rows by kind."""
+    episode each, resumed from selection/worlds[-SOURCE].csv); the kept worlds' rows by kind."""
     from fwcli.learning.validation_worlds import Flier, fly_worlds
 
     if not kinds:
         return {}
     fliers = [Flier(f"{c.label}-{t}", method, str(c.stem.resolve())) for c, t in zip(cands, tags, strict=True)]
     (run / "selection").mkdir(exist_ok=True)
-    rows = fly_worlds(kinds, count, fliers, 0, run / "selection" / "worlds.csv", workers, pool="select",
+    name = "worlds" + ("" if depth_source == "oracle" else f"-{depth_source}") + ("-drawn" if looks == "drawn" else "")
+    rows = fly_worlds(kinds, count, fliers, 0, run / "selection" / f"{name}.csv", workers, depth_source,
+                      pool="select", looks=looks,
                       on_world=None if on_episode is None else lambda got: [on_episode(r) for r in got])
     rows = rows[rows.accepted.astype(bool)]
     return {k: rows[rows.kind == k] for k in kinds}
 
 
 def _write_markdown(table: pd.DataFrame, path: Path, episodes: int, seed: int, kinds: tuple[str, ...],
-                    kept: dict[str, int], conditions: dict) -> None:
+                    kept: dict[str, int], conditions: dict, depth_source: str = "oracle",
+                    looks: str = "shipped") -> None:
     from fwcli.evaluate import conditions as cond
 
     streams = "".join(f"; {k}: {n} of {episodes} fresh validation worlds kept, one episode each"
                       for k, n in kept.items())
     air = f", flown with {cond.label(conditions)}" if conditions else ""
+    if depth_source != "oracle":
+        air += f", on --depth-source {depth_source}" + (" in drawn looks" if looks == "drawn" else "")
     lines = [f"# Checkpoint selection: {episodes} episodes on each validation world (seed {seed}){air}{streams}", "",
              "| checkpoint | training episodes | " + " | ".join(kinds) + " | all: success % [95% CI] | selected |",
              "|---" * (len(kinds) + 4) + "|"]
