@@ -21,7 +21,7 @@ ZOO_POLICIES = ("dagger", "dagger-ensemble", "dagger-ensemble3", "dagger-hard", 
                 "ipo-distonly", "ipo-ent0.03", "ipo-stream10x", "ppo-ent0.001", "ppo-stream10x", "dagger-wide",
                 "dagger-wind-s0", "dagger-wind-s1", "dagger-wind-ens3", "dagger-switch", "dagger-wind",
                 "dagger-widecalm-s0", "dagger-widecalm-s1", "dagger-widegf", "dagger-encwide2", "dagger-clutteronly",
-                "dagger-aim6", "dagger-multi", "dagger-mono", "dagger-mono-s1")
+                "dagger-aim6", "dagger-multi", "dagger-mono", "dagger-mono-s1", "dagger-mono-ens2")
 """The zoo's policies (``zoo/registry.toml``), named here so that an installation without the
 zoo says where one is, not that it does not exist."""
 ZOO_HINT = ("it is in the zoo, the repository's zoo/ folder (superseded students and ablations, left out of the "
