@@ -65,14 +65,9 @@ def compare(
     kinds = parse_kinds(world_kinds)
     if world_altitudes not in ALTITUDE_DRAWS:
         raise UserError(f"--world-altitudes must be one of {', '.join(ALTITUDE_DRAWS)}, got '{world_altitudes}'")
-    from fwcli.learning.validation_worlds import WORLD_LOOKS
-    from fwcli.perception.sources import RGB_SOURCES
+    from fwcli.perception.sources import check_looks
 
-    if world_looks not in WORLD_LOOKS:
-        raise UserError(f"--world-looks must be one of {', '.join(WORLD_LOOKS)}, got '{world_looks}'")
-    if world_looks != "shipped" and depth_source not in RGB_SOURCES:
-        raise UserError(f"--world-looks sets how RGB frames look, which only --depth-source {' or '.join(RGB_SOURCES)} "
-                        f"reads")
+    check_looks(world_looks, depth_source, "--world-looks")
     if worlds and backend != "local":
         raise UserError("--worlds flies in local worker processes; drop --backend, or fly the worlds in a run of their own")
     if training is not None and not (scene_list or worlds):

@@ -37,9 +37,9 @@ def select(
     from fwcli.evaluate.conditions import parse_settings
     from fwcli.learning.runs import held_out_kinds, method_of, run_method, run_recipe
     from fwcli.learning.select import KINDS, candidates, select_checkpoint
-    from fwcli.learning.validation_worlds import SELECTION_PER_KIND, WORLD_LOOKS
+    from fwcli.learning.validation_worlds import SELECTION_PER_KIND
     from fwcli.learning.worlds import TRAINABLE_KINDS
-    from fwcli.perception.sources import RGB_SOURCES, check_depth_source
+    from fwcli.perception.sources import check_depth_source, check_looks
     from fwcli.world.stream import HELD_OUT_KINDS
 
     if not run.is_dir():
@@ -64,8 +64,7 @@ def select(
     depth_source = depth_source or recipe.get("depth_source", "oracle")
     looks = looks or recipe.get("looks", "shipped")
     check_depth_source(depth_source)
-    if looks not in WORLD_LOOKS or (looks != "shipped" and depth_source not in RGB_SOURCES):
-        raise UserError(f"--looks {looks}: give shipped, or drawn with --depth-source {' or '.join(RGB_SOURCES)}")
+    check_looks(looks, depth_source)
     tag = run.name.rpartition("-s")[0] or run.name
     base = run_method(run)
     held_out = [k for k in chosen_kinds if k in held_out_kinds(run)]

@@ -260,18 +260,16 @@ class TrainRequest:
         if self.depth_noise and fixed:
             raise UserError(f"--depth-noise draws each stream episode's depth error; the {self.worlds} worlds fly as "
                             "built")
-        from fwcli.learning.validation_worlds import WORLD_LOOKS
-        from fwcli.perception.sources import RGB_SOURCES, check_depth_source
+        from fwcli.perception.sources import check_depth_source, check_looks
 
         check_depth_source(self.depth_source)
         if self.depth_source != "oracle" and self.depth_noise:
             raise UserError(f"--depth-noise draws an error into the oracle's frame; --depth-source {self.depth_source}"
                             " is an error of its own: give one of the two")
-        if self.looks not in WORLD_LOOKS:
-            raise UserError(f"--looks must be one of {', '.join(WORLD_LOOKS)}, got '{self.looks}'")
-        if self.looks != "shipped" and (fixed or self.depth_source not in RGB_SOURCES):
-            raise UserError(f"--looks {self.looks} draws each stream world's RGB look, which only --depth-source "
-                            f"{' or '.join(RGB_SOURCES)} reads, on a stream")
+        check_looks(self.looks, self.depth_source)
+        if self.looks != "shipped" and fixed:
+            raise UserError(f"--looks {self.looks} draws each stream world's RGB look; the {self.worlds} worlds fly "
+                            "as built, not on a stream")
         if self.near_starts > 0 and fixed:
             raise UserError(f"--near-starts moves a stream episode's start; the {self.worlds} worlds' episodes stay "
                             "as built")

@@ -41,6 +41,17 @@ def check_depth_source(name: str) -> None:
         raise UserError(f"unknown depth source '{name}' (choose from {', '.join(DEPTH_SOURCES)})")
 
 
+def check_looks(looks: str, depth_source: str, flag: str = "--looks") -> None:
+    """A look setting (``WORLD_LOOKS``) that the depth source reads: drawn looks need an RGB source."""
+    from fwcli.learning.validation_worlds import WORLD_LOOKS
+
+    if looks not in WORLD_LOOKS:
+        raise UserError(f"{flag} must be one of {', '.join(WORLD_LOOKS)}, got '{looks}'")
+    if looks != "shipped" and depth_source not in RGB_SOURCES:
+        raise UserError(f"{flag} {looks} sets how RGB frames look, which only --depth-source "
+                        f"{' or '.join(RGB_SOURCES)} reads")
+
+
 def make_depth_source(name: str) -> DepthSource | None:
     """The source called ``name``, or None for the oracle (the ray-cast depth as it is)."""
     check_depth_source(name)
