@@ -112,9 +112,6 @@ _METHODS: dict[str, Method] = {}
 """A worker's methods by label, built once (a policy's weights and encoder load once per process)."""
 
 
-WORLD_LOOKS = ("shipped", "drawn")
-"""How a world's RGB frame looks to a mono source: its kind's shipped palette, or its own look
-drawn from its seed (``Appearance.for_world``), as no training world's is."""
 
 
 def run_settings(seed: int, depth_source: str, altitudes: str, pool: str = "compare",

@@ -24,6 +24,10 @@ DEPTH_SOURCES = {
 RGB_SOURCES = ("mono", "mono-drawn")
 """The sources that read the rendered RGB frame (and so its look, ``--set look``)."""
 
+WORLD_LOOKS = ("shipped", "drawn")
+"""How a world's RGB frame looks to a mono source: its kind's shipped palette, or its own look
+drawn from its seed (``Appearance.for_world``), as no training world's is."""
+
 Pose = tuple[tuple[float, float, float], float, float, float]
 """(position, roll, pitch, heading) of the camera, scene frame, radians."""
 
@@ -43,8 +47,6 @@ def check_depth_source(name: str) -> None:
 
 def check_looks(looks: str, depth_source: str, flag: str = "--looks") -> None:
     """A look setting (``WORLD_LOOKS``) that the depth source reads: drawn looks need an RGB source."""
-    from fwcli.learning.validation_worlds import WORLD_LOOKS
-
     if looks not in WORLD_LOOKS:
         raise UserError(f"{flag} must be one of {', '.join(WORLD_LOOKS)}, got '{looks}'")
     if looks != "shipped" and depth_source not in RGB_SOURCES:
